@@ -1,0 +1,277 @@
+/*
+ * dk_analysis.c - what a pose is like: analytic Jacobians (differentiating seed
+ * eq. 14: f_i . xdot = l1_i (f_i . a'_i) thetadot_i), singularity classification and
+ * conditioning, and the passive joint angles of the parallelograms.
+ */
+#include "deltakins.h"
+#include "dk_chain.h"
+
+typedef struct chain_pose {
+    double a[3];   /* upper-arm unit vector */
+    double da[3];  /* d a / d theta, unit */
+    double f[3];   /* forearm, elbow to platform joint, mm */
+} chain_pose;
+
+/* One chain at platform point P: returns 0 where it cannot reach P. */
+static int chain_pose_at(const dk_chain *c, const double *P, double s, chain_pose *out)
+{
+    double A, B, C, cn, sn;
+    dk_chain_abc(c, P[0], P[1], P[2], &A, &B, &C);
+    if (dk_chain_root(A, B, C, s, &cn, &sn) < 0.0)
+        return 0;
+    double norm = sqrt(cn * cn + sn * sn);
+    if (!(norm > 0.0))
+        return 0;  /* A = B = C = 0: every angle solves it, no pose is defined */
+    double ct = cn / norm, st = sn / norm;
+    for (int j = 0; j < 3; j++) {
+        out->a[j] = ct * c->e1[j] + st * c->e2[j];
+        out->da[j] = -st * c->e1[j] + ct * c->e2[j];
+        out->f[j] = P[j] + c->joint[j] - (c->base[j] + c->l1 * out->a[j]);
+    }
+    return 1;
+}
+
+/* All three chains at tool point k: returns the status. */
+static int32_t pose_at(const dk_model *m, const double *xyz, double s, chain_pose pc[3])
+{
+    double P[3] = {xyz[0], xyz[1], dk_platform_z(m, xyz[2])};
+    if (!(dk_isfinite(xyz[0]) && dk_isfinite(xyz[1]) && dk_isfinite(xyz[2])))
+        return DK_NONFINITE;
+    int mask = 0;
+    for (int i = 0; i < 3; i++)
+        if (!chain_pose_at(&m->chain[i], P, s, &pc[i]))
+            mask |= 1 << i;
+    return mask ? (DK_UNREACHABLE | (mask << DK_CHAIN_SHIFT)) : DK_OK;
+}
+
+static double dot3(const double *u, const double *v)
+{
+    return u[0] * v[0] + u[1] * v[1] + u[2] * v[2];
+}
+
+static double det3(double M[3][3])
+{
+    return M[0][0] * (M[1][1] * M[2][2] - M[1][2] * M[2][1]) -
+           M[0][1] * (M[1][0] * M[2][2] - M[1][2] * M[2][0]) +
+           M[0][2] * (M[1][0] * M[2][1] - M[1][1] * M[2][0]);
+}
+
+/* J = Jx^-1 diag(jt) by the adjugate; returns 0 where Jx is singular. */
+static int overall_jacobian(double Jx[3][3], const double jt[3], double J[3][3])
+{
+    double det = det3(Jx);
+    double inv = 1.0 / det;
+    if (!(det != 0.0) || !dk_isfinite(inv))
+        return 0;
+    for (int r = 0; r < 3; r++) {
+        int r1 = (r + 1) % 3, r2 = (r + 2) % 3;
+        for (int c = 0; c < 3; c++) {
+            int c1 = (c + 1) % 3, c2 = (c + 2) % 3;
+            /* (Jx^-1)[r][c] = cofactor of Jx[c][r] / det */
+            double cof = Jx[c1][r1] * Jx[c2][r2] - Jx[c1][r2] * Jx[c2][r1];
+            J[r][c] = cof * inv * jt[c];
+        }
+    }
+    return 1;
+}
+
+static void rows_of(const chain_pose pc[3], double Jx[3][3], double jt[3],
+                    const dk_model *m)
+{
+    for (int i = 0; i < 3; i++) {
+        for (int j = 0; j < 3; j++)
+            Jx[i][j] = pc[i].f[j];
+        jt[i] = m->chain[i].l1 * dot3(pc[i].f, pc[i].da);
+    }
+}
+
+static void fill_nan(double *p, int count)
+{
+    if (p)
+        for (int j = 0; j < count; j++)
+            p[j] = NAN;
+}
+
+ptrdiff_t dk_jacobian(const dk_model *m, ptrdiff_t n, const double *xyz, int branch,
+                      double *J, double *Jx, double *Jtheta, int32_t *status)
+{
+    if (dk_args_bad(m, n, xyz, branch))
+        return -DK_BAD_ARGUMENT;
+    const double s = branch == DK_ELBOW_OUT ? 1.0 : -1.0;
+    ptrdiff_t failed = 0;
+    for (ptrdiff_t k = 0; k < n; k++) {
+        chain_pose pc[3];
+        double X[3][3], jt[3], Jo[3][3];
+        int32_t st = pose_at(m, xyz + 3 * k, s, pc);
+        int have_rows = st == DK_OK;
+        if (have_rows) {
+            rows_of(pc, X, jt, m);
+            if (!overall_jacobian(X, jt, Jo))
+                st = DK_SINGULAR;
+        }
+        if (Jx) {
+            if (have_rows)
+                for (int j = 0; j < 9; j++) Jx[9 * k + j] = X[j / 3][j % 3];
+            else
+                fill_nan(Jx + 9 * k, 9);
+        }
+        if (Jtheta) {
+            if (have_rows)
+                for (int j = 0; j < 3; j++) Jtheta[3 * k + j] = jt[j];
+            else
+                fill_nan(Jtheta + 3 * k, 3);
+        }
+        if (J) {
+            if (st == DK_OK)
+                for (int j = 0; j < 9; j++) J[9 * k + j] = Jo[j / 3][j % 3];
+            else
+                fill_nan(J + 9 * k, 9);
+        }
+        if (status)
+            status[k] = st;
+        failed += st != DK_OK;
+    }
+    return failed;
+}
+
+/* Largest eigenvalue of a symmetric positive semi-definite 3x3 matrix, by the
+   closed-form trigonometric solution of its characteristic cubic. */
+static double sym3_max_eig(double A[3][3])
+{
+    double p1 = A[0][1] * A[0][1] + A[0][2] * A[0][2] + A[1][2] * A[1][2];
+    double q = (A[0][0] + A[1][1] + A[2][2]) / 3.0;
+    double a = A[0][0] - q, b = A[1][1] - q, c = A[2][2] - q;
+    double p2 = a * a + b * b + c * c + 2.0 * p1;
+    if (!(p2 > 0.0))
+        return q;
+    double p = sqrt(p2 / 6.0);
+    double B[3][3] = {{a / p, A[0][1] / p, A[0][2] / p},
+                      {A[1][0] / p, b / p, A[1][2] / p},
+                      {A[2][0] / p, A[2][1] / p, c / p}};
+    double r = det3(B) / 2.0;
+    r = r < -1.0 ? -1.0 : (r > 1.0 ? 1.0 : r);
+    return q + 2.0 * p * cos(acos(r) / 3.0);
+}
+
+/* Largest eigenvalue of M^T M: the squared 2-norm of M. */
+static double norm2_sq(double M[3][3])
+{
+    double G[3][3];
+    for (int r = 0; r < 3; r++)
+        for (int c = 0; c < 3; c++)
+            G[r][c] = M[0][r] * M[0][c] + M[1][r] * M[1][c] + M[2][r] * M[2][c];
+    return sym3_max_eig(G);
+}
+
+/* kappa(J) = |J| |J^-1| with J^-1 = diag(1/jt) Jx formed exactly (no inversion), so
+   that both norms are largest eigenvalues, which the closed form gets accurately. */
+static double condition_number(double X[3][3], const double jt[3])
+{
+    double J[3][3], Ji[3][3];
+    if (!overall_jacobian(X, jt, J) || jt[0] == 0.0 || jt[1] == 0.0 || jt[2] == 0.0)
+        return INFINITY;
+    for (int r = 0; r < 3; r++)
+        for (int c = 0; c < 3; c++)
+            Ji[r][c] = X[r][c] / jt[r];
+    double k = sqrt(norm2_sq(J) * norm2_sq(Ji));
+    return k < 1.0 ? 1.0 : k;  /* rounding can put a perfect conditioning under 1 */
+}
+
+ptrdiff_t dk_singularity(const dk_model *m, ptrdiff_t n, const double *xyz, int branch,
+                         double tol, double *det_x, double *det_theta, double *cond,
+                         int32_t *kind, int32_t *status)
+{
+    if (dk_args_bad(m, n, xyz, branch) || !(tol >= 0.0 && tol < 1.0))
+        return -DK_BAD_ARGUMENT;
+    const double s = branch == DK_ELBOW_OUT ? 1.0 : -1.0;
+    ptrdiff_t failed = 0;
+    for (ptrdiff_t k = 0; k < n; k++) {
+        chain_pose pc[3];
+        int32_t st = pose_at(m, xyz + 3 * k, s, pc);
+        double dx = NAN, dt = NAN, kap = NAN;
+        int32_t cls = -1;
+        if (st == DK_OK) {
+            double X[3][3], jt[3], U[3][3], g[3];
+            rows_of(pc, X, jt, m);
+            for (int i = 0; i < 3; i++) {
+                double len = sqrt(dot3(pc[i].f, pc[i].f));
+                for (int j = 0; j < 3; j++)
+                    U[i][j] = pc[i].f[j] / len;
+                g[i] = dot3(U[i], pc[i].da);
+            }
+            dx = det3(U);
+            dt = g[0] * g[1] * g[2];
+            double gmin = fmin(fabs(g[0]), fmin(fabs(g[1]), fabs(g[2])));
+            cls = (gmin < tol ? DK_INVERSE_SINGULAR : 0) |
+                  (fabs(dx) < tol ? DK_DIRECT_SINGULAR : 0);
+            kap = condition_number(X, jt);
+        }
+        if (det_x) det_x[k] = dx;
+        if (det_theta) det_theta[k] = dt;
+        if (cond) cond[k] = kap;
+        if (kind) kind[k] = cls;
+        if (status) status[k] = st;
+        failed += st != DK_OK;
+    }
+    return failed;
+}
+
+ptrdiff_t dk_passive(const dk_model *m, ptrdiff_t n, const double *xyz, int branch,
+                     double *swing, double *elbow, int32_t *status)
+{
+    if (dk_args_bad(m, n, xyz, branch))
+        return -DK_BAD_ARGUMENT;
+    const double s = branch == DK_ELBOW_OUT ? 1.0 : -1.0;
+    ptrdiff_t failed = 0;
+    for (ptrdiff_t k = 0; k < n; k++) {
+        chain_pose pc[3];
+        int32_t st = pose_at(m, xyz + 3 * k, s, pc);
+        for (int i = 0; i < 3; i++) {
+            double sw = NAN, el = NAN;
+            if (st == DK_OK) {
+                const dk_chain *c = &m->chain[i];
+                const double *a = pc[i].a, *f = pc[i].f;
+                double fa = dot3(f, c->axis), f1 = dot3(f, c->e1), f2 = dot3(f, c->e2);
+                sw = dk_rad2deg(dk_atan2(fa, sqrt(f1 * f1 + f2 * f2)));
+                double axf[3] = {a[1] * f[2] - a[2] * f[1], a[2] * f[0] - a[0] * f[2],
+                                 a[0] * f[1] - a[1] * f[0]};
+                el = dk_rad2deg(dk_atan2(dot3(axf, c->axis), -dot3(a, f)));
+            }
+            if (swing) swing[3 * k + i] = sw;
+            if (elbow) elbow[3 * k + i] = el;
+        }
+        if (status) status[k] = st;
+        failed += st != DK_OK;
+    }
+    return failed;
+}
+
+ptrdiff_t dk_atan2_batch(ptrdiff_t n, const double *y, const double *x, double *out)
+{
+    if (n < 0 || (n > 0 && (!y || !x || !out)))
+        return -DK_BAD_ARGUMENT;
+    ptrdiff_t failed = 0;
+    for (ptrdiff_t k = 0; k < n; k++) {
+        int ok = dk_isfinite(y[k]) & dk_isfinite(x[k]);
+        double a = dk_atan2(ok ? y[k] : 0.0, ok ? x[k] : 0.0);
+        out[k] = ok ? a : NAN;
+        failed += !ok;
+    }
+    return failed;
+}
+
+ptrdiff_t dk_sincosd_batch(ptrdiff_t n, const double *deg, double *s, double *c)
+{
+    if (n < 0 || (n > 0 && (!deg || !s || !c)))
+        return -DK_BAD_ARGUMENT;
+    ptrdiff_t failed = 0;
+    for (ptrdiff_t k = 0; k < n; k++) {
+        int ok = dk_isfinite(deg[k]);
+        double sn, cs;
+        dk_sincosd(ok ? deg[k] : 0.0, &sn, &cs);
+        s[k] = ok ? sn : NAN;
+        c[k] = ok ? cs : NAN;
+        failed += !ok;
+    }
+    return failed;
+}

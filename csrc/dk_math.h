@@ -1,0 +1,127 @@
+/*
+ * dk_math.h - branch-free, vectorisable elementary functions for the kernels.
+ *
+ * libm's atan2/sin/cos are calls the compiler cannot vectorise, and they cost most of
+ * a scalar IK/FK loop.  These inline versions are written with selects instead of
+ * branches so that a loop calling them vectorises; their accuracy is within about one
+ * unit in the last place (tests/test_math.py measures it against extended precision).
+ * Internal to csrc/: not part of the public interface.
+ */
+#ifndef DK_MATH_H
+#define DK_MATH_H
+
+#include <float.h>
+#include <math.h>
+
+/* Kernels are compiled for several instruction sets and picked at load time where the
+   toolchain supports it (GCC on x86-64 Linux), so one build is both portable and fast. */
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && \
+    defined(__linux__) && !defined(DK_NO_CLONES)
+#define DK_KERNEL __attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
+#else
+#define DK_KERNEL
+#endif
+
+#if defined(__GNUC__)
+#define DK_INLINE static inline __attribute__((always_inline))
+#else
+#define DK_INLINE static inline
+#endif
+
+/* Constants split into a double and its remainder, for correctly rounded sums. */
+#define DK_PI_HI 3.141592653589793
+#define DK_PI_LO 1.2246467991473532e-16
+#define DK_PI_2_HI 1.5707963267948966
+#define DK_PI_2_LO 6.123233995736766e-17
+#define DK_PI_4_HI 0.7853981633974483
+#define DK_PI_4_LO 3.061616997868383e-17
+#define DK_RAD2DEG_HI 57.29577951308232
+#define DK_RAD2DEG_LO (-1.9878495670576283e-15)
+#define DK_DEG2RAD_HI 0.017453292519943295
+#define DK_DEG2RAD_LO 2.9486522708701687e-19
+#define DK_TAN_PI_8 0.41421356237309503
+
+DK_INLINE int dk_isfinite(double v) { return fabs(v) <= DBL_MAX; }
+
+/* atan2(y, x) in radians, in [-pi, pi]; atan2(0, 0) = 0.  Finite arguments only.
+   Reduction: to the first octant by symmetry, then to |t| <= tan(pi/8) by
+   atan(u) = pi/4 + atan((u - 1)/(u + 1)), both folded into one division; then
+   atan(t) = t + t^3 Q(t^2) with Q a degree-10 near-minimax fit (tools/gen_atan_poly.py). */
+DK_INLINE double dk_atan2(double y, double x)
+{
+    double ax = fabs(x), ay = fabs(y);
+    int swap = ay > ax;
+    double hi = swap ? ay : ax, lo = swap ? ax : ay;
+    int shift = lo > DK_TAN_PI_8 * hi;
+    double num = shift ? lo - hi : lo;
+    double den = shift ? lo + hi : hi;
+    den = den > 0.0 ? den : 1.0;
+    double t = num / den, s = t * t;
+    double q = -0.01917688711906226;
+    q = q * s + 0.03923165829558719;
+    q = q * s - 0.0508544973794026;
+    q = q * s + 0.0585814891280221;
+    q = q * s - 0.06664511447381948;
+    q = q * s + 0.07692183190826087;
+    q = q * s - 0.09090904578123903;
+    q = q * s + 0.11111111015256361;
+    q = q * s - 0.14285714284666542;
+    q = q * s + 0.1999999999999552;
+    q = q * s - 0.3333333333333333;
+    double a = t + t * s * q;
+    a = shift ? (a + DK_PI_4_LO) + DK_PI_4_HI : a;
+    a = swap ? (DK_PI_2_LO - a) + DK_PI_2_HI : a;
+    a = x < 0.0 ? (DK_PI_LO - a) + DK_PI_HI : a;
+    return y < 0.0 ? -a : a;
+}
+
+/* Sine and cosine of an angle in degrees.  The reduction to [-45, 45] deg is exact in
+   degrees (deg - 90 q is representable), so no precision is lost to pi; then Taylor
+   polynomials on |r| <= pi/4, whose truncation error is below 1e-19. */
+DK_INLINE void dk_sincosd(double deg, double *s_out, double *c_out)
+{
+    double q = floor(deg * (1.0 / 90.0) + 0.5);
+    double y = deg - 90.0 * q;
+    double r = y * DK_DEG2RAD_HI + y * DK_DEG2RAD_LO;
+    double r2 = r * r;
+    double sp = 1.0 / 355687428096000.0;
+    sp = sp * r2 - 1.0 / 1307674368000.0;
+    sp = sp * r2 + 1.0 / 6227020800.0;
+    sp = sp * r2 - 1.0 / 39916800.0;
+    sp = sp * r2 + 1.0 / 362880.0;
+    sp = sp * r2 - 1.0 / 5040.0;
+    sp = sp * r2 + 1.0 / 120.0;
+    sp = sp * r2 - 1.0 / 6.0;
+    sp = r + r * r2 * sp;
+    double cp = 1.0 / 20922789888000.0;
+    cp = cp * r2 - 1.0 / 87178291200.0;
+    cp = cp * r2 + 1.0 / 479001600.0;
+    cp = cp * r2 - 1.0 / 3628800.0;
+    cp = cp * r2 + 1.0 / 40320.0;
+    cp = cp * r2 - 1.0 / 720.0;
+    cp = cp * r2 + 1.0 / 24.0;
+    cp = cp * r2 - 0.5;
+    cp = 1.0 + r2 * cp;
+    /* quadrant m = q mod 4: (s, c) -> (s, c), (c, -s), (-s, -c), (-c, s) */
+    double m = q - 4.0 * floor(q * 0.25);
+    int odd = (m == 1.0) | (m == 3.0);
+    double ss = odd ? cp : sp, cc = odd ? sp : cp;
+    *s_out = m >= 2.0 ? -ss : ss;
+    *c_out = ((m == 1.0) | (m == 2.0)) ? -cc : cc;
+}
+
+/* Radians to degrees with the constant's remainder, so that the product is correctly
+   rounded in all but rare cases. */
+DK_INLINE double dk_rad2deg(double rad)
+{
+    return rad * DK_RAD2DEG_HI + rad * DK_RAD2DEG_LO;
+}
+
+/* Wrap an angle in degrees that is within one turn of (-180, 180] into it. */
+DK_INLINE double dk_wrap180(double deg)
+{
+    deg = deg > 180.0 ? deg - 360.0 : deg;
+    return deg <= -180.0 ? deg + 360.0 : deg;
+}
+
+#endif /* DK_MATH_H */

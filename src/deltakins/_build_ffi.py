@@ -1,0 +1,38 @@
+"""cffi build script (out-of-line API mode) for the C kinematics core in csrc/.
+
+The cdef is cut from csrc/deltakins.h between its cdef-begin and cdef-end markers, so
+the declarations Python sees are the ones the C compiler sees: they cannot drift.
+Run by setuptools through ``cffi_modules`` in setup.py.
+"""
+from pathlib import Path
+
+from cffi import FFI
+
+ROOT = Path(__file__).resolve().parents[2]
+CSRC = ROOT / "csrc"
+SOURCES = ["dk_model.c", "dk_inverse.c", "dk_forward.c", "dk_analysis.c"]
+# -fno-trapping-math lets the compiler turn the kernels' selects into vector blends
+# (it never changes a result); -fno-math-errno lets sqrt be one instruction.
+CFLAGS = ["-std=c99", "-O3", "-fno-math-errno", "-fno-trapping-math", "-Wall", "-Wextra"]
+
+
+def cdef_text(header: Path) -> str:
+    text = header.read_text()
+    begin = text.index("/* cdef-begin")
+    end = text.index("/* cdef-end */")
+    return text[begin:end]
+
+
+ffibuilder = FFI()
+ffibuilder.cdef(cdef_text(CSRC / "deltakins.h"))
+ffibuilder.set_source(
+    "deltakins._kinematics",
+    '#include "deltakins.h"',
+    sources=[str((CSRC / s).relative_to(ROOT)) for s in SOURCES],
+    include_dirs=[str(CSRC.relative_to(ROOT))],
+    extra_compile_args=CFLAGS,
+    libraries=["m"],
+)
+
+if __name__ == "__main__":
+    ffibuilder.compile(verbose=True)

@@ -1,0 +1,100 @@
+"""The ``deltakins`` command.
+
+Exit status: 0 success, 1 checked and refused (e.g. a point outside the workspace),
+2 bad input (usage, a config or program error).  Later subcommands plug into
+:func:`build_parser`.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from typing import List, Optional
+
+from . import __version__
+from .config import ConfigError
+from .kinematics import Delta, SingularPoseError, WorkspaceError
+
+EXIT_OK, EXIT_REFUSED, EXIT_BAD_INPUT = 0, 1, 2
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str):  # argparse exits 2 too; keep the message one line
+        self.print_usage(sys.stderr)
+        self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message}\n")
+
+
+def _number(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"{text!r} is not finite")
+    return value
+
+
+def _robot(args) -> Delta:
+    return Delta.from_ini(args.config) if args.config else Delta()
+
+
+def _fmt(values) -> str:
+    return " ".join(f"{v:.10f}" for v in values)
+
+
+def cmd_ik(args) -> int:
+    theta = _robot(args).inverse([args.x, args.y, args.z], elbow=args.elbow)
+    print(_fmt(theta))
+    return EXIT_OK
+
+
+def cmd_fk(args) -> int:
+    xyz = _robot(args).forward([args.t1, args.t2, args.t3], platform=args.platform)
+    print(_fmt(xyz))
+    return EXIT_OK
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="deltakins", description="Rotary DELTA robot kinematics and control.")
+    parser.add_argument("--version", action="version", version=f"deltakins {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    sub.required = True
+
+    ik = sub.add_parser("ik", help="joint angles (deg) of a tool point (mm)",
+                        description="Inverse kinematics: prints j0 j1 j2 in degrees.")
+    for name in ("x", "y", "z"):
+        ik.add_argument(name, type=_number, help=f"{name.upper()}, mm")
+    ik.add_argument("--elbow", choices=("out", "in"), default="out",
+                    help="which root of each chain (default: out, the seed's first)")
+    ik.set_defaults(func=cmd_ik)
+
+    fk = sub.add_parser("fk", help="tool point (mm) of joint angles (deg)",
+                        description="Forward kinematics: prints x y z in millimetres.")
+    for name in ("t1", "t2", "t3"):
+        fk.add_argument(name, type=_number, help=f"joint {name[1:]} angle, deg")
+    fk.add_argument("--platform", choices=("below", "above"), default="below",
+                    help="which assembly (default: below the elbows)")
+    fk.set_defaults(func=cmd_fk)
+
+    for p in (ik, fk):
+        p.add_argument("--config", metavar="INI", help="machine config ([KINS] geometry); "
+                       "default: the embedded geometry")
+    return parser
+
+
+def main(argv: Optional[List[str]] = None) -> int:
+    # Leading negative numbers ("deltakins ik 0 0 -900") are values, not options.
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except ConfigError as exc:
+        print(f"deltakins: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except (WorkspaceError, SingularPoseError) as exc:
+        print(f"deltakins {args.command}: {exc}", file=sys.stderr)
+        return EXIT_REFUSED
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,426 @@
+"""The rotary DELTA robot's kinematics: a thin numpy layer over the C core in csrc/.
+
+Conventions (the seed paper's, see ARCHITECTURE in the README): base frame at the
+centre of the actuated joints, z up, the platform below (z < 0); chain 0 along +x,
+chains at 0, 120, 240 deg; theta = 0 is the upper arm horizontal and outward, theta > 0
+raises the elbow.  Millimetres and degrees at every interface, Jacobians in mm/rad.
+
+Points and joint vectors are the last axis of an array: ``(3,)`` for one, ``(..., 3)``
+for many; a fourth column (the 4th axis, end-effector rotation phi = theta4) is passed
+through unchanged.  One unreachable point raises :class:`WorkspaceError`; in a batch the
+point's row is NaN and nothing raises.
+"""
+from __future__ import annotations
+
+import enum
+import os
+from dataclasses import asdict, dataclass, fields
+from typing import NamedTuple, Optional, Sequence, Tuple
+
+import numpy as np
+
+from ._kinematics import ffi, lib
+from .config import ConfigError, Ini
+
+__all__ = [
+    "Chain", "Delta", "WorkspaceError", "SingularPoseError", "PoseKind",
+    "Jacobians", "Singularity", "PassiveAngles", "DEFAULT_GEOMETRY",
+]
+
+#: The embedded default geometry, an industrial-size delta (mm).
+DEFAULT_GEOMETRY = {"R": 163.7, "r": 43.9, "l1": 524.0, "l2": 1244.0, "lE": 0.0}
+
+_F64 = np.dtype(np.float64)
+_ELBOW = {"out": lib.DK_ELBOW_OUT, "in": lib.DK_ELBOW_IN}
+_PLATFORM = {"below": lib.DK_PLATFORM_BELOW, "above": lib.DK_PLATFORM_ABOVE}
+
+
+class WorkspaceError(ValueError):
+    """A point (or joint vector) outside what the robot can reach.
+
+    ``point`` is the offending input, ``chains`` the 0-based chains that cannot reach
+    it (empty when the failure is not one chain's, e.g. forward kinematics)."""
+
+    def __init__(self, message: str, point: Sequence[float], chains: Tuple[int, ...] = ()):
+        super().__init__(message)
+        self.point = tuple(float(v) for v in point)
+        self.chains = chains
+
+
+class SingularPoseError(ValueError):
+    """The quantity asked for does not exist at this (singular) pose."""
+
+
+class PoseKind(enum.IntEnum):
+    """Classification of a pose by its Jacobians (see :meth:`Delta.singularity`)."""
+
+    REGULAR = lib.DK_REGULAR
+    INVERSE_SINGULAR = lib.DK_INVERSE_SINGULAR   # det J_theta = 0: a workspace boundary
+    DIRECT_SINGULAR = lib.DK_DIRECT_SINGULAR     # det J_x = 0: the platform gains a DOF
+    COMBINED_SINGULAR = lib.DK_COMBINED_SINGULAR
+
+
+class Jacobians(NamedTuple):
+    """``J_x @ xdot = diag(J_theta) @ thetadot`` and ``xdot = J @ thetadot``."""
+
+    J: np.ndarray        # (..., 3, 3) mm/rad
+    Jx: np.ndarray       # (..., 3, 3) mm: row i is chain i's forearm vector
+    Jtheta: np.ndarray   # (..., 3) mm^2/rad: the diagonal of J_theta
+
+
+class Singularity(NamedTuple):
+    det_x: np.ndarray      # det J_x with unit rows, in [-1, 1]
+    det_theta: np.ndarray  # det J_theta normalised, in [-1, 1]
+    cond: np.ndarray       # 2-norm condition number of J (inf at a singular pose)
+    kind: np.ndarray       # PoseKind values (int32); -1 where unreachable
+
+
+class PassiveAngles(NamedTuple):
+    swing: np.ndarray  # (..., 3) deg: forearm out of the arm plane (parallelogram shear)
+    elbow: np.ndarray  # (..., 3) deg: upper arm to forearm in the arm plane
+
+
+@dataclass(frozen=True)
+class Chain:
+    """One chain of the exact (minimal-parameter) model.  mm and degrees.
+
+    The actuated joint sits at ``base_radius`` from the z axis, azimuth ``base_angle``,
+    height ``base_height``.  Its axis is the tangent turned by ``axis_yaw`` about z and
+    ``axis_tilt`` about the radial line.  The true joint angle is the commanded one plus
+    ``theta_offset``.  The platform joint is at ``platform_radius``, ``platform_angle``,
+    ``platform_height`` in the platform frame."""
+
+    base_radius: float
+    base_angle: float
+    l1: float
+    l2: float
+    platform_radius: float
+    platform_angle: float
+    base_height: float = 0.0
+    axis_yaw: float = 0.0
+    axis_tilt: float = 0.0
+    theta_offset: float = 0.0
+    platform_height: float = 0.0
+
+    @classmethod
+    def nominal(cls, i: int, R: float, r: float, l1: float, l2: float) -> "Chain":
+        """Chain ``i`` (0, 1, 2) of the nominal robot."""
+        if i not in (0, 1, 2):
+            raise ValueError(f"chain index must be 0, 1 or 2, not {i!r}")
+        return cls(base_radius=R, base_angle=120.0 * i, l1=l1, l2=l2,
+                   platform_radius=r, platform_angle=120.0 * i)
+
+    def _to_c(self, out) -> None:
+        for f in fields(self):
+            setattr(out, f.name, float(getattr(self, f.name)))
+
+
+#: INI keys of a chain section ``[CHAIN_n]`` and the Chain field each sets.
+CHAIN_KEYS = {
+    "BASE_RADIUS": "base_radius", "BASE_ANGLE": "base_angle", "BASE_HEIGHT": "base_height",
+    "AXIS_YAW": "axis_yaw", "AXIS_TILT": "axis_tilt", "THETA_OFFSET": "theta_offset",
+    "L1": "l1", "L2": "l2", "PLATFORM_RADIUS": "platform_radius",
+    "PLATFORM_ANGLE": "platform_angle", "PLATFORM_HEIGHT": "platform_height",
+}
+
+
+def _branch(table, name: str, what: str) -> int:
+    try:
+        return table[name]
+    except (KeyError, TypeError):
+        raise ValueError(f"{what} must be one of {sorted(table)}, not {name!r}") from None
+
+
+def _as_rows(a, what: str) -> Tuple[np.ndarray, Tuple[int, ...], Optional[np.ndarray]]:
+    """(n, 3) float64 C-contiguous rows of ``a`` (a view when ``a`` already is float64
+    C-contiguous), the leading shape, and the 4th column if ``a`` has one."""
+    arr = np.asarray(a, dtype=_F64)
+    if arr.ndim == 0 or arr.shape[-1] not in (3, 4):
+        raise ValueError(f"{what} must have 3 (or 4) values in the last axis, got shape {arr.shape}")
+    extra = None
+    if arr.shape[-1] == 4:
+        extra = arr[..., 3].copy()
+        arr = arr[..., :3]
+    arr = np.ascontiguousarray(arr)
+    return arr.reshape(-1, 3), arr.shape[:-1], extra
+
+
+def _ptr(arr: np.ndarray, ctype: str = "double[]"):
+    """A C pointer into a C-contiguous array's memory (no copy)."""
+    return ffi.from_buffer(ctype, arr)
+
+
+def _chains_of(mask: int) -> Tuple[int, ...]:
+    return tuple(i for i in range(3) if mask >> i & 1)
+
+
+class Delta:
+    """A rotary DELTA robot: nominal geometry, or the exact model with per-chain errors.
+
+    >>> robot = Delta()                       # the embedded default geometry
+    >>> robot.inverse([0, 0, -900])           # deg
+    >>> robot.forward([20, 20, 20])           # mm
+    """
+
+    def __init__(self, R: float = DEFAULT_GEOMETRY["R"], r: float = DEFAULT_GEOMETRY["r"],
+                 l1: float = DEFAULT_GEOMETRY["l1"], l2: float = DEFAULT_GEOMETRY["l2"],
+                 lE: float = DEFAULT_GEOMETRY["lE"], *, chains: Optional[Sequence[Chain]] = None):
+        """Nominal robot from R (base radius), r (platform radius), l1 (upper arm), l2
+        (forearm), lE (tool length below the platform), all mm.  With ``chains`` (three
+        :class:`Chain`), the exact model; R, r, l1, l2 then name its nominal design."""
+        if chains is None:
+            chains = [Chain.nominal(i, R, r, l1, l2) for i in range(3)]
+        chains = tuple(chains)
+        if len(chains) != 3 or not all(isinstance(c, Chain) for c in chains):
+            raise TypeError("chains must be three Chain objects")
+        self._nominal = {"R": float(R), "r": float(r), "l1": float(l1), "l2": float(l2)}
+        self._chains = chains
+        self._lE = float(lE)
+        params = ffi.new("dk_chain_params[3]")
+        for c, p in zip(chains, params):
+            c._to_c(p)
+        self._model = ffi.new("dk_model *")
+        status = lib.dk_model_init(self._model, params, self._lE)
+        if status != lib.DK_OK:
+            raise ValueError(f"bad geometry: {self._describe()}: lengths must be positive and "
+                             "finite, axis errors below 90 deg, offsets within 180 deg")
+
+    # -- construction ----------------------------------------------------------------
+
+    @classmethod
+    def exact(cls, chains: Sequence[Chain], lE: float = 0.0) -> "Delta":
+        """The exact model from three chains; the nominal R, r, l1, l2 are their means."""
+        chains = tuple(chains)
+        if len(chains) != 3:
+            raise TypeError("chains must be three Chain objects")
+        mean = lambda name: sum(getattr(c, name) for c in chains) / 3.0  # noqa: E731
+        return cls(mean("base_radius"), mean("platform_radius"), mean("l1"), mean("l2"),
+                   lE, chains=chains)
+
+    def with_chains(self, chains: Sequence[Chain]) -> "Delta":
+        """The same robot (nominal design, tool) with other chain parameters."""
+        return Delta(**self._nominal, lE=self._lE, chains=chains)
+
+    @classmethod
+    def from_ini(cls, path: "str | os.PathLike[str]") -> "Delta":
+        """Read ``[KINS]`` (R, r, l1, l2, optional lE) and, for the exact model, any
+        ``[CHAIN_0]``..``[CHAIN_2]`` sections (keys in :data:`CHAIN_KEYS`, defaulting to
+        the nominal chain).  Raises :class:`~deltakins.config.ConfigError`."""
+        ini = path if isinstance(path, Ini) else Ini.read(path)
+        geo = {k: ini.getfloat("KINS", k, required=True) for k in ("R", "r", "l1", "l2")}
+        lE = ini.getfloat("KINS", "lE", 0.0)
+        kind = ini.get("KINS", "KINEMATICS")
+        if kind is not None and kind.split()[0] not in ("deltakins", "rotarydeltakins"):
+            raise ConfigError(ini.path, ini.line_of("KINS", "KINEMATICS"),
+                              f"[KINS]KINEMATICS = {kind!r}: only rotarydeltakins/deltakins")
+        chains = []
+        exact = False
+        for i in range(3):
+            section = f"CHAIN_{i}"
+            values = asdict(Chain.nominal(i, **geo))
+            if ini.has_section(section):
+                exact = True
+                for key, _, line in ini.sections[section]:
+                    if key not in CHAIN_KEYS:
+                        raise ConfigError(ini.path, line, f"[{section}] unknown key {key!r} "
+                                          f"(known: {', '.join(CHAIN_KEYS)})")
+                    values[CHAIN_KEYS[key]] = ini.getfloat(section, key)
+            chains.append(Chain(**values))
+        try:
+            return cls(**geo, lE=lE, chains=chains if exact else None)
+        except ValueError as exc:
+            raise ConfigError(ini.path, ini.line_of("KINS"), str(exc)) from None
+
+    # -- attributes ------------------------------------------------------------------
+
+    R = property(lambda self: self._nominal["R"], doc="base radius, mm")
+    r = property(lambda self: self._nominal["r"], doc="platform radius, mm")
+    l1 = property(lambda self: self._nominal["l1"], doc="upper arm length, mm")
+    l2 = property(lambda self: self._nominal["l2"], doc="forearm length, mm")
+    lE = property(lambda self: self._lE, doc="tool length below the platform, mm")
+    chains = property(lambda self: self._chains, doc="the three Chain parameter sets")
+
+    @property
+    def is_exact(self) -> bool:
+        """True when the chains differ from the nominal design's."""
+        nominal = [Chain.nominal(i, self.R, self.r, self.l1, self.l2) for i in range(3)]
+        return list(self._chains) != nominal
+
+    def _describe(self) -> str:
+        g = self._nominal
+        return f"R={g['R']:g} r={g['r']:g} l1={g['l1']:g} l2={g['l2']:g} lE={self._lE:g}"
+
+    def __repr__(self) -> str:
+        kind = "exact " if self.is_exact else ""
+        return f"<Delta {kind}{self._describe()} mm>"
+
+    # -- inverse and forward ---------------------------------------------------------
+
+    def inverse(self, points, *, elbow: str = "out", out: Optional[np.ndarray] = None) -> np.ndarray:
+        """Joint angles (deg, in (-180, 180]) of tool points (mm), ``(..., 3)``.
+
+        ``elbow="out"`` takes the seed's first solution (the larger angle, elbow outside
+        the line from joint to platform), ``"in"`` the other.  Unreachable rows of a batch
+        are NaN; a single unreachable point raises :class:`WorkspaceError`."""
+        branch = _branch(_ELBOW, elbow, "elbow")
+        if out is None and type(points) in (list, tuple) and len(points) == 3:
+            fast = self._one(lib.dk_inverse1, points, branch)
+            if fast is not None:
+                return self._check_one(fast, points, "inverse")
+        return self._batch(lib.dk_inverse, points, branch, out, "inverse", "point")
+
+    def forward(self, joints, *, platform: str = "below", out: Optional[np.ndarray] = None) -> np.ndarray:
+        """Tool points (mm) of joint angles (deg), ``(..., 3)``.
+
+        ``platform="below"`` takes the assembly with the platform below the elbows (the
+        seed's figure 9a), ``"above"`` the mirror one.  Joint vectors that cannot be
+        assembled give NaN rows in a batch and :class:`WorkspaceError` for one."""
+        branch = _branch(_PLATFORM, platform, "platform")
+        if out is None and type(joints) in (list, tuple) and len(joints) == 3:
+            fast = self._one(lib.dk_forward1, joints, branch)
+            if fast is not None:
+                return self._check_one(fast, joints, "forward")
+        return self._batch(lib.dk_forward, joints, branch, out, "forward", "joint vector")
+
+    def inverse_status(self, points, *, elbow: str = "out") -> Tuple[np.ndarray, np.ndarray]:
+        """``(theta, status)``: the batch inverse and each point's C status code."""
+        return self._with_status(lib.dk_inverse, points, _branch(_ELBOW, elbow, "elbow"))
+
+    def forward_status(self, joints, *, platform: str = "below") -> Tuple[np.ndarray, np.ndarray]:
+        """``(xyz, status)``: the batch forward and each joint vector's status code."""
+        return self._with_status(lib.dk_forward, joints, _branch(_PLATFORM, platform, "platform"))
+
+    def _one(self, fn, values, branch):
+        buf = ffi.new("double[3]")
+        try:
+            status = fn(self._model, values[0], values[1], values[2], buf, branch)
+        except TypeError:
+            return None  # not three numbers: let the array path explain or batch
+        return status, buf
+
+    def _check_one(self, result, given, what):
+        status, buf = result
+        if status != lib.DK_OK:
+            self._raise(status, given, what)
+        return np.array((buf[0], buf[1], buf[2]))
+
+    def _raise(self, status: int, given, what: str):
+        code = status & lib.DK_CODE_MASK
+        point = tuple(float(v) for v in np.asarray(given, dtype=float).ravel()[:3])
+        shown = ", ".join(f"{v:g}" for v in point)
+        if code == lib.DK_NONFINITE:
+            raise ValueError(f"{what}: input ({shown}) is not finite")
+        if code == lib.DK_SINGULAR:
+            raise SingularPoseError(f"{what}: ({shown}) is a singular pose")
+        chains = _chains_of(status >> lib.DK_CHAIN_SHIFT)
+        if what == "inverse":
+            names = ", ".join(str(c) for c in chains)
+            raise WorkspaceError(f"point ({shown}) mm is outside the workspace: chain"
+                                 f"{'s' if len(chains) > 1 else ''} {names} cannot reach it",
+                                 point, chains)
+        raise WorkspaceError(f"joint angles ({shown}) deg cannot be assembled: the forearms "
+                             "do not reach a common platform point", point, chains)
+
+    def _run(self, fn, rows: np.ndarray, branch: int, out_rows: np.ndarray, status: Optional[np.ndarray]):
+        n = rows.shape[0]
+        st_ptr = _ptr(status, "int32_t[]") if status is not None else ffi.NULL
+        failed = fn(self._model, n, _ptr(rows), _ptr(out_rows), st_ptr, branch)
+        if failed < 0:  # pragma: no cover - the wrapper never passes bad arguments
+            raise RuntimeError("deltakins C core rejected its arguments")
+        return failed
+
+    def _batch(self, fn, values, branch, out, what, noun):
+        rows, lead, extra = _as_rows(values, noun + "s" if noun == "point" else "joints")
+        ncols = 3 if extra is None else 4
+        single = len(lead) == 0
+        status = np.empty(rows.shape[0], np.int32) if single else None
+        if out is None:
+            res = np.empty(lead + (ncols,), _F64)
+        else:
+            res = out
+            if res.shape != lead + (ncols,) or res.dtype != _F64 or not res.flags.c_contiguous:
+                raise ValueError(f"out must be a C-contiguous float64 array of shape {lead + (ncols,)}")
+        if extra is None:
+            self._run(fn, rows, branch, res.reshape(-1, 3), status)
+        else:
+            tmp = np.empty_like(rows)
+            self._run(fn, rows, branch, tmp, status)
+            res[..., :3] = tmp.reshape(lead + (3,))
+            res[..., 3] = np.where(np.isnan(res[..., 0]), np.nan, extra)
+        if single and status[0] != lib.DK_OK:
+            self._raise(int(status[0]), values, what)
+        return res
+
+    def _with_status(self, fn, values, branch):
+        rows, lead, _ = _as_rows(values, "values")
+        res = np.empty(lead + (3,), _F64)
+        status = np.empty(lead, np.int32)
+        self._run(fn, rows, branch, res.reshape(-1, 3), status.reshape(-1))
+        return res, status
+
+    # -- Jacobians, singularities, passive joints ------------------------------------
+
+    def jacobian(self, points, *, elbow: str = "out") -> np.ndarray:
+        """The overall Jacobian J at tool points: ``xdot [mm/s] = J @ thetadot [rad/s]``.
+
+        ``(3,)`` gives ``(3, 3)``, ``(..., 3)`` gives ``(..., 3, 3)``.  One point at a
+        direct singularity raises :class:`SingularPoseError`; batches give NaN there."""
+        return self.jacobians(points, elbow=elbow).J
+
+    def jacobians(self, points, *, elbow: str = "out") -> Jacobians:
+        """J, J_x and the diagonal of J_theta at tool points (see :class:`Jacobians`)."""
+        branch = _branch(_ELBOW, elbow, "elbow")
+        rows, lead, _ = _as_rows(points, "points")
+        n = rows.shape[0]
+        J = np.empty(lead + (3, 3), _F64)
+        Jx = np.empty(lead + (3, 3), _F64)
+        Jt = np.empty(lead + (3,), _F64)
+        status = np.empty(n, np.int32)
+        lib.dk_jacobian(self._model, n, _ptr(rows), branch, _ptr(J), _ptr(Jx), _ptr(Jt),
+                        _ptr(status, "int32_t[]"))
+        if not lead and status[0] != lib.DK_OK:
+            self._raise(int(status[0]), points, "inverse" if status[0] & 0xFF == lib.DK_UNREACHABLE
+                        else "jacobian")
+        return Jacobians(J, Jx, Jt)
+
+    def singularity(self, points, *, tol: float = 1e-6, elbow: str = "out") -> Singularity:
+        """Singularity analysis at tool points (see :class:`Singularity`): a pose is
+        inverse singular where a chain's normalised J_theta entry is below ``tol`` in
+        magnitude, direct singular where the normalised det J_x is."""
+        branch = _branch(_ELBOW, elbow, "elbow")
+        if not (0.0 <= tol < 1.0):
+            raise ValueError(f"tol must be in [0, 1), not {tol!r}")
+        rows, lead, _ = _as_rows(points, "points")
+        n = rows.shape[0]
+        det_x, det_t, cond = (np.empty(lead, _F64) for _ in range(3))
+        kind = np.empty(lead, np.int32)
+        status = np.empty(n, np.int32)
+        lib.dk_singularity(self._model, n, _ptr(rows), branch, float(tol), _ptr(det_x),
+                           _ptr(det_t), _ptr(cond), _ptr(kind, "int32_t[]"),
+                           _ptr(status, "int32_t[]"))
+        if not lead and status[0] != lib.DK_OK:
+            self._raise(int(status[0]), points, "inverse")
+        return Singularity(det_x, det_t, cond, kind)
+
+    def condition_number(self, points, *, elbow: str = "out") -> np.ndarray:
+        """2-norm condition number of J (dimensionless: J is mm/rad throughout)."""
+        return self.singularity(points, elbow=elbow).cond
+
+    def passive_angles(self, points, *, elbow: str = "out") -> PassiveAngles:
+        """Passive joint angles per chain at tool points, deg (see :class:`PassiveAngles`).
+
+        ``swing``: the forearm's angle out of the arm plane (normal to the actuated
+        axis), positive towards the axis direction; ``elbow``: the angle at the elbow
+        from the upper arm to the forearm, in the arm plane, positive for the elbow-out
+        assembly, +-180 with the arm stretched."""
+        branch = _branch(_ELBOW, elbow, "elbow")
+        rows, lead, _ = _as_rows(points, "points")
+        n = rows.shape[0]
+        swing = np.empty(lead + (3,), _F64)
+        el = np.empty(lead + (3,), _F64)
+        status = np.empty(n, np.int32)
+        lib.dk_passive(self._model, n, _ptr(rows), branch, _ptr(swing), _ptr(el),
+                       _ptr(status, "int32_t[]"))
+        if not lead and status[0] != lib.DK_OK:
+            self._raise(int(status[0]), points, "inverse")
+        return PassiveAngles(swing, el)
