@@ -109,7 +109,11 @@ ptrdiff_t dk_inverse(const dk_model *m, ptrdiff_t n, const double *xyz, double *
                      int32_t *status, int branch);
 
 /* Forward kinematics: joint angles (n x 3, deg) to tool points (n x 3, mm).
-   branch: DK_PLATFORM_BELOW or DK_PLATFORM_ABOVE.  status may be NULL. */
+   branch: DK_PLATFORM_BELOW or DK_PLATFORM_ABOVE: of the two intersections of the
+   three spheres (mirror images in the plane of their centres, the elbows moved in by
+   the platform joint offsets), the lower or the upper.  status may be NULL;
+   DK_UNREACHABLE there means the angles cannot be assembled, DK_SINGULAR that the
+   sphere centres are collinear. */
 ptrdiff_t dk_forward(const dk_model *m, ptrdiff_t n, const double *theta, double *xyz,
                      int32_t *status, int branch);
 
@@ -126,7 +130,8 @@ int dk_forward1(const dk_model *m, double t0, double t1, double t2, double *xyz3
      Jtheta (n x 3): diagonal, l1_i f_i . a'_i             [mm^2 / rad]
      J (n x 3 x 3) = Jx^-1 diag(Jtheta): xdot = J thetadot [mm / rad]
    so that Jx xdot = diag(Jtheta) thetadot.  Any output may be NULL.  Where Jx is
-   singular J is NaN and the status DK_SINGULAR (Jx and Jtheta are still given). */
+   singular (its determinant with unit rows below 1e-12, where J's entries would be
+   rounding noise) J is NaN and the status DK_SINGULAR; Jx and Jtheta are still given. */
 ptrdiff_t dk_jacobian(const dk_model *m, ptrdiff_t n, const double *xyz, int branch,
                       double *J, double *Jx, double *Jtheta, int32_t *status);
 

@@ -56,13 +56,20 @@ static double det3(double M[3][3])
            M[0][2] * (M[1][0] * M[2][1] - M[1][1] * M[2][0]);
 }
 
-/* J = Jx^-1 diag(jt) by the adjugate; returns 0 where Jx is singular. */
+/* J = Jx^-1 diag(jt) by the adjugate; returns 0 where Jx is singular: where the
+   determinant of Jx with unit rows is below DK_DIRECT_EPS, J's entries would be
+   rounding noise of size 1/det, not a Jacobian. */
+#define DK_DIRECT_EPS 1e-12
+
 static int overall_jacobian(double Jx[3][3], const double jt[3], double J[3][3])
 {
     double det = det3(Jx);
-    double inv = 1.0 / det;
-    if (!(det != 0.0) || !dk_isfinite(inv))
+    double scale = 1.0;
+    for (int i = 0; i < 3; i++)
+        scale *= sqrt(Jx[i][0] * Jx[i][0] + Jx[i][1] * Jx[i][1] + Jx[i][2] * Jx[i][2]);
+    if (!(fabs(det) > DK_DIRECT_EPS * scale))
         return 0;
+    double inv = 1.0 / det;
     for (int r = 0; r < 3; r++) {
         int r1 = (r + 1) % 3, r2 = (r + 2) % 3;
         for (int c = 0; c < 3; c++) {
@@ -134,47 +141,54 @@ ptrdiff_t dk_jacobian(const dk_model *m, ptrdiff_t n, const double *xyz, int bra
     return failed;
 }
 
-/* Largest eigenvalue of a symmetric positive semi-definite 3x3 matrix, by the
-   closed-form trigonometric solution of its characteristic cubic. */
-static double sym3_max_eig(double A[3][3])
+/* Singular values of a 3x3 matrix by one-sided Jacobi (Hestenes): rotate column pairs
+   until they are orthogonal; the column norms are then the singular values, each to
+   high relative accuracy (unlike eigenvalues of M^T M, which lose the small ones and
+   any that are nearly repeated). */
+static void sv3(double M[3][3], double sv[3])
 {
-    double p1 = A[0][1] * A[0][1] + A[0][2] * A[0][2] + A[1][2] * A[1][2];
-    double q = (A[0][0] + A[1][1] + A[2][2]) / 3.0;
-    double a = A[0][0] - q, b = A[1][1] - q, c = A[2][2] - q;
-    double p2 = a * a + b * b + c * c + 2.0 * p1;
-    if (!(p2 > 0.0))
-        return q;
-    double p = sqrt(p2 / 6.0);
-    double B[3][3] = {{a / p, A[0][1] / p, A[0][2] / p},
-                      {A[1][0] / p, b / p, A[1][2] / p},
-                      {A[2][0] / p, A[2][1] / p, c / p}};
-    double r = det3(B) / 2.0;
-    r = r < -1.0 ? -1.0 : (r > 1.0 ? 1.0 : r);
-    return q + 2.0 * p * cos(acos(r) / 3.0);
+    for (int sweep = 0; sweep < 40; sweep++) {
+        int rotated = 0;
+        for (int k = 0; k < 3; k++) {
+            int p = k == 2 ? 1 : 0, q = k == 0 ? 1 : 2;  /* (0,1) (0,2) (1,2) */
+            double alpha = 0.0, beta = 0.0, gamma = 0.0;
+            for (int r = 0; r < 3; r++) {
+                alpha += M[r][p] * M[r][p];
+                beta += M[r][q] * M[r][q];
+                gamma += M[r][p] * M[r][q];
+            }
+            if (!(fabs(gamma) > 1e-17 * sqrt(alpha * beta)))
+                continue;
+            rotated = 1;
+            double zeta = (beta - alpha) / (2.0 * gamma);
+            double t = (zeta >= 0.0 ? 1.0 : -1.0) / (fabs(zeta) + sqrt(1.0 + zeta * zeta));
+            double c = 1.0 / sqrt(1.0 + t * t), s = c * t;
+            for (int r = 0; r < 3; r++) {
+                double mp = M[r][p], mq = M[r][q];
+                M[r][p] = c * mp - s * mq;
+                M[r][q] = s * mp + c * mq;
+            }
+        }
+        if (!rotated)
+            break;
+    }
+    for (int c = 0; c < 3; c++)
+        sv[c] = sqrt(M[0][c] * M[0][c] + M[1][c] * M[1][c] + M[2][c] * M[2][c]);
 }
 
-/* Largest eigenvalue of M^T M: the squared 2-norm of M. */
-static double norm2_sq(double M[3][3])
-{
-    double G[3][3];
-    for (int r = 0; r < 3; r++)
-        for (int c = 0; c < 3; c++)
-            G[r][c] = M[0][r] * M[0][c] + M[1][r] * M[1][c] + M[2][r] * M[2][c];
-    return sym3_max_eig(G);
-}
-
-/* kappa(J) = |J| |J^-1| with J^-1 = diag(1/jt) Jx formed exactly (no inversion), so
-   that both norms are largest eigenvalues, which the closed form gets accurately. */
+/* kappa(J) = kappa(J^-1), and J^-1 = diag(1/jt) Jx is formed exactly (no inversion):
+   its singular values by Jacobi give the condition number to full precision. */
 static double condition_number(double X[3][3], const double jt[3])
 {
-    double J[3][3], Ji[3][3];
-    if (!overall_jacobian(X, jt, J) || jt[0] == 0.0 || jt[1] == 0.0 || jt[2] == 0.0)
+    double Ji[3][3], sv[3];
+    if (jt[0] == 0.0 || jt[1] == 0.0 || jt[2] == 0.0)
         return INFINITY;
     for (int r = 0; r < 3; r++)
         for (int c = 0; c < 3; c++)
             Ji[r][c] = X[r][c] / jt[r];
-    double k = sqrt(norm2_sq(J) * norm2_sq(Ji));
-    return k < 1.0 ? 1.0 : k;  /* rounding can put a perfect conditioning under 1 */
+    sv3(Ji, sv);
+    double hi = fmax(sv[0], fmax(sv[1], sv[2])), lo = fmin(sv[0], fmin(sv[1], sv[2]));
+    return lo > 0.0 ? hi / lo : INFINITY;
 }
 
 ptrdiff_t dk_singularity(const dk_model *m, ptrdiff_t n, const double *xyz, int branch,
