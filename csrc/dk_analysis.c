@@ -12,36 +12,46 @@ typedef struct chain_pose {
     double f[3];   /* forearm, elbow to platform joint, mm */
 } chain_pose;
 
-/* One chain at platform point P: returns 0 where it cannot reach P. */
-static int chain_pose_at(const dk_chain *c, const double *P, double s, chain_pose *out)
-{
-    double A, B, C, cn, sn;
-    dk_chain_abc(c, P[0], P[1], P[2], &A, &B, &C);
-    if (dk_chain_root(A, B, C, s, &cn, &sn) < 0.0)
-        return 0;
-    double norm = sqrt(cn * cn + sn * sn);
-    if (!(norm > 0.0))
-        return 0;  /* A = B = C = 0: every angle solves it, no pose is defined */
-    double ct = cn / norm, st = sn / norm;
-    for (int j = 0; j < 3; j++) {
-        out->a[j] = ct * c->e1[j] + st * c->e2[j];
-        out->da[j] = -st * c->e1[j] + ct * c->e2[j];
-        out->f[j] = P[j] + c->joint[j] - (c->base[j] + c->l1 * out->a[j]);
-    }
-    return 1;
-}
-
-/* All three chains at tool point k: returns the status. */
-static int32_t pose_at(const dk_model *m, const double *xyz, double s, chain_pose pc[3])
+/* The pose of every chain at tool point xyz with joint angles theta (deg). */
+static void poses_at(const dk_model *m, const double *xyz, const double *theta,
+                     chain_pose pc[3])
 {
     double P[3] = {xyz[0], xyz[1], dk_platform_z(m, xyz[2])};
-    if (!(dk_isfinite(xyz[0]) && dk_isfinite(xyz[1]) && dk_isfinite(xyz[2])))
-        return DK_NONFINITE;
-    int mask = 0;
-    for (int i = 0; i < 3; i++)
-        if (!chain_pose_at(&m->chain[i], P, s, &pc[i]))
-            mask |= 1 << i;
-    return mask ? (DK_UNREACHABLE | (mask << DK_CHAIN_SHIFT)) : DK_OK;
+    for (int i = 0; i < 3; i++) {
+        const dk_chain *c = &m->chain[i];
+        double st, ct;
+        dk_sincosd(theta[i] + c->offset, &st, &ct);
+        for (int j = 0; j < 3; j++) {
+            pc[i].a[j] = ct * c->e1[j] + st * c->e2[j];
+            pc[i].da[j] = -st * c->e1[j] + ct * c->e2[j];
+            pc[i].f[j] = P[j] + c->joint[j] - (c->base[j] + c->l1 * pc[i].a[j]);
+        }
+    }
+}
+
+/* Visit the pose at every point, solved by dk_inverse itself so that the analysis
+   and the inverse kinematics agree on every point's reachability, to the last bit
+   at the workspace boundary.  pc is NULL where the status is not DK_OK. */
+typedef void (*pose_visitor)(void *ctx, ptrdiff_t k, int32_t status, const chain_pose *pc);
+
+static ptrdiff_t for_each_pose(const dk_model *m, ptrdiff_t n, const double *xyz,
+                               int branch, pose_visitor visit, void *ctx)
+{
+    double theta[3 * DK_BLOCK];
+    int32_t status[DK_BLOCK];
+    ptrdiff_t failed = 0;
+    for (ptrdiff_t start = 0; start < n; start += DK_BLOCK) {
+        int nb = n - start < DK_BLOCK ? (int)(n - start) : DK_BLOCK;
+        failed += dk_inverse(m, nb, xyz + 3 * start, theta, status, branch);
+        for (int k = 0; k < nb; k++) {
+            chain_pose pc[3];
+            int ok = status[k] == DK_OK;
+            if (ok)
+                poses_at(m, xyz + 3 * (start + k), theta + 3 * k, pc);
+            visit(ctx, start + k, status[k], ok ? pc : NULL);
+        }
+    }
+    return failed;
 }
 
 static double dot3(const double *u, const double *v)
@@ -99,46 +109,53 @@ static void fill_nan(double *p, int count)
             p[j] = NAN;
 }
 
+typedef struct jacobian_out {
+    const dk_model *m;
+    double *J, *Jx, *Jtheta;
+    int32_t *status;
+    ptrdiff_t singular;
+} jacobian_out;
+
+static void visit_jacobian(void *ctx, ptrdiff_t k, int32_t st, const chain_pose *pc)
+{
+    jacobian_out *o = ctx;
+    double X[3][3], jt[3], Jo[3][3];
+    if (pc) {
+        rows_of(pc, X, jt, o->m);
+        if (!overall_jacobian(X, jt, Jo)) {
+            st = DK_SINGULAR;
+            o->singular++;
+        }
+    }
+    if (o->Jx) {
+        if (pc)
+            for (int j = 0; j < 9; j++) o->Jx[9 * k + j] = X[j / 3][j % 3];
+        else
+            fill_nan(o->Jx + 9 * k, 9);
+    }
+    if (o->Jtheta) {
+        if (pc)
+            for (int j = 0; j < 3; j++) o->Jtheta[3 * k + j] = jt[j];
+        else
+            fill_nan(o->Jtheta + 3 * k, 3);
+    }
+    if (o->J) {
+        if (st == DK_OK)
+            for (int j = 0; j < 9; j++) o->J[9 * k + j] = Jo[j / 3][j % 3];
+        else
+            fill_nan(o->J + 9 * k, 9);
+    }
+    if (o->status)
+        o->status[k] = st;
+}
+
 ptrdiff_t dk_jacobian(const dk_model *m, ptrdiff_t n, const double *xyz, int branch,
                       double *J, double *Jx, double *Jtheta, int32_t *status)
 {
     if (dk_args_bad(m, n, xyz, branch))
         return -DK_BAD_ARGUMENT;
-    const double s = branch == DK_ELBOW_OUT ? 1.0 : -1.0;
-    ptrdiff_t failed = 0;
-    for (ptrdiff_t k = 0; k < n; k++) {
-        chain_pose pc[3];
-        double X[3][3], jt[3], Jo[3][3];
-        int32_t st = pose_at(m, xyz + 3 * k, s, pc);
-        int have_rows = st == DK_OK;
-        if (have_rows) {
-            rows_of(pc, X, jt, m);
-            if (!overall_jacobian(X, jt, Jo))
-                st = DK_SINGULAR;
-        }
-        if (Jx) {
-            if (have_rows)
-                for (int j = 0; j < 9; j++) Jx[9 * k + j] = X[j / 3][j % 3];
-            else
-                fill_nan(Jx + 9 * k, 9);
-        }
-        if (Jtheta) {
-            if (have_rows)
-                for (int j = 0; j < 3; j++) Jtheta[3 * k + j] = jt[j];
-            else
-                fill_nan(Jtheta + 3 * k, 3);
-        }
-        if (J) {
-            if (st == DK_OK)
-                for (int j = 0; j < 9; j++) J[9 * k + j] = Jo[j / 3][j % 3];
-            else
-                fill_nan(J + 9 * k, 9);
-        }
-        if (status)
-            status[k] = st;
-        failed += st != DK_OK;
-    }
-    return failed;
+    jacobian_out o = {m, J, Jx, Jtheta, status, 0};
+    return for_each_pose(m, n, xyz, branch, visit_jacobian, &o) + o.singular;
 }
 
 /* Singular values of a 3x3 matrix by one-sided Jacobi (Hestenes): rotate column pairs
@@ -191,43 +208,74 @@ static double condition_number(double X[3][3], const double jt[3])
     return lo > 0.0 ? hi / lo : INFINITY;
 }
 
+typedef struct singularity_out {
+    const dk_model *m;
+    double tol, *det_x, *det_theta, *cond;
+    int32_t *kind, *status;
+} singularity_out;
+
+static void visit_singularity(void *ctx, ptrdiff_t k, int32_t st, const chain_pose *pc)
+{
+    singularity_out *o = ctx;
+    double dx = NAN, dt = NAN, kap = NAN;
+    int32_t cls = -1;
+    if (pc) {
+        double X[3][3], jt[3], U[3][3], g[3];
+        rows_of(pc, X, jt, o->m);
+        for (int i = 0; i < 3; i++) {
+            double len = sqrt(dot3(pc[i].f, pc[i].f));
+            for (int j = 0; j < 3; j++)
+                U[i][j] = pc[i].f[j] / len;
+            g[i] = dot3(U[i], pc[i].da);
+        }
+        dx = det3(U);
+        dt = g[0] * g[1] * g[2];
+        double gmin = fmin(fabs(g[0]), fmin(fabs(g[1]), fabs(g[2])));
+        cls = (gmin < o->tol ? DK_INVERSE_SINGULAR : 0) |
+              (fabs(dx) < o->tol ? DK_DIRECT_SINGULAR : 0);
+        kap = condition_number(X, jt);
+    }
+    if (o->det_x) o->det_x[k] = dx;
+    if (o->det_theta) o->det_theta[k] = dt;
+    if (o->cond) o->cond[k] = kap;
+    if (o->kind) o->kind[k] = cls;
+    if (o->status) o->status[k] = st;
+}
+
 ptrdiff_t dk_singularity(const dk_model *m, ptrdiff_t n, const double *xyz, int branch,
                          double tol, double *det_x, double *det_theta, double *cond,
                          int32_t *kind, int32_t *status)
 {
     if (dk_args_bad(m, n, xyz, branch) || !(tol >= 0.0 && tol < 1.0))
         return -DK_BAD_ARGUMENT;
-    const double s = branch == DK_ELBOW_OUT ? 1.0 : -1.0;
-    ptrdiff_t failed = 0;
-    for (ptrdiff_t k = 0; k < n; k++) {
-        chain_pose pc[3];
-        int32_t st = pose_at(m, xyz + 3 * k, s, pc);
-        double dx = NAN, dt = NAN, kap = NAN;
-        int32_t cls = -1;
-        if (st == DK_OK) {
-            double X[3][3], jt[3], U[3][3], g[3];
-            rows_of(pc, X, jt, m);
-            for (int i = 0; i < 3; i++) {
-                double len = sqrt(dot3(pc[i].f, pc[i].f));
-                for (int j = 0; j < 3; j++)
-                    U[i][j] = pc[i].f[j] / len;
-                g[i] = dot3(U[i], pc[i].da);
-            }
-            dx = det3(U);
-            dt = g[0] * g[1] * g[2];
-            double gmin = fmin(fabs(g[0]), fmin(fabs(g[1]), fabs(g[2])));
-            cls = (gmin < tol ? DK_INVERSE_SINGULAR : 0) |
-                  (fabs(dx) < tol ? DK_DIRECT_SINGULAR : 0);
-            kap = condition_number(X, jt);
+    singularity_out o = {m, tol, det_x, det_theta, cond, kind, status};
+    return for_each_pose(m, n, xyz, branch, visit_singularity, &o);
+}
+
+typedef struct passive_out {
+    const dk_model *m;
+    double *swing, *elbow;
+    int32_t *status;
+} passive_out;
+
+static void visit_passive(void *ctx, ptrdiff_t k, int32_t st, const chain_pose *pc)
+{
+    passive_out *o = ctx;
+    for (int i = 0; i < 3; i++) {
+        double sw = NAN, el = NAN;
+        if (pc) {
+            const dk_chain *c = &o->m->chain[i];
+            const double *a = pc[i].a, *f = pc[i].f;
+            double fa = dot3(f, c->axis), f1 = dot3(f, c->e1), f2 = dot3(f, c->e2);
+            sw = dk_rad2deg(dk_atan2(fa, sqrt(f1 * f1 + f2 * f2)));
+            double axf[3] = {a[1] * f[2] - a[2] * f[1], a[2] * f[0] - a[0] * f[2],
+                             a[0] * f[1] - a[1] * f[0]};
+            el = dk_rad2deg(dk_atan2(dot3(axf, c->axis), -dot3(a, f)));
         }
-        if (det_x) det_x[k] = dx;
-        if (det_theta) det_theta[k] = dt;
-        if (cond) cond[k] = kap;
-        if (kind) kind[k] = cls;
-        if (status) status[k] = st;
-        failed += st != DK_OK;
+        if (o->swing) o->swing[3 * k + i] = sw;
+        if (o->elbow) o->elbow[3 * k + i] = el;
     }
-    return failed;
+    if (o->status) o->status[k] = st;
 }
 
 ptrdiff_t dk_passive(const dk_model *m, ptrdiff_t n, const double *xyz, int branch,
@@ -235,29 +283,8 @@ ptrdiff_t dk_passive(const dk_model *m, ptrdiff_t n, const double *xyz, int bran
 {
     if (dk_args_bad(m, n, xyz, branch))
         return -DK_BAD_ARGUMENT;
-    const double s = branch == DK_ELBOW_OUT ? 1.0 : -1.0;
-    ptrdiff_t failed = 0;
-    for (ptrdiff_t k = 0; k < n; k++) {
-        chain_pose pc[3];
-        int32_t st = pose_at(m, xyz + 3 * k, s, pc);
-        for (int i = 0; i < 3; i++) {
-            double sw = NAN, el = NAN;
-            if (st == DK_OK) {
-                const dk_chain *c = &m->chain[i];
-                const double *a = pc[i].a, *f = pc[i].f;
-                double fa = dot3(f, c->axis), f1 = dot3(f, c->e1), f2 = dot3(f, c->e2);
-                sw = dk_rad2deg(dk_atan2(fa, sqrt(f1 * f1 + f2 * f2)));
-                double axf[3] = {a[1] * f[2] - a[2] * f[1], a[2] * f[0] - a[0] * f[2],
-                                 a[0] * f[1] - a[1] * f[0]};
-                el = dk_rad2deg(dk_atan2(dot3(axf, c->axis), -dot3(a, f)));
-            }
-            if (swing) swing[3 * k + i] = sw;
-            if (elbow) elbow[3 * k + i] = el;
-        }
-        if (status) status[k] = st;
-        failed += st != DK_OK;
-    }
-    return failed;
+    passive_out o = {m, swing, elbow, status};
+    return for_each_pose(m, n, xyz, branch, visit_passive, &o);
 }
 
 ptrdiff_t dk_atan2_batch(ptrdiff_t n, const double *y, const double *x, double *out)

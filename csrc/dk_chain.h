@@ -8,21 +8,6 @@
 #include "deltakins.h"
 #include "dk_math.h"
 
-/* Seed eq. 14 for chain c at platform point P (mm), as A cos t + B sin t = C with t the
-   true joint angle: d = P + p_i - b_i, A = 2 l1 d.e1, B = 2 l1 d.e2,
-   C = l1^2 - l2^2 + |d|^2. */
-DK_INLINE void dk_chain_abc(const dk_chain *c, double px, double py, double pz,
-                            double *A, double *B, double *C)
-{
-    double dx = px + c->joint[0] - c->base[0];
-    double dy = py + c->joint[1] - c->base[1];
-    double dz = pz + c->joint[2] - c->base[2];
-    double k = 2.0 * c->l1;
-    *A = k * (dx * c->e1[0] + dy * c->e1[1] + dz * c->e1[2]);
-    *B = k * (dx * c->e2[0] + dy * c->e2[1] + dz * c->e2[2]);
-    *C = c->l1l1_l2l2 + (dx * dx + dy * dy + dz * dz);
-}
-
 /* The roots of A cos t + B sin t = C in closed form, scaled by rho^2 = A^2 + B^2:
    rho^2 cos t = A C - s B r,  rho^2 sin t = B C + s A r,  r = sqrt(A^2 + B^2 - C^2),
    s = +1 for the elbow-out root (the seed's first solution), -1 for elbow-in.

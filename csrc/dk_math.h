@@ -43,20 +43,11 @@
 
 DK_INLINE int dk_isfinite(double v) { return fabs(v) <= DBL_MAX; }
 
-/* atan2(y, x) in radians, in [-pi, pi]; atan2(0, 0) = 0.  Finite arguments only.
-   Reduction: to the first octant by symmetry, then to |t| <= tan(pi/8) by
-   atan(u) = pi/4 + atan((u - 1)/(u + 1)), both folded into one division; then
-   atan(t) = t + t^3 Q(t^2) with Q a degree-10 near-minimax fit (tools/gen_atan_poly.py). */
-DK_INLINE double dk_atan2(double y, double x)
+/* atan(t) for |t| <= tan(pi/8): t + t^3 Q(t^2), Q a degree-10 near-minimax fit
+   (tools/gen_atan_poly.py: 0.6 ulp over the interval). */
+DK_INLINE double dk_atan_reduced(double t)
 {
-    double ax = fabs(x), ay = fabs(y);
-    int swap = ay > ax;
-    double hi = swap ? ay : ax, lo = swap ? ax : ay;
-    int shift = lo > DK_TAN_PI_8 * hi;
-    double num = shift ? lo - hi : lo;
-    double den = shift ? lo + hi : hi;
-    den = den > 0.0 ? den : 1.0;
-    double t = num / den, s = t * t;
+    double s = t * t;
     double q = -0.01917688711906226;
     q = q * s + 0.03923165829558719;
     q = q * s - 0.0508544973794026;
@@ -68,11 +59,72 @@ DK_INLINE double dk_atan2(double y, double x)
     q = q * s - 0.14285714284666542;
     q = q * s + 0.1999999999999552;
     q = q * s - 0.3333333333333333;
-    double a = t + t * s * q;
-    a = shift ? (a + DK_PI_4_LO) + DK_PI_4_HI : a;
+    return t + t * s * q;
+}
+
+/* atan(num / den) for 0 <= num <= den (the first octant), reduced to |t| <= tan(pi/8)
+   by atan(u) = pi/4 + atan((u - 1)/(u + 1)) folded into the one division.  Split in
+   two around that division so that a caller can line up several divisions. */
+DK_INLINE void dk_atan_octant_prepare(double num, double den, double *n, double *d,
+                                      int *shift)
+{
+    int sh = num > DK_TAN_PI_8 * den;
+    double dd = sh ? num + den : den;
+    *n = sh ? num - den : num;
+    *d = dd > 0.0 ? dd : 1.0;  /* 0 / 0: atan2(0, 0) = 0 */
+    *shift = sh;
+}
+
+DK_INLINE double dk_atan_octant_finish(double ratio, int shift)
+{
+    double a = dk_atan_reduced(ratio);
+    return shift ? (a + DK_PI_4_LO) + DK_PI_4_HI : a;
+}
+
+DK_INLINE double dk_atan_octant(double num, double den)
+{
+    double n, d;
+    int shift;
+    dk_atan_octant_prepare(num, den, &n, &d, &shift);
+    return dk_atan_octant_finish(n / d, shift);
+}
+
+/* atan2(y, x) in radians, in [-pi, pi]; atan2(0, 0) = 0.  Finite arguments only.
+   By symmetry to the first octant, then dk_atan_octant. */
+DK_INLINE double dk_atan2(double y, double x)
+{
+    double ax = fabs(x), ay = fabs(y);
+    int swap = ay > ax;
+    double a = dk_atan_octant(swap ? ax : ay, swap ? ay : ax);
     a = swap ? (DK_PI_2_LO - a) + DK_PI_2_HI : a;
     a = x < 0.0 ? (DK_PI_LO - a) + DK_PI_HI : a;
     return y < 0.0 ? -a : a;
+}
+
+/* atan2(y, x) when r = hypot(x, y) is already known, cheaper than dk_atan2: by the
+   half-angle identities tan(t/2) = y / (r + x) for x >= 0 and cot(t/2) = y / (r - x)
+   for x < 0, whose denominators r + |x| never cancel, |t/2| (or pi/2 - |t/2|) lies in
+   the first octant with no swap.  prepare / divide / finish, as above. */
+DK_INLINE void dk_atan2_norm_prepare(double y, double x, double r, double *n, double *d,
+                                     int *shift)
+{
+    dk_atan_octant_prepare(fabs(y), r + fabs(x), n, d, shift);
+}
+
+DK_INLINE double dk_atan2_norm_finish(double y, double x, double ratio, int shift)
+{
+    double a = dk_atan_octant_finish(ratio, shift);
+    a = a + a;
+    a = x < 0.0 ? (DK_PI_LO - a) + DK_PI_HI : a;
+    return y < 0.0 ? -a : a;
+}
+
+DK_INLINE double dk_atan2_norm(double y, double x, double r)
+{
+    double n, d;
+    int shift;
+    dk_atan2_norm_prepare(y, x, r, &n, &d, &shift);
+    return dk_atan2_norm_finish(y, x, n / d, shift);
 }
 
 /* Sine and cosine of an angle in degrees.  The reduction to [-45, 45] deg is exact in

@@ -145,7 +145,9 @@ def test_combined_singularity():
     robot = dk.Delta(R=100.0, r=50.0, l1=100.0, l2=150.0)
     s = robot.singularity([0.0, 0.0, 0.0], tol=1e-6)
     assert s.kind == dk.PoseKind.COMBINED_SINGULAR
-    assert robot.inverse([0.0, 0.0, 0.0]) == pytest.approx([0.0, 0.0, 0.0], abs=1e-9)
+    # At an inverse singularity the two roots merge and theta depends on the square
+    # root of the discriminant: one rounding in it moves theta by about sqrt(eps).
+    assert robot.inverse([0.0, 0.0, 0.0]) == pytest.approx([0.0, 0.0, 0.0], abs=1e-5)
 
 
 def test_condition_number_matches_numpy(geometry, rng):
