@@ -311,8 +311,13 @@ def main():
                    np.max(np.abs(fk_blk(joints, out_np) - robot.forward(joints))))
 
     t = {}
+    threads = deltakins.get_num_threads()
+    deltakins.set_num_threads(1)
     t["ik", "c"] = best_ns_per_point(lambda: robot.inverse(points, out=out_c), n)
     t["fk", "c"] = best_ns_per_point(lambda: robot.forward(joints, out=out_c), n)
+    deltakins.set_num_threads(threads)
+    t["ik", "cmt"] = best_ns_per_point(lambda: robot.inverse(points, out=out_c), n)
+    t["fk", "cmt"] = best_ns_per_point(lambda: robot.forward(joints, out=out_c), n)
     t["ik", "np"] = best_ns_per_point(lambda: numpy_inverse(points, out_np, ik_w), n)
     t["fk", "np"] = best_ns_per_point(lambda: numpy_forward(joints, out_np, fk_w), n)
     t["ik", "blk"] = best_ns_per_point(lambda: ik_blk(points, out_np), n)
@@ -333,13 +338,17 @@ def main():
     row = "{:<40}{:>14}{:>14}   {}"
     print(row.format("", "IK", "FK", "target"))
     ik, fk = t["ik", "c"], t["fk", "c"]
-    print(row.format("deltakins C batch  [ns/point]", f"{ik:.1f}", f"{fk:.1f}",
+    print(row.format("deltakins C batch, 1 thread [ns/point]", f"{ik:.1f}", f"{fk:.1f}",
                      f"IK <= {TARGETS['ik']:g}, FK <= {TARGETS['fk']:g}: "
                      f"{mark('IK', ik, TARGETS['ik'])}, {mark('FK', fk, TARGETS['fk'])}"))
+    print(row.format(f"deltakins C batch, {threads} threads", f"{t['ik', 'cmt']:.1f}",
+                     f"{t['fk', 'cmt']:.1f}", "deltakins.set_num_threads; default: all cores"))
     print(row.format("numpy, whole arrays  [ns/point]", f"{t['ik', 'np']:.1f}", f"{t['fk', 'np']:.1f}", ""))
     print(row.format("numpy, blocked  [ns/point]", f"{t['ik', 'blk']:.1f}", f"{t['fk', 'blk']:.1f}", ""))
-    for key, label in (("np", "speed-up C vs numpy whole"), ("blk", "speed-up C vs numpy blocked")):
-        s_ik, s_fk = t["ik", key] / t["ik", "c"], t["fk", key] / t["fk", "c"]
+    for key, c, label in (("np", "c", "speed-up vs numpy whole, 1 thread"),
+                          ("blk", "c", "speed-up vs numpy blocked, 1 thread"),
+                          ("blk", "cmt", f"speed-up vs numpy blocked, {threads} thr.")):
+        s_ik, s_fk = t["ik", key] / t["ik", c], t["fk", key] / t["fk", c]
         goal = TARGETS["speedup"]
         print(row.format(label, f"{s_ik:.1f}x", f"{s_fk:.1f}x", f">= {goal:g}x: "
                          f"{mark('IK', s_ik, goal, True)}, {mark('FK', s_fk, goal, True)}"))

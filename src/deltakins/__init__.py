@@ -4,6 +4,7 @@ The kinematics core (closed-form IK/FK, Jacobians, singularities, passive joints
 the nominal robot and the exact model with geometric errors) is C, in csrc/, reached
 through :class:`Delta`.  Units: mm and degrees; Jacobians in mm/rad.
 """
+from ._parallel import get_num_threads, set_num_threads
 from .config import ConfigError, Ini
 from .kinematics import (
     CHAIN_KEYS,
@@ -23,5 +24,5 @@ __version__ = "0.1.0"
 __all__ = [
     "Delta", "Chain", "WorkspaceError", "SingularPoseError", "PoseKind", "Jacobians",
     "Singularity", "PassiveAngles", "ConfigError", "Ini", "DEFAULT_GEOMETRY",
-    "CHAIN_KEYS", "__version__",
+    "CHAIN_KEYS", "get_num_threads", "set_num_threads", "__version__",
 ]

@@ -20,6 +20,7 @@ from typing import NamedTuple, Optional, Sequence, Tuple
 import numpy as np
 
 from ._kinematics import ffi, lib
+from ._parallel import run_split
 from .config import ConfigError, Ini
 
 __all__ = [
@@ -322,12 +323,11 @@ class Delta:
                              "do not reach a common platform point", point, chains)
 
     def _run(self, fn, rows: np.ndarray, branch: int, out_rows: np.ndarray, status: Optional[np.ndarray]):
-        n = rows.shape[0]
-        st_ptr = _ptr(status, "int32_t[]") if status is not None else ffi.NULL
-        failed = fn(self._model, n, _ptr(rows), _ptr(out_rows), st_ptr, branch)
-        if failed < 0:  # pragma: no cover - the wrapper never passes bad arguments
-            raise RuntimeError("deltakins C core rejected its arguments")
-        return failed
+        """fn (dk_inverse or dk_forward) over all rows, split across threads if large."""
+        def call(lo: int, hi: int) -> int:
+            st = _ptr(status[lo:hi], "int32_t[]") if status is not None else ffi.NULL
+            return fn(self._model, hi - lo, _ptr(rows[lo:hi]), _ptr(out_rows[lo:hi]), st, branch)
+        return run_split(rows.shape[0], call)
 
     def _batch(self, fn, values, branch, out, what, noun):
         rows, lead, extra = _as_rows(values, noun + "s" if noun == "point" else "joints")
@@ -376,8 +376,10 @@ class Delta:
         Jx = np.empty(lead + (3, 3), _F64)
         Jt = np.empty(lead + (3,), _F64)
         status = np.empty(n, np.int32)
-        lib.dk_jacobian(self._model, n, _ptr(rows), branch, _ptr(J), _ptr(Jx), _ptr(Jt),
-                        _ptr(status, "int32_t[]"))
+        J9, Jx9, Jt3 = J.reshape(-1, 9), Jx.reshape(-1, 9), Jt.reshape(-1, 3)
+        run_split(n, lambda lo, hi: lib.dk_jacobian(
+            self._model, hi - lo, _ptr(rows[lo:hi]), branch, _ptr(J9[lo:hi]), _ptr(Jx9[lo:hi]),
+            _ptr(Jt3[lo:hi]), _ptr(status[lo:hi], "int32_t[]")))
         if not lead and status[0] != lib.DK_OK:
             self._raise(int(status[0]), points, "inverse" if status[0] & 0xFF == lib.DK_UNREACHABLE
                         else "jacobian")
@@ -395,9 +397,11 @@ class Delta:
         det_x, det_t, cond = (np.empty(lead, _F64) for _ in range(3))
         kind = np.empty(lead, np.int32)
         status = np.empty(n, np.int32)
-        lib.dk_singularity(self._model, n, _ptr(rows), branch, float(tol), _ptr(det_x),
-                           _ptr(det_t), _ptr(cond), _ptr(kind, "int32_t[]"),
-                           _ptr(status, "int32_t[]"))
+        flat = [a.reshape(-1) for a in (det_x, det_t, cond, kind)]
+        run_split(n, lambda lo, hi: lib.dk_singularity(
+            self._model, hi - lo, _ptr(rows[lo:hi]), branch, float(tol),
+            *(_ptr(a[lo:hi]) for a in flat[:3]), _ptr(flat[3][lo:hi], "int32_t[]"),
+            _ptr(status[lo:hi], "int32_t[]")))
         if not lead and status[0] != lib.DK_OK:
             self._raise(int(status[0]), points, "inverse")
         return Singularity(det_x, det_t, cond, kind)
@@ -419,8 +423,10 @@ class Delta:
         swing = np.empty(lead + (3,), _F64)
         el = np.empty(lead + (3,), _F64)
         status = np.empty(n, np.int32)
-        lib.dk_passive(self._model, n, _ptr(rows), branch, _ptr(swing), _ptr(el),
-                       _ptr(status, "int32_t[]"))
+        sw3, el3 = swing.reshape(-1, 3), el.reshape(-1, 3)
+        run_split(n, lambda lo, hi: lib.dk_passive(
+            self._model, hi - lo, _ptr(rows[lo:hi]), branch, _ptr(sw3[lo:hi]), _ptr(el3[lo:hi]),
+            _ptr(status[lo:hi], "int32_t[]")))
         if not lead and status[0] != lib.DK_OK:
             self._raise(int(status[0]), points, "inverse")
         return PassiveAngles(swing, el)
