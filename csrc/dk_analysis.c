@@ -287,10 +287,12 @@ ptrdiff_t dk_passive(const dk_model *m, ptrdiff_t n, const double *xyz, int bran
     return for_each_pose(m, n, xyz, branch, visit_passive, &o);
 }
 
-ptrdiff_t dk_atan2_batch(ptrdiff_t n, const double *y, const double *x, double *out)
+/* The math kernels' own loops, compiled like the IK/FK kernels (DK_KERNEL) so that
+   what the tests measure is what those kernels compute. */
+DK_KERNEL
+static ptrdiff_t atan2_loop(ptrdiff_t n, const double *restrict y, const double *restrict x,
+                            double *restrict out)
 {
-    if (n < 0 || (n > 0 && (!y || !x || !out)))
-        return -DK_BAD_ARGUMENT;
     ptrdiff_t failed = 0;
     for (ptrdiff_t k = 0; k < n; k++) {
         int ok = dk_isfinite(y[k]) & dk_isfinite(x[k]);
@@ -301,10 +303,10 @@ ptrdiff_t dk_atan2_batch(ptrdiff_t n, const double *y, const double *x, double *
     return failed;
 }
 
-ptrdiff_t dk_sincosd_batch(ptrdiff_t n, const double *deg, double *s, double *c)
+DK_KERNEL
+static ptrdiff_t sincosd_loop(ptrdiff_t n, const double *restrict deg, double *restrict s,
+                              double *restrict c)
 {
-    if (n < 0 || (n > 0 && (!deg || !s || !c)))
-        return -DK_BAD_ARGUMENT;
     ptrdiff_t failed = 0;
     for (ptrdiff_t k = 0; k < n; k++) {
         int ok = dk_isfinite(deg[k]);
@@ -315,4 +317,18 @@ ptrdiff_t dk_sincosd_batch(ptrdiff_t n, const double *deg, double *s, double *c)
         failed += !ok;
     }
     return failed;
+}
+
+ptrdiff_t dk_atan2_batch(ptrdiff_t n, const double *y, const double *x, double *out)
+{
+    if (n < 0 || (n > 0 && (!y || !x || !out)))
+        return -DK_BAD_ARGUMENT;
+    return atan2_loop(n, y, x, out);
+}
+
+ptrdiff_t dk_sincosd_batch(ptrdiff_t n, const double *deg, double *s, double *c)
+{
+    if (n < 0 || (n > 0 && (!deg || !s || !c)))
+        return -DK_BAD_ARGUMENT;
+    return sincosd_loop(n, deg, s, c);
 }

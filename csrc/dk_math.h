@@ -128,13 +128,16 @@ DK_INLINE double dk_atan2_norm(double y, double x, double r)
 }
 
 /* Sine and cosine of an angle in degrees.  The reduction to [-45, 45] deg is exact in
-   degrees (deg - 90 q is representable), so no precision is lost to pi; then Taylor
-   polynomials on |r| <= pi/4, whose truncation error is below 1e-19. */
+   degrees (deg - 90 q is representable), so no precision is lost to pi; the angle in
+   radians is carried as r + rl (rl the rounding error of r, exact where the target
+   fuses multiply-adds) into Taylor polynomials on |r| <= pi/4, whose truncation error
+   is below 1e-19: within about one ulp. */
 DK_INLINE void dk_sincosd(double deg, double *s_out, double *c_out)
 {
     double q = floor(deg * (1.0 / 90.0) + 0.5);
     double y = deg - 90.0 * q;
     double r = y * DK_DEG2RAD_HI + y * DK_DEG2RAD_LO;
+    double rl = (y * DK_DEG2RAD_HI - r) + y * DK_DEG2RAD_LO;
     double r2 = r * r;
     double sp = 1.0 / 355687428096000.0;
     sp = sp * r2 - 1.0 / 1307674368000.0;
@@ -144,7 +147,7 @@ DK_INLINE void dk_sincosd(double deg, double *s_out, double *c_out)
     sp = sp * r2 - 1.0 / 5040.0;
     sp = sp * r2 + 1.0 / 120.0;
     sp = sp * r2 - 1.0 / 6.0;
-    sp = r + r * r2 * sp;
+    sp = r + (rl + r * r2 * sp);
     double cp = 1.0 / 20922789888000.0;
     cp = cp * r2 - 1.0 / 87178291200.0;
     cp = cp * r2 + 1.0 / 479001600.0;
@@ -152,8 +155,12 @@ DK_INLINE void dk_sincosd(double deg, double *s_out, double *c_out)
     cp = cp * r2 + 1.0 / 40320.0;
     cp = cp * r2 - 1.0 / 720.0;
     cp = cp * r2 + 1.0 / 24.0;
-    cp = cp * r2 - 0.5;
-    cp = 1.0 + r2 * cp;
+    double hr2 = 0.5 * r2, r2err = r * r - r2; /* exact with a fused multiply-add */
+    /* cos = (1 - r^2/2) + (r^4 C(r^2) - r rl): the roundings of r^2 and of 1 - r^2/2
+       are added back, as they are the largest */
+    double head = 1.0 - hr2;
+    double tail = ((1.0 - head) - hr2) + (r2 * r2 * cp - (r * rl + 0.5 * r2err));
+    cp = head + tail;
     /* quadrant m = q mod 4: (s, c) -> (s, c), (c, -s), (-s, -c), (-c, s) */
     double m = q - 4.0 * floor(q * 0.25);
     int odd = (m == 1.0) | (m == 3.0);

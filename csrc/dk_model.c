@@ -37,15 +37,33 @@ static int params_valid(const dk_chain_params *p)
            p->platform_radius >= 0.0;
 }
 
+/* Sine and cosine in degrees, exact at multiples of 30 deg (1/2 and sqrt(3)/2
+   correctly rounded), so that the nominal robot's chains at 120 and 240 deg are
+   placed as exactly as the number format allows and its symmetry survives. */
+static void sincosd_exact(double deg, double *s, double *c)
+{
+    double k = deg / 30.0;
+    if (k == floor(k) && fabs(k) < 1e9) {
+        long m = (long)fmod(k, 12.0);
+        m = m < 0 ? m + 12 : m;
+        const double h = 0.8660254037844386;  /* sqrt(3)/2, correctly rounded */
+        const double sv[12] = {0.0, 0.5, h, 1.0, h, 0.5, 0.0, -0.5, -h, -1.0, -h, -0.5};
+        *s = sv[m];
+        *c = sv[(m + 3) % 12];
+        return;
+    }
+    dk_sincosd(deg, s, c);
+}
+
 /* The chain frame is Rz(base_angle + axis_yaw) Rx(axis_tilt): its x column is the arm
    at theta = 0, its y column the joint axis, its z column the direction of rising. */
 static void chain_from_params(dk_chain *c, const dk_chain_params *p)
 {
     double sg, cg, sp, cp, st, ct, sj, cj;
-    dk_sincosd(p->base_angle, &sg, &cg);
-    dk_sincosd(p->base_angle + p->axis_yaw, &sp, &cp);
-    dk_sincosd(p->axis_tilt, &st, &ct);
-    dk_sincosd(p->platform_angle, &sj, &cj);
+    sincosd_exact(p->base_angle, &sg, &cg);
+    sincosd_exact(p->base_angle + p->axis_yaw, &sp, &cp);
+    sincosd_exact(p->axis_tilt, &st, &ct);
+    sincosd_exact(p->platform_angle, &sj, &cj);
 
     c->base[0] = p->base_radius * cg;
     c->base[1] = p->base_radius * sg;
