@@ -41,6 +41,7 @@ extern "C" {
 #define DK_SINGULAR 3        /* the quantity does not exist at a singular pose */
 #define DK_BAD_ARGUMENT 4    /* NULL pointer, negative count, unknown branch */
 #define DK_BAD_GEOMETRY 5    /* model parameters not finite, lengths not positive */
+#define DK_OUT_OF_RANGE 6    /* |coordinate| > 1e75 mm or |angle| > 1e15 deg */
 #define DK_CHAIN_SHIFT 8     /* status >> DK_CHAIN_SHIFT: bit i set = chain i */
 #define DK_CODE_MASK 255
 

@@ -27,27 +27,48 @@ DK_INLINE double dk_chain_root(double A, double B, double C, double s,
    kernels' loops have unit stride and vectorise. */
 #define DK_BLOCK 256
 
-/* Copy rows [0, nb) of an n x 3 array into three arrays; a row with a non-finite
-   value is replaced by zeros and flagged in bad[] (1.0), others get 0.0. */
-DK_INLINE void dk_gather3(const double *rows, int nb, double *a, double *b, double *c,
-                          double *bad)
+/* A block is padded to a multiple of DK_LANES points (the widest vector: 8 doubles)
+   and the kernels loop over whole multiples, so every point goes through the same
+   vector code: no scalar remainder loop, whose roundings (where multiply-adds are
+   fused) could differ in the last bit.  A point's result does not depend on where it
+   stands in a batch, nor on how a batch is split between threads. */
+#define DK_LANES 8
+
+DK_INLINE int dk_padded(int nb) { return (nb + DK_LANES - 1) & ~(DK_LANES - 1); }
+
+/* The largest inputs the kernels take: beyond these the squares in the chain
+   equation would overflow (points) or the reduction of an angle would no longer be
+   exact (joint angles).  No robot is that large; such input is refused by status. */
+#define DK_MAX_COORDINATE 1e75  /* mm */
+#define DK_MAX_ANGLE 1e15       /* deg */
+#define DK_MAX_LENGTH 1e9       /* mm, for the model's lengths and radii */
+
+/* Copy rows [0, nb) of an n x 3 array into three arrays, zero-padded to
+   dk_padded(nb).  A row that cannot be used is replaced by zeros and flagged in
+   bad[]: DK_NONFINITE for NaN or infinity, DK_OUT_OF_RANGE beyond +-limit; others
+   get DK_OK. */
+DK_INLINE void dk_gather3(const double *rows, int nb, double limit, double *a, double *b,
+                          double *c, int32_t *bad)
 {
     for (int k = 0; k < nb; k++) {
         double u = rows[3 * k], v = rows[3 * k + 1], w = rows[3 * k + 2];
-        int ok = dk_isfinite(u) & dk_isfinite(v) & dk_isfinite(w);
-        a[k] = ok ? u : 0.0;
-        b[k] = ok ? v : 0.0;
-        c[k] = ok ? w : 0.0;
-        bad[k] = ok ? 0.0 : 1.0;
+        int finite = dk_isfinite(u) & dk_isfinite(v) & dk_isfinite(w);
+        int small = (fabs(u) <= limit) & (fabs(v) <= limit) & (fabs(w) <= limit);
+        a[k] = small ? u : 0.0;
+        b[k] = small ? v : 0.0;
+        c[k] = small ? w : 0.0;
+        bad[k] = !finite ? DK_NONFINITE : (small ? DK_OK : DK_OUT_OF_RANGE);
     }
+    for (int k = nb; k < dk_padded(nb); k++)
+        a[k] = b[k] = c[k] = 0.0;
 }
 
-/* Status from a block's flags: nonfinite[k] != 0, else the chain bits in mask[k]
-   (bit i = chain i) with the given code; returns whether the point failed. */
-DK_INLINE int32_t dk_point_status(double nonfinite, double mask, int32_t code)
+/* A point's status: its input flag, else the chain bits in mask (bit i = chain i)
+   with the given code. */
+DK_INLINE int32_t dk_point_status(int32_t input, double mask, int32_t code)
 {
-    if (nonfinite != 0.0)
-        return DK_NONFINITE;
+    if (input != DK_OK)
+        return input;
     int bits = (int)mask;
     return bits ? (code | (bits << DK_CHAIN_SHIFT)) : DK_OK;
 }

@@ -58,6 +58,7 @@ static void fk_block(const dk_model *m, double below, int nb, const double *rest
     const double d1 = r0 - m->chain[1].l2 * m->chain[1].l2;
     const double d2 = r0 - m->chain[2].l2 * m->chain[2].l2;
     const double lE = m->lE;
+    nb &= ~(DK_LANES - 1);  /* padded by the caller; tells the compiler so */
     for (int i = 0; i < nb; i++) {
         double s0x, s0y, s0z, s1x, s1y, s1z, s2x, s2y, s2z;
         fk_centre(&k0, t0[i], &s0x, &s0y, &s0z);
@@ -97,16 +98,17 @@ ptrdiff_t dk_forward(const dk_model *m, ptrdiff_t n, const double *theta, double
     if (dk_args_bad(m, n, theta, branch) || (n > 0 && !xyz))
         return -DK_BAD_ARGUMENT;
     const double below = branch == DK_PLATFORM_BELOW ? 1.0 : -1.0;
-    double t0[DK_BLOCK], t1[DK_BLOCK], t2[DK_BLOCK], nonfinite[DK_BLOCK];
+    double t0[DK_BLOCK], t1[DK_BLOCK], t2[DK_BLOCK];
+    int32_t input[DK_BLOCK];
     double x[DK_BLOCK], y[DK_BLOCK], z[DK_BLOCK], fail[DK_BLOCK];
     ptrdiff_t failed = 0;
     for (ptrdiff_t start = 0; start < n; start += DK_BLOCK) {
         int nb = n - start < DK_BLOCK ? (int)(n - start) : DK_BLOCK;
-        dk_gather3(theta + 3 * start, nb, t0, t1, t2, nonfinite);
-        fk_block(m, below, nb, t0, t1, t2, x, y, z, fail);
+        dk_gather3(theta + 3 * start, nb, DK_MAX_ANGLE, t0, t1, t2, input);
+        fk_block(m, below, dk_padded(nb), t0, t1, t2, x, y, z, fail);
         double *out = xyz + 3 * start;
         for (int k = 0; k < nb; k++) {
-            int32_t st = nonfinite[k] != 0.0 ? DK_NONFINITE
+            int32_t st = input[k] != DK_OK   ? input[k]
                          : fail[k] == 2.0    ? DK_SINGULAR
                          : fail[k] == 1.0    ? DK_UNREACHABLE
                                              : DK_OK;

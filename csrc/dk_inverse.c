@@ -68,6 +68,7 @@ DK_INLINE void ik_loop(const dk_model *m, double s, int nb, const double *restri
     const ik_consts k0 = ik_consts_of(&m->chain[0], m->lE);
     const ik_consts k1 = ik_consts_of(&m->chain[1], m->lE);
     const ik_consts k2 = ik_consts_of(&m->chain[2], m->lE);
+    nb &= ~(DK_LANES - 1);  /* padded by the caller; tells the compiler so */
     for (int i = 0; i < nb; i++) {
         double bad = 0.0;
         ik_root q0 = ik_prepare(&k0, s, x[i], y[i], z[i], &bad, 1.0);
@@ -101,16 +102,17 @@ ptrdiff_t dk_inverse(const dk_model *m, ptrdiff_t n, const double *xyz, double *
     if (dk_args_bad(m, n, xyz, branch) || (n > 0 && !theta))
         return -DK_BAD_ARGUMENT;
     const double s = branch == DK_ELBOW_OUT ? 1.0 : -1.0;
-    double x[DK_BLOCK], y[DK_BLOCK], z[DK_BLOCK], nonfinite[DK_BLOCK];
+    double x[DK_BLOCK], y[DK_BLOCK], z[DK_BLOCK];
+    int32_t input[DK_BLOCK];
     double t0[DK_BLOCK], t1[DK_BLOCK], t2[DK_BLOCK], unreach[DK_BLOCK];
     ptrdiff_t failed = 0;
     for (ptrdiff_t start = 0; start < n; start += DK_BLOCK) {
         int nb = n - start < DK_BLOCK ? (int)(n - start) : DK_BLOCK;
-        dk_gather3(xyz + 3 * start, nb, x, y, z, nonfinite);
-        ik_block(m, s, nb, x, y, z, t0, t1, t2, unreach);
+        dk_gather3(xyz + 3 * start, nb, DK_MAX_COORDINATE, x, y, z, input);
+        ik_block(m, s, dk_padded(nb), x, y, z, t0, t1, t2, unreach);
         double *out = theta + 3 * start;
         for (int k = 0; k < nb; k++) {
-            int32_t st = dk_point_status(nonfinite[k], unreach[k], DK_UNREACHABLE);
+            int32_t st = dk_point_status(input[k], unreach[k], DK_UNREACHABLE);
             int ok = st == DK_OK;
             out[3 * k] = ok ? t0[k] : NAN;
             out[3 * k + 1] = ok ? t1[k] : NAN;

@@ -5,7 +5,7 @@
 #include <string.h>
 
 #include "deltakins.h"
-#include "dk_math.h"
+#include "dk_chain.h"
 
 int dk_chain_nominal(dk_chain_params *out, int i, double R, double r,
                      double l1, double l2)
@@ -33,6 +33,9 @@ static int params_valid(const dk_chain_params *p)
         fabs(p->axis_yaw) >= 90.0 || fabs(p->axis_tilt) >= 90.0 ||
         fabs(p->theta_offset) > 180.0)
         return 0;
+    for (size_t k = 0; k < sizeof *p / sizeof(double); k++)
+        if (fabs(v[k]) > DK_MAX_LENGTH)
+            return 0;
     return p->l1 > 0.0 && p->l2 > 0.0 && p->base_radius >= 0.0 &&
            p->platform_radius >= 0.0;
 }
@@ -91,7 +94,7 @@ int dk_model_init(dk_model *m, const dk_chain_params *params, double lE)
     if (!m || !params)
         return DK_BAD_ARGUMENT;
     memset(m, 0, sizeof *m);
-    if (!dk_isfinite(lE))
+    if (!(fabs(lE) <= DK_MAX_LENGTH))
         return DK_BAD_GEOMETRY;
     for (int i = 0; i < 3; i++)
         if (!params_valid(&params[i]))
@@ -123,6 +126,7 @@ const char *dk_status_message(int32_t status)
     case DK_SINGULAR: return "singular pose";
     case DK_BAD_ARGUMENT: return "bad argument";
     case DK_BAD_GEOMETRY: return "bad geometry: parameters not finite or lengths not positive";
+    case DK_OUT_OF_RANGE: return "input out of range (|coordinate| > 1e75 mm or |angle| > 1e15 deg)";
     default: return "unknown status";
     }
 }

@@ -53,7 +53,8 @@ def test_every_output_may_be_null():
 
 @pytest.mark.parametrize("field,value", [("l1", 0.0), ("l2", -1.0), ("base_radius", math.inf),
                                          ("axis_tilt", 90.0), ("theta_offset", math.nan),
-                                         ("platform_radius", -0.5), ("base_angle", 1e6)])
+                                         ("platform_radius", -0.5), ("base_angle", 1e6),
+                                         ("l2", 1e10)])
 def test_bad_geometry_leaves_a_zeroed_model(field, value):
     params = ffi.new("dk_chain_params[3]")
     for i in range(3):
@@ -70,7 +71,7 @@ def test_bad_geometry_leaves_a_zeroed_model(field, value):
 
 def test_status_codes_and_messages():
     assert ffi.string(lib.dk_status_message(lib.DK_OK)) == b"ok"
-    for code in (1, 2, 3, 4, 5):
+    for code in (1, 2, 3, 4, 5, 6):
         assert len(ffi.string(lib.dk_status_message(code))) > 5
     msg = ffi.string(lib.dk_status_message(lib.DK_UNREACHABLE | (3 << lib.DK_CHAIN_SHIFT)))
     assert b"workspace" in msg

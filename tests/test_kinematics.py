@@ -183,11 +183,15 @@ def test_out_argument_and_in_place(rng):
 
 
 def test_scalar_fast_path_equals_batch(rng):
-    robot = dk.Delta()
-    theta, xyz = regular_poses(robot, 50, rng)
-    for p, t in zip(xyz, theta):
-        assert np.array_equal(robot.inverse(list(p)), robot.inverse(p))
-        assert np.array_equal(robot.forward(tuple(t)), robot.forward(t))
+    """Bit for bit: a point's answer does not depend on where it stands in a batch."""
+    robot = dk.Delta().with_chains(random_chains(dk.Delta(), rng, 1.0))
+    theta, xyz = regular_poses(robot, 300, rng)
+    batch_inv, batch_fwd = robot.inverse(xyz), robot.forward(theta)
+    for k, (p, t) in enumerate(zip(xyz, theta)):
+        assert np.array_equal(robot.inverse(list(p)), batch_inv[k])
+        assert np.array_equal(robot.inverse(p), batch_inv[k])
+        assert np.array_equal(robot.forward(tuple(t)), batch_fwd[k])
+    assert np.array_equal(robot.inverse(xyz[7:]), batch_inv[7:])
     # a list of three points is a batch, not a point
     three = [list(p) for p in xyz[:3]]
     assert robot.inverse(three).shape == (3, 3)
@@ -240,13 +244,22 @@ def test_non_finite_input(bad):
     assert np.isnan(xyz[0]).all() and status[0] == 2 and status[1] == 0
 
 
-def test_huge_input_is_unreachable_not_garbage():
+def test_huge_input_is_refused_not_garbage():
     robot = dk.Delta()
-    theta, status = robot.inverse_status([[1e200, 0, 0], [0, 0, -1e300], [1e-300, 0, -900]])
-    assert np.isnan(theta[:2]).all() and (status[:2] != 0).all()
-    assert status[2] == 0
-    xyz, status = robot.forward_status([[1e15, -1e15, 3e17]])
-    assert status[0] == 0 and np.isfinite(xyz).all()  # angles wrap: still a pose
+    lib = dk.kinematics.lib
+    theta, status = robot.inverse_status([[1e200, 0, 0], [0, 0, -1e300], [1e-300, 0, -900],
+                                          [0, 0, 3.4e152], [1e40, 0, 0]])
+    assert np.isnan(theta[[0, 1, 3, 4]]).all()
+    assert list(status) == [lib.DK_OUT_OF_RANGE] * 2 + [0, lib.DK_OUT_OF_RANGE, 1 | 7 << 8]
+    with pytest.raises(dk.WorkspaceError, match="outside the workspace"):
+        robot.inverse([0.0, 0.0, 1e100])
+    xyz, status = robot.forward_status([[1e14, -1e14, 3e13], [1e16, 0, 0]])
+    assert status[0] == 0 and np.isfinite(xyz[0]).all()  # angles wrap: still a pose
+    assert status[1] == lib.DK_OUT_OF_RANGE and np.isnan(xyz[1]).all()
+    # the exact angle is used: 1e14 deg is 1e14 mod 360 = 280 deg
+    assert np.allclose(robot.forward([1e14, 1e14, 1e14]), robot.forward([280.0] * 3), atol=1e-9)
+    with pytest.raises(ValueError, match="out of range"):
+        robot.forward([1e16, 0.0, 0.0])
 
 
 def test_non_numeric_input():

@@ -313,6 +313,11 @@ class Delta:
             raise ValueError(f"{what}: input ({shown}) is not finite")
         if code == lib.DK_SINGULAR:
             raise SingularPoseError(f"{what}: ({shown}) is a singular pose")
+        if code == lib.DK_OUT_OF_RANGE:
+            if what == "inverse":
+                raise WorkspaceError(f"point ({shown}) mm is outside the workspace: beyond "
+                                     "1e75 mm from the origin", point, (0, 1, 2))
+            raise ValueError(f"{what}: input ({shown}) is out of range (|angle| > 1e15 deg)")
         chains = _chains_of(status >> lib.DK_CHAIN_SHIFT)
         if what == "inverse":
             names = ", ".join(str(c) for c in chains)

@@ -1,0 +1,83 @@
+"""The deltakins command: ik and fk, exit codes 0 / 1 / 2 per the contract."""
+import subprocess
+import sys
+
+import pytest
+from conftest import ROOT
+
+import deltakins as dk
+from deltakins.cli import main
+
+
+def run(*args):
+    return subprocess.run([sys.executable, "-m", "deltakins", *args], capture_output=True,
+                          text=True, cwd=ROOT)
+
+
+def test_ik_prints_joint_angles(capsys):
+    assert main(["ik", "0", "0", "-900"]) == 0
+    values = [float(v) for v in capsys.readouterr().out.split()]
+    assert values == pytest.approx(list(dk.Delta().inverse([0, 0, -900])), abs=1e-10)
+
+
+def test_fk_prints_the_tool_point(capsys):
+    assert main(["fk", "20", "20", "20", "--config", str(ROOT / "configs/sim.ini")]) == 0
+    values = [float(v) for v in capsys.readouterr().out.split()]
+    assert values == pytest.approx(list(dk.Delta().forward([20, 20, 20])), abs=1e-10)
+
+
+def test_round_trip_through_the_command_line(capsys):
+    main(["ik", "120", "-80", "-1000", "--elbow", "in"])
+    t = capsys.readouterr().out.split()
+    assert main(["fk", *t]) == 0
+    xyz = [float(v) for v in capsys.readouterr().out.split()]
+    assert xyz == pytest.approx([120, -80, -1000], abs=1e-8)
+
+
+def test_unreachable_point_exits_1():
+    proc = run("ik", "0", "0", "-3000")
+    assert proc.returncode == 1 and proc.stdout == ""
+    assert "outside the workspace" in proc.stderr and "chains 0, 1, 2" in proc.stderr
+
+
+def test_unassemblable_joints_exit_1():
+    proc = run("fk", "90", "-90", "0", "--config", "configs/sim.ini")
+    assert proc.returncode in (0, 1)  # this geometry may reach it; a short-forearm one cannot
+    cfg = ROOT / "tests" / "short.ini"
+    try:
+        cfg.write_text("[KINS]\nR = 100\nr = 30\nl1 = 100\nl2 = 120\n")
+        proc = run("fk", "90", "-90", "0", "--config", str(cfg))
+        assert proc.returncode == 1 and "cannot be assembled" in proc.stderr
+    finally:
+        cfg.unlink()
+
+
+@pytest.mark.parametrize("args,words", [
+    (["ik", "0", "zero", "-900"], "'zero' is not a number"),
+    (["ik", "0", "0"], "required"),
+    (["ik", "0", "0", "nan"], "not finite"),
+    (["fk", "0", "0", "0", "--platform", "left"], "invalid choice"),
+    (["bogus"], "invalid choice"),
+    ([], "required"),
+])
+def test_usage_errors_exit_2(args, words):
+    proc = run(*args)
+    assert proc.returncode == 2 and words in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_config_error_exits_2_with_file_and_line(tmp_path):
+    bad = tmp_path / "bad.ini"
+    bad.write_text("[KINS]\nR = 163.7\nr = oops\n")
+    proc = run("ik", "0", "0", "-900", "--config", str(bad))
+    assert proc.returncode == 2 and f"{bad}:3:" in proc.stderr and "Traceback" not in proc.stderr
+    proc = run("ik", "0", "0", "-900", "--config", str(tmp_path / "nope.ini"))
+    assert proc.returncode == 2 and "cannot read" in proc.stderr
+
+
+def test_console_script_is_installed():
+    import shutil
+    exe = shutil.which("deltakins")
+    if exe is None:
+        pytest.skip("console script not on PATH (package not installed)")
+    proc = subprocess.run([exe, "--version"], capture_output=True, text=True)
+    assert proc.returncode == 0 and proc.stdout.startswith("deltakins ")

@@ -1,0 +1,99 @@
+"""Conformance with LinuxCNC's rotarydeltakins (Debian's linuxcnc-uspace), through the
+documented mapping: theta_lcnc = -theta, (x, y)_lcnc = (y, -x), z the same;
+R = platformradius, l1 = thighlength, l2 = shinlength, r = footradius.
+
+The module exists for the system Python only, so it runs in a subprocess; these tests
+skip where LinuxCNC is not installed (CI installs it)."""
+import json
+import shutil
+import subprocess
+
+import numpy as np
+import pytest
+from conftest import GEOMETRIES, regular_poses
+
+import deltakins as dk
+
+SYSTEM_PYTHON = "/usr/bin/python3"
+
+RUNNER = r"""
+import json, sys
+import rotarydeltakins as k
+R, r, l1, l2, points, joints = json.load(sys.stdin)
+k.set_geometry(R, l1, l2, r)   # platformradius, thighlength, shinlength, footradius
+inv = [k.inverse(*p) for p in points]
+fwd = [k.forward(*j) for j in joints]
+print(json.dumps({"inv": inv, "fwd": fwd}))
+"""
+
+
+def lcnc_available():
+    if not shutil.which(SYSTEM_PYTHON):
+        return False
+    probe = subprocess.run([SYSTEM_PYTHON, "-c", "import rotarydeltakins"], capture_output=True)
+    return probe.returncode == 0
+
+
+pytestmark = pytest.mark.skipif(not lcnc_available(),
+                                reason="LinuxCNC's rotarydeltakins is not installed")
+
+
+def to_lcnc_xyz(p):
+    p = np.asarray(p, float)
+    return np.column_stack([p[:, 1], -p[:, 0], p[:, 2]])
+
+
+def from_lcnc_xyz(q):
+    q = np.asarray(q, float).reshape(-1, 3)
+    return np.column_stack([-q[:, 1], q[:, 0], q[:, 2]])
+
+
+def run_lcnc(geo, points, joints):
+    """LinuxCNC's inverse of our points and forward of our joint vectors, mapped back to
+    our conventions (NaN where it reports failure)."""
+    payload = [geo["R"], geo["r"], geo["l1"], geo["l2"],
+               to_lcnc_xyz(points).tolist(), (-np.asarray(joints, float)).tolist()]
+    proc = subprocess.run([SYSTEM_PYTHON, "-c", RUNNER], input=json.dumps(payload),
+                          capture_output=True, text=True, check=True)
+    res = json.loads(proc.stdout)
+    nan3 = [float("nan")] * 3
+    inv = -np.array([v if v is not None else nan3 for v in res["inv"]], float)
+    fwd = from_lcnc_xyz([v if v is not None else nan3 for v in res["fwd"]])
+    return inv, fwd
+
+
+@pytest.mark.parametrize("name", ["default", "williams", "desktop-no-tool"])
+def test_random_poses_agree_with_rotarydeltakins(name, rng):
+    geo = dict(GEOMETRIES["desktop"], lE=0.0) if name == "desktop-no-tool" else GEOMETRIES[name]
+    robot = dk.Delta(**geo)
+    theta, xyz = regular_poses(robot, 3000, rng)
+    assert len(theta) > 1000
+    inv, fwd = run_lcnc(geo, xyz, theta)
+    np.testing.assert_allclose(robot.inverse(xyz), inv, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(robot.forward(theta), fwd, rtol=0, atol=1e-9)
+
+
+def test_williams_vector_through_linuxcnc():
+    geo = GEOMETRIES["williams"]
+    inv, fwd = run_lcnc(geo, [[0.0, 0.0, -900.0]], [[0.0, 0.0, 0.0]])
+    robot = dk.Delta(**geo)
+    assert robot.inverse([0.0, 0.0, -900.0]) == pytest.approx(inv[0], abs=1e-12)
+    assert robot.forward([0.0, 0.0, 0.0]) == pytest.approx(fwd[0], abs=1e-9)
+
+
+def test_reachability_agrees_with_rotarydeltakins(rng):
+    """Points spread over and beyond the workspace: both say reachable, or both not
+    (leaving out points within a micrometre of the boundary, where one rounding decides)."""
+    geo = GEOMETRIES["default"]
+    robot = dk.Delta(**geo)
+    pts = rng.uniform([-1600, -1600, -2000], [1600, 1600, 0], (5000, 3))
+    ours = np.isnan(robot.inverse(pts)).any(axis=1)
+    near = np.zeros(len(pts), bool)
+    for f in (1 - 1e-6, 1 + 1e-6):
+        near |= np.isnan(robot.inverse(pts * f)).any(axis=1) != ours
+    inv, _ = run_lcnc(geo, pts, np.zeros((0, 3)))
+    theirs = np.isnan(inv).any(axis=1)
+    assert 0.1 < ours.mean() < 0.9
+    assert (ours == theirs)[~near].all()
+    both = ~ours & ~theirs
+    np.testing.assert_allclose(robot.inverse(pts[both]), inv[both], rtol=0, atol=1e-8)
