@@ -48,7 +48,7 @@ DK_INLINE int dk_padded(int nb) { return (nb + DK_LANES - 1) & ~(DK_LANES - 1); 
    bad[]: DK_NONFINITE for NaN or infinity, DK_OUT_OF_RANGE beyond +-limit; others
    get DK_OK. */
 DK_INLINE void dk_gather3(const double *rows, int nb, double limit, double *a, double *b,
-                          double *c, int32_t *bad)
+                          double *c, double *bad)
 {
     for (int k = 0; k < nb; k++) {
         double u = rows[3 * k], v = rows[3 * k + 1], w = rows[3 * k + 2];
@@ -57,7 +57,8 @@ DK_INLINE void dk_gather3(const double *rows, int nb, double limit, double *a, d
         a[k] = small ? u : 0.0;
         b[k] = small ? v : 0.0;
         c[k] = small ? w : 0.0;
-        bad[k] = !finite ? DK_NONFINITE : (small ? DK_OK : DK_OUT_OF_RANGE);
+        double why = finite ? (double)DK_OUT_OF_RANGE : (double)DK_NONFINITE;
+        bad[k] = small ? (double)DK_OK : why;
     }
     for (int k = nb; k < dk_padded(nb); k++)
         a[k] = b[k] = c[k] = 0.0;
@@ -65,10 +66,10 @@ DK_INLINE void dk_gather3(const double *rows, int nb, double limit, double *a, d
 
 /* A point's status: its input flag, else the chain bits in mask (bit i = chain i)
    with the given code. */
-DK_INLINE int32_t dk_point_status(int32_t input, double mask, int32_t code)
+DK_INLINE int32_t dk_point_status(double input, double mask, int32_t code)
 {
-    if (input != DK_OK)
-        return input;
+    if (input != 0.0)
+        return (int32_t)input;
     int bits = (int)mask;
     return bits ? (code | (bits << DK_CHAIN_SHIFT)) : DK_OK;
 }

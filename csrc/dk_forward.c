@@ -99,7 +99,7 @@ ptrdiff_t dk_forward(const dk_model *m, ptrdiff_t n, const double *theta, double
         return -DK_BAD_ARGUMENT;
     const double below = branch == DK_PLATFORM_BELOW ? 1.0 : -1.0;
     double t0[DK_BLOCK], t1[DK_BLOCK], t2[DK_BLOCK];
-    int32_t input[DK_BLOCK];
+    double input[DK_BLOCK];
     double x[DK_BLOCK], y[DK_BLOCK], z[DK_BLOCK], fail[DK_BLOCK];
     ptrdiff_t failed = 0;
     for (ptrdiff_t start = 0; start < n; start += DK_BLOCK) {
@@ -108,7 +108,7 @@ ptrdiff_t dk_forward(const dk_model *m, ptrdiff_t n, const double *theta, double
         fk_block(m, below, dk_padded(nb), t0, t1, t2, x, y, z, fail);
         double *out = xyz + 3 * start;
         for (int k = 0; k < nb; k++) {
-            int32_t st = input[k] != DK_OK   ? input[k]
+            int32_t st = input[k] != 0.0     ? (int32_t)input[k]
                          : fail[k] == 2.0    ? DK_SINGULAR
                          : fail[k] == 1.0    ? DK_UNREACHABLE
                                              : DK_OK;

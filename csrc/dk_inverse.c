@@ -103,7 +103,7 @@ ptrdiff_t dk_inverse(const dk_model *m, ptrdiff_t n, const double *xyz, double *
         return -DK_BAD_ARGUMENT;
     const double s = branch == DK_ELBOW_OUT ? 1.0 : -1.0;
     double x[DK_BLOCK], y[DK_BLOCK], z[DK_BLOCK];
-    int32_t input[DK_BLOCK];
+    double input[DK_BLOCK];
     double t0[DK_BLOCK], t1[DK_BLOCK], t2[DK_BLOCK], unreach[DK_BLOCK];
     ptrdiff_t failed = 0;
     for (ptrdiff_t start = 0; start < n; start += DK_BLOCK) {
