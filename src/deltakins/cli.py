@@ -39,7 +39,8 @@ def _robot(args) -> Delta:
 
 
 def _fmt(values) -> str:
-    return " ".join(f"{v:.10f}" for v in values)
+    # round first so that -1e-13 prints as 0.0000000000, not -0.0000000000
+    return " ".join(f"{round(float(v), 10) + 0.0:.10f}" for v in values)
 
 
 def cmd_ik(args) -> int:
