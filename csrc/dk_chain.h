@@ -64,6 +64,25 @@ DK_INLINE void dk_gather3(const double *rows, int nb, double limit, double *a, d
         a[k] = b[k] = c[k] = 0.0;
 }
 
+/* Write rows [0, nb) of an n x 3 array from three arrays, NaN where st[k] is not
+   DK_OK; copy st to status unless it is NULL; return the number of failed points. */
+DK_INLINE ptrdiff_t dk_scatter3(double *rows, int nb, const double *a, const double *b,
+                                const double *c, const int32_t *st, int32_t *status)
+{
+    ptrdiff_t failed = 0;
+    for (int k = 0; k < nb; k++) {
+        int ok = st[k] == DK_OK;
+        rows[3 * k] = ok ? a[k] : NAN;
+        rows[3 * k + 1] = ok ? b[k] : NAN;
+        rows[3 * k + 2] = ok ? c[k] : NAN;
+        failed += !ok;
+    }
+    if (status)
+        for (int k = 0; k < nb; k++)
+            status[k] = st[k];
+    return failed;
+}
+
 /* A point's status: its input flag, else the chain bits in mask (bit i = chain i)
    with the given code. */
 DK_INLINE int32_t dk_point_status(double input, double mask, int32_t code)

@@ -106,20 +106,13 @@ ptrdiff_t dk_forward(const dk_model *m, ptrdiff_t n, const double *theta, double
         int nb = n - start < DK_BLOCK ? (int)(n - start) : DK_BLOCK;
         dk_gather3(theta + 3 * start, nb, DK_MAX_ANGLE, t0, t1, t2, input);
         fk_block(m, below, dk_padded(nb), t0, t1, t2, x, y, z, fail);
-        double *out = xyz + 3 * start;
-        for (int k = 0; k < nb; k++) {
-            int32_t st = input[k] != 0.0     ? (int32_t)input[k]
-                         : fail[k] == 2.0    ? DK_SINGULAR
-                         : fail[k] == 1.0    ? DK_UNREACHABLE
-                                             : DK_OK;
-            int ok = st == DK_OK;
-            out[3 * k] = ok ? x[k] : NAN;
-            out[3 * k + 1] = ok ? y[k] : NAN;
-            out[3 * k + 2] = ok ? z[k] : NAN;
-            if (status)
-                status[start + k] = st;
-            failed += !ok;
-        }
+        int32_t st[DK_BLOCK];
+        for (int k = 0; k < nb; k++)
+            st[k] = input[k] != 0.0   ? (int32_t)input[k]
+                    : fail[k] == 2.0  ? DK_SINGULAR
+                    : fail[k] == 1.0  ? DK_UNREACHABLE
+                                      : DK_OK;
+        failed += dk_scatter3(xyz + 3 * start, nb, x, y, z, st, status ? status + start : NULL);
     }
     return failed;
 }

@@ -110,17 +110,11 @@ ptrdiff_t dk_inverse(const dk_model *m, ptrdiff_t n, const double *xyz, double *
         int nb = n - start < DK_BLOCK ? (int)(n - start) : DK_BLOCK;
         dk_gather3(xyz + 3 * start, nb, DK_MAX_COORDINATE, x, y, z, input);
         ik_block(m, s, dk_padded(nb), x, y, z, t0, t1, t2, unreach);
-        double *out = theta + 3 * start;
-        for (int k = 0; k < nb; k++) {
-            int32_t st = dk_point_status(input[k], unreach[k], DK_UNREACHABLE);
-            int ok = st == DK_OK;
-            out[3 * k] = ok ? t0[k] : NAN;
-            out[3 * k + 1] = ok ? t1[k] : NAN;
-            out[3 * k + 2] = ok ? t2[k] : NAN;
-            if (status)
-                status[start + k] = st;
-            failed += !ok;
-        }
+        int32_t st[DK_BLOCK];
+        for (int k = 0; k < nb; k++)
+            st[k] = dk_point_status(input[k], unreach[k], DK_UNREACHABLE);
+        failed += dk_scatter3(theta + 3 * start, nb, t0, t1, t2, st,
+                              status ? status + start : NULL);
     }
     return failed;
 }
