@@ -40,16 +40,12 @@ def test_unreachable_point_exits_1():
     assert "outside the workspace" in proc.stderr and "chains 0, 1, 2" in proc.stderr
 
 
-def test_unassemblable_joints_exit_1():
-    proc = run("fk", "90", "-90", "0", "--config", "configs/sim.ini")
-    assert proc.returncode in (0, 1)  # this geometry may reach it; a short-forearm one cannot
-    cfg = ROOT / "tests" / "short.ini"
-    try:
-        cfg.write_text("[KINS]\nR = 100\nr = 30\nl1 = 100\nl2 = 120\n")
-        proc = run("fk", "90", "-90", "0", "--config", str(cfg))
-        assert proc.returncode == 1 and "cannot be assembled" in proc.stderr
-    finally:
-        cfg.unlink()
+def test_unassemblable_joints_exit_1(tmp_path):
+    cfg = tmp_path / "short.ini"  # forearms too short to close the loop at these angles
+    cfg.write_text("[KINS]\nR = 100\nr = 30\nl1 = 100\nl2 = 120\n")
+    proc = run("fk", "90", "-90", "0", "--config", str(cfg))
+    assert proc.returncode == 1 and "cannot be assembled" in proc.stderr
+    assert proc.stdout == ""
 
 
 @pytest.mark.parametrize("args,words", [
