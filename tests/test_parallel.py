@@ -56,3 +56,27 @@ def test_run_split_covers_every_row():
     seen.sort()
     assert seen[0][0] == 0 and all(a[1] == b[0] for a, b in zip(seen, seen[1:]))
     assert len(seen) == 4
+
+
+def test_threads_work_in_a_forked_child(rng):
+    """A pool made before fork() must not hang the child."""
+    import multiprocessing as mp
+    if "fork" not in mp.get_all_start_methods():
+        pytest.skip("no fork on this platform")
+    robot = dk.Delta()
+    big = np.tile([0.0, 0.0, -900.0], (4 * _parallel.MIN_ROWS_PER_THREAD, 1))
+    dk.set_num_threads(2)
+    try:
+        robot.inverse(big)  # the parent now has a pool
+        ctx = mp.get_context("fork")
+        with ctx.Pool(1) as pool:
+            result = pool.apply_async(_child_job).get(timeout=60)
+    finally:
+        dk.set_num_threads(None)
+    assert result == pytest.approx(robot.inverse([0.0, 0.0, -900.0])[0])
+
+
+def _child_job():
+    robot = dk.Delta()
+    big = np.tile([0.0, 0.0, -900.0], (4 * _parallel.MIN_ROWS_PER_THREAD, 1))
+    return float(robot.inverse(big)[-1, 0])

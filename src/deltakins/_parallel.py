@@ -63,6 +63,18 @@ def _executor(workers: int) -> ThreadPoolExecutor:
         return _pool
 
 
+def _forget_pool_after_fork() -> None:
+    # A forked child inherits the pool object but not its threads: work handed to it
+    # would wait forever.  The child makes a new pool when it needs one.
+    global _pool, _lock
+    _pool = None
+    _lock = threading.Lock()
+
+
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_forget_pool_after_fork)
+
+
 def run_split(n: int, call: Callable[[int, int], int]) -> int:
     """``call(lo, hi)`` over contiguous ranges covering ``[0, n)``, in parallel when the
     batch is large; returns the sum of the calls' results."""
