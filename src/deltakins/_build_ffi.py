@@ -15,8 +15,10 @@ SOURCES = ["dk_model.c", "dk_inverse.c", "dk_forward.c", "dk_analysis.c"]
 # and -fno-math-errno lets sqrt be one instruction (neither changes a result);
 # -ffp-contract=fast fuses a*b+c into one correctly rounded FMA where the target has
 # it: fewer roundings (more accurate, never less) and a third fewer instructions.
+# -fno-wrapv undoes the -fwrapv that Python's own CFLAGS put first (the C core has no
+# signed overflow to define; wrapping semantics cost the vectoriser about 10 %).
 CFLAGS = ["-std=c99", "-O3", "-ffp-contract=fast", "-fno-math-errno", "-fno-trapping-math",
-          "-Wall", "-Wextra"]
+          "-fno-wrapv", "-Wall", "-Wextra"]
 
 
 def cdef_text(header: Path) -> str:
