@@ -19,7 +19,7 @@ lengths = st.floats(min_value=20.0, max_value=2000.0)
 
 
 @st.composite
-def robots(draw, exact=st.booleans()):
+def robots(draw, exact=st.booleans()):  # noqa: B008 (hypothesis strategies)
     l1 = draw(lengths)
     l2 = draw(st.floats(min_value=1.2, max_value=4.0)) * l1
     R = draw(st.floats(min_value=0.05, max_value=1.0)) * l1

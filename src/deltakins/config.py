@@ -102,6 +102,13 @@ class Ini:
             raise ConfigError(self.path, line, f"[{section}]{key} = {value!r} is not finite")
         return number
 
+    def number(self, section: str, key: str, default: Optional[float] = None) -> float:
+        """``[section]key`` as a finite float, or ``default``; ConfigError if the key is
+        missing and there is no default."""
+        value = self.getfloat(section, key, default, required=default is None)
+        assert value is not None
+        return value
+
     def line_of(self, section: str, key: Optional[str] = None) -> Optional[int]:
         if key is None:
             return self.section_lines.get(section)

@@ -208,8 +208,8 @@ class Delta:
         ``[CHAIN_0]``..``[CHAIN_2]`` sections (keys in :data:`CHAIN_KEYS`, defaulting to
         the nominal chain).  Raises :class:`~deltakins.config.ConfigError`."""
         ini = path if isinstance(path, Ini) else Ini.read(path)
-        geo = {k: ini.getfloat("KINS", k, required=True) for k in ("R", "r", "l1", "l2")}
-        lE = ini.getfloat("KINS", "lE", 0.0)
+        geo = {k: ini.number("KINS", k) for k in ("R", "r", "l1", "l2")}
+        lE = ini.number("KINS", "lE", 0.0)
         kind = ini.get("KINS", "KINEMATICS")
         if kind is not None and kind.split()[0] not in ("deltakins", "rotarydeltakins"):
             raise ConfigError(ini.path, ini.line_of("KINS", "KINEMATICS"),
@@ -225,7 +225,7 @@ class Delta:
                     if key not in CHAIN_KEYS:
                         raise ConfigError(ini.path, line, f"[{section}] unknown key {key!r} "
                                           f"(known: {', '.join(CHAIN_KEYS)})")
-                    values[CHAIN_KEYS[key]] = ini.getfloat(section, key)
+                    values[CHAIN_KEYS[key]] = ini.number(section, key)
             chains.append(Chain(**values))
         try:
             return cls(**geo, lE=lE, chains=chains if exact else None)
@@ -386,8 +386,8 @@ class Delta:
             self._model, hi - lo, _ptr(rows[lo:hi]), branch, _ptr(J9[lo:hi]), _ptr(Jx9[lo:hi]),
             _ptr(Jt3[lo:hi]), _ptr(status[lo:hi], "int32_t[]")))
         if not lead and status[0] != lib.DK_OK:
-            self._raise(int(status[0]), points, "inverse" if status[0] & 0xFF == lib.DK_UNREACHABLE
-                        else "jacobian")
+            unreachable = status[0] & lib.DK_CODE_MASK == lib.DK_UNREACHABLE
+            self._raise(int(status[0]), points, "inverse" if unreachable else "jacobian")
         return Jacobians(J, Jx, Jt)
 
     def singularity(self, points, *, tol: float = 1e-6, elbow: str = "out") -> Singularity:
