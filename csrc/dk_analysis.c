@@ -174,7 +174,7 @@ static void sv3(double M[3][3], double sv[3])
                 beta += M[r][q] * M[r][q];
                 gamma += M[r][p] * M[r][q];
             }
-            if (!(fabs(gamma) > 1e-17 * sqrt(alpha * beta)))
+            if (!(fabs(gamma) > DBL_EPSILON * sqrt(alpha * beta)))
                 continue;
             rotated = 1;
             double zeta = (beta - alpha) / (2.0 * gamma);
