@@ -104,7 +104,8 @@ DK_INLINE double dk_atan2(double y, double x)
 /* atan2(y, x) when r = hypot(x, y) is already known, cheaper than dk_atan2: by the
    half-angle identities tan(t/2) = y / (r + x) for x >= 0 and cot(t/2) = y / (r - x)
    for x < 0, whose denominators r + |x| never cancel, |t/2| (or pi/2 - |t/2|) lies in
-   the first octant with no swap.  prepare / divide / finish, as above. */
+   the first octant with no swap.  In two halves around the division, which the
+   caller makes (dk_inverse.c lines up three). */
 DK_INLINE void dk_atan2_norm_prepare(double y, double x, double r, double *n, double *d,
                                      int *shift)
 {
@@ -117,14 +118,6 @@ DK_INLINE double dk_atan2_norm_finish(double y, double x, double ratio, int shif
     a = a + a;
     a = x < 0.0 ? (DK_PI_LO - a) + DK_PI_HI : a;
     return y < 0.0 ? -a : a;
-}
-
-DK_INLINE double dk_atan2_norm(double y, double x, double r)
-{
-    double n, d;
-    int shift;
-    dk_atan2_norm_prepare(y, x, r, &n, &d, &shift);
-    return dk_atan2_norm_finish(y, x, n / d, shift);
 }
 
 /* Sine and cosine of an angle in degrees.  The reduction to [-45, 45] deg is exact in
