@@ -55,6 +55,24 @@ def cmd_fk(args) -> int:
     return EXIT_OK
 
 
+def cmd_canon(args) -> int:
+    from .gcode import GCodeError, interpret, rs274_lines
+
+    out = sys.stdout
+    try:
+        # rs274's standalone interpreter keeps its parameters in inches: so do we here,
+        # so that the two outputs can be compared line for line
+        for text in rs274_lines(interpret(args.program, search_path=args.path,
+                                          block_delete=args.block_delete,
+                                          machine_units=args.machine_units)):
+            out.write(text + "\n")
+    except GCodeError as exc:
+        out.flush()
+        print(str(exc), file=sys.stderr)
+        return EXIT_BAD_INPUT
+    return EXIT_OK
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="deltakins", description="Rotary DELTA robot kinematics and control.")
     parser.add_argument("--version", action="version", version=f"deltakins {__version__}")
@@ -76,6 +94,19 @@ def build_parser() -> argparse.ArgumentParser:
     fk.add_argument("--platform", choices=("below", "above"), default="below",
                     help="which assembly (default: below the elbows)")
     fk.set_defaults(func=cmd_fk)
+
+    canon = sub.add_parser("canon", help="print a G-code program's canonical calls",
+                           description="Interpret FILE.ngc and print LinuxCNC's canonical "
+                           "calls in the format of its standalone interpreter (rs274 -g).")
+    canon.add_argument("program", metavar="FILE.ngc")
+    canon.add_argument("--path", action="append", default=[], metavar="DIR",
+                       help="folder to search for subroutine files (repeatable)")
+    canon.add_argument("--block-delete", action="store_true",
+                       help="skip lines starting with / (off by default, as in rs274)")
+    canon.add_argument("--machine-units", choices=("in", "mm"), default="in",
+                       help="units of the offset parameters #5161-#5390 (default: in, "
+                            "as rs274)")
+    canon.set_defaults(func=cmd_canon)
 
     for p in (ik, fk):
         p.add_argument("--config", metavar="INI", help="machine config ([KINS] geometry); "

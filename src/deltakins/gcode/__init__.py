@@ -1,0 +1,42 @@
+"""RS274/NGC G-code as LinuxCNC 2.9 reads it: a reader, an interpreter with LinuxCNC's
+modal groups and order of execution, O-word control flow, parameters and expressions,
+emitting canonical commands (:class:`Canon`) with their source file and line.
+
+>>> from deltakins.gcode import interpret
+>>> for cmd in interpret("gcode/pick_and_place.ngc"):
+...     print(cmd.line, cmd.text())
+"""
+from __future__ import annotations
+
+import os
+from typing import Iterator, Sequence
+
+from .canon import Canon
+from .errors import GCodeError
+from .interp import Interpreter
+
+__all__ = ["Canon", "GCodeError", "Interpreter", "interpret", "rs274_lines"]
+
+
+def interpret(path: "str | os.PathLike[str]", *, search_path: Sequence[str] = (),
+              block_delete: bool = False, machine_units: str = "mm") -> Iterator[Canon]:
+    """The canonical commands of a program, in order, as they are interpreted.
+
+    Raises :class:`GCodeError` (``FILE:LINE: message``) where LinuxCNC would stop."""
+    return Interpreter(path, search_path=search_path, block_delete=block_delete,
+                       machine_units=machine_units).run()
+
+
+def rs274_lines(commands) -> Iterator[str]:
+    """The commands as LinuxCNC's ``rs274 -g`` prints them, numbered from 1."""
+    number = 0
+    for cmd in commands:
+        if cmd.name == "PRINT":
+            yield cmd.args[0]
+            continue
+        text = cmd.text()
+        if text is None:
+            continue
+        number += 1
+        tag = "N....." if cmd.n is None else f"N{cmd.n:<5d}"
+        yield f"{number:5d} {tag} {text}"

@@ -1,0 +1,1066 @@
+"""The RS274/NGC interpreter: modal state, LinuxCNC's order of execution within a block,
+O-word control flow, and canonical commands out.
+
+``Interpreter(path).run()`` yields :class:`~deltakins.gcode.canon.Canon` commands in
+program order, streaming (a program of any length runs in constant memory).  Every
+error is a :class:`~deltakins.gcode.errors.GCodeError` naming the file and line.
+
+Machine units: LinuxCNC keeps the coordinate-system, G92, G28 and G30 parameters
+(#5161-#5389) in machine units; deltakins' machines are metric (``machine_units="mm"``),
+LinuxCNC's standalone ``rs274`` runs with inches, which ``deltakins canon`` copies so
+that its output can be compared with rs274's to the digit.
+"""
+from __future__ import annotations
+
+import math
+import os
+from typing import Dict, Iterator, List, Optional, Sequence, Tuple
+
+from .canon import Canon
+from .errors import GCodeError, ProgramError
+from .reader import Block, LineReader, ParamKey, split_comments
+
+AXES = "xyzabc"
+LINEAR = (0, 1, 2)
+MM_PER_INCH = 25.4
+
+# G codes (in tenths) by modal group, as LinuxCNC groups them
+G_GROUPS = {
+    0: (40, 100, 280, 281, 300, 301, 530, 920, 921, 922, 923),
+    1: (0, 10, 20, 30, 800),
+    2: (170, 180, 190),
+    3: (900, 910),
+    4: (901, 911),
+    5: (930, 940),
+    6: (200, 210),
+    7: (400,),
+    8: (490,),
+    10: (980, 990),
+    12: (540, 550, 560, 570, 580, 590, 591, 592, 593),
+    13: (610, 611, 640),
+}
+GROUP_OF_G = {code: group for group, codes in G_GROUPS.items() for code in codes}
+M_GROUPS = {
+    4: (0, 1, 2, 30, 60, 99),
+    5: (62, 63, 64, 65, 66),
+    7: (3, 4, 5),
+    8: (7, 8, 9),
+}
+GROUP_OF_M = {code: group for group, codes in M_GROUPS.items() for code in codes}
+UNSUPPORTED_G = {
+    330: "G33 (spindle synchronized motion)", 331: "G33.1 (rigid tapping)",
+    382: "G38.2 (probing)", 383: "G38.3 (probing)", 384: "G38.4 (probing)",
+    385: "G38.5 (probing)", 410: "G41 (cutter compensation)", 411: "G41.1",
+    420: "G42 (cutter compensation)", 421: "G42.1", 430: "G43 (tool length offset)",
+    431: "G43.1", 432: "G43.2", 50: "G5 (spline)", 51: "G5.1", 52: "G5.2", 70: "G7",
+    80: "G8", 730: "G73 (canned cycle)", 760: "G76", 810: "G81 (canned cycle)",
+    820: "G82", 830: "G83", 840: "G84", 850: "G85", 860: "G86", 870: "G87", 880: "G88",
+    890: "G89", 950: "G95 (feed per revolution)", 960: "G96", 970: "G97", 71: "G7.1",
+    150: "G15", 160: "G16", 171: "G17.1", 181: "G18.1", 191: "G19.1", 521: "G52",
+}
+ARC_TOLERANCE = {"mm": 0.005, "in": 0.0005}  # LinuxCNC's radius mismatch tolerance
+
+
+def _g(code: int) -> str:
+    return f"G{code // 10}" if code % 10 == 0 else f"G{code // 10}.{code % 10}"
+
+
+class _Frame:
+    """One level of the call stack: a file, where we are in it, its locals."""
+
+    __slots__ = ("path", "lines", "index", "call_line", "saved", "locals", "controls",
+                 "sub_name", "labels")
+
+    def __init__(self, path: str, lines: List[str], index: int, labels):
+        self.path, self.lines, self.index = path, lines, index
+        self.call_line = 0
+        self.saved: List[float] = []
+        self.locals: Dict[str, float] = {}
+        self.controls: List[list] = []  # [kind, label, start_index, extra]
+        self.sub_name: Optional[str] = None
+        self.labels = labels
+
+
+class Interpreter:
+    """Interprets one program file; iterate :meth:`run` for its canonical commands."""
+
+    def __init__(self, path: "str | os.PathLike[str]", *, search_path: Sequence[str] = (),
+                 block_delete: bool = False, machine_units: str = "mm",
+                 preamble: bool = True):
+        self.path = os.fspath(path)
+        self.search_path = [os.path.dirname(os.path.abspath(self.path)), *search_path]
+        self.block_delete = block_delete
+        if machine_units not in ("mm", "in"):
+            raise ValueError("machine_units must be 'mm' or 'in'")
+        self.machine_units = machine_units
+        self.preamble = preamble
+        self.out: List[Canon] = []
+        self.reader = LineReader(self.get_param, self.named_exists)
+        self.params: Dict[int, float] = {}
+        self.globals: Dict[str, float] = {}
+        self.units = "mm"
+        self.pos = [0.0] * 6
+        self.g5x_index = 1
+        self.g5x = [0.0] * 6
+        self.g92 = [0.0] * 6
+        self.motion: Optional[int] = None  # G80 at start
+        self.plane = 170
+        self.absolute = True
+        self.ijk_absolute = False
+        self.inverse_time = False
+        self.feed = 0.0
+        self.speed = 0.0
+        self.frames: List[_Frame] = []
+        self.line = 0
+        self.file = self.path
+        self.n: Optional[int] = None
+        self.ended = False
+        self.percent = False
+        self.subs: Dict[str, Tuple[str, List[str], int, dict]] = {}
+        self.params[5220] = 1.0
+
+    # -- output --------------------------------------------------------------------
+
+    def emit(self, name: str, *args) -> None:
+        self.out.append(Canon(name, args, self.file, self.line, self.n))
+        self.n = None
+
+    def _offsets(self, values: Sequence[float]) -> Tuple[float, ...]:
+        return tuple(values)
+
+    # -- running -------------------------------------------------------------------
+
+    def run(self) -> Iterator[Canon]:
+        lines = self._load(self.path, 0)
+        self.frames.append(_Frame(self.path, lines, 0, _index_labels(lines)))
+        if self.preamble:
+            self.emit("USE_LENGTH_UNITS", "mm")
+            self.emit("SET_G5X_OFFSET", 1, *self.g5x)
+            self.emit("SET_G92_OFFSET", *self.g92)
+            self.emit("SET_XY_ROTATION", 0.0)
+            self.emit("SET_FEED_REFERENCE", "CANON_XYZ")
+            self.emit("ON_RESET")
+            yield from self._flush()
+        while not self.ended:
+            frame = self.frames[-1]
+            if frame.index >= len(frame.lines):
+                self.file, self.line = frame.path, len(frame.lines)
+                if len(self.frames) > 1:
+                    self._fail(f"File ended with no endsub for o<{frame.sub_name}>")
+                if self.percent:
+                    self._fail("File ended with no percent sign")
+                self._fail("File ended with no percent sign or program end")
+            raw = frame.lines[frame.index]
+            frame.index += 1
+            self.file, self.line = frame.path, frame.index
+            try:
+                self._line(raw, frame)
+            except ProgramError as exc:
+                raise GCodeError(self.file, self.line, exc.message) from None
+            except GCodeError:
+                raise
+            except (ArithmeticError, ValueError) as exc:
+                raise GCodeError(self.file, self.line, f"cannot evaluate: {exc}") from None
+            yield from self._flush()
+        if self.preamble:
+            self.emit("ON_RESET")
+            self.emit("ON_RESET")
+        yield from self._flush()
+
+    def _flush(self) -> Iterator[Canon]:
+        if self.out:
+            out, self.out = self.out, []
+            yield from out
+
+    def _fail(self, message: str):
+        raise GCodeError(self.file, self.line, message)
+
+    def _load(self, path: str, line: int) -> List[str]:
+        try:
+            with open(path, "rb") as fh:
+                data = fh.read()
+        except OSError as exc:
+            raise GCodeError(path if line == 0 else self.file, line,
+                             f"cannot open {path}: {exc.strerror}") from None
+        # every byte sequence reads: latin-1 maps bytes to characters one to one
+        return data.decode("latin-1").replace("\r\n", "\n").replace("\r", "\n").split("\n") \
+            if data else []
+
+    # -- one line ------------------------------------------------------------------
+
+    def _line(self, raw: str, frame: _Frame) -> None:
+        stripped = raw.strip()
+        if stripped.startswith("%") and split_comments(raw)[0] == "%":
+            if frame is self.frames[0] and not self.percent and self._is_first_code_line(frame):
+                self.percent = True
+                return
+            if self.percent:
+                self.ended = True
+                return
+            raise ProgramError("Bad character '%' used")
+        block = self.reader.read(raw)
+        if block.delete and self.block_delete:
+            return
+        if block.o is not None:
+            self._o_word(block, frame)
+            return
+        for key, value in block.settings:
+            self.set_param(key, value)
+        self.n = block.n
+        self._execute(block)
+
+    def _is_first_code_line(self, frame: _Frame) -> bool:
+        for raw in frame.lines[:frame.index - 1]:
+            try:
+                if split_comments(raw)[0]:
+                    return False
+            except ProgramError:
+                return False
+        return True
+
+    # -- parameters ----------------------------------------------------------------
+
+    def _to_machine(self, v: float) -> float:
+        if self.units == self.machine_units:
+            return v
+        return v * MM_PER_INCH if self.units == "in" else v / MM_PER_INCH
+
+    def _from_machine(self, v: float) -> float:
+        if self.units == self.machine_units:
+            return v
+        return v / MM_PER_INCH if self.units == "in" else v * MM_PER_INCH
+
+    def get_param(self, key: ParamKey) -> float:
+        if isinstance(key, int):
+            if 5420 <= key <= 5425:
+                return self.pos[key - 5420]
+            if 5426 <= key <= 5428:
+                return 0.0
+            return self.params.get(key, 0.0)
+        special = self._named_special(key)
+        if special is not None:
+            return special
+        scope = self.globals if key.startswith("_") else self.frames[-1].locals
+        if key not in scope:
+            raise ProgramError(f"Named parameter #<{key}> not defined")
+        return scope[key]
+
+    def _named_special(self, key: str) -> Optional[float]:
+        if not key.startswith("_"):
+            return None
+        k = key[1:]
+        if len(k) == 1 and k in AXES:
+            return self.pos[AXES.index(k)]
+        table = {
+            "line": float(self.line),
+            "motion_mode": float(self.motion if self.motion is not None else 800),
+            "plane": float(self.plane),
+            "metric": 1.0 if self.units == "mm" else 0.0,
+            "imperial": 1.0 if self.units == "in" else 0.0,
+            "absolute": 1.0 if self.absolute else 0.0,
+            "incremental": 0.0 if self.absolute else 1.0,
+            "inverse_time": 1.0 if self.inverse_time else 0.0,
+            "units_per_minute": 0.0 if self.inverse_time else 1.0,
+            "feed": self.feed,
+            "rpm": self.speed,
+            "coord_system": float(500 + 10 * (self.g5x_index + 3) if self.g5x_index <= 6
+                                  else {7: 591, 8: 592, 9: 593}[self.g5x_index]),
+            "ijk_absolute_mode": 1.0 if self.ijk_absolute else 0.0,
+            "call_level": float(len(self.frames) - 1),
+        }
+        return table.get(k)
+
+    def named_exists(self, key: str) -> bool:
+        if self._named_special(key) is not None:
+            return True
+        scope = self.globals if key.startswith("_") else self.frames[-1].locals
+        return key in scope
+
+    def set_param(self, key: ParamKey, value: float) -> None:
+        if isinstance(key, int):
+            if 5161 <= key <= 5390 or 5400 <= key <= 5601:
+                # the interpreter's own: coordinate systems and positions are read-only
+                if 5420 <= key <= 5428 or key in (5220, 5399, 5400) or not (5161 <= key <= 5390):
+                    raise ProgramError(f"Cannot set read-only parameter #{key}")
+            self.params[key] = value
+            return
+        if self._named_special(key) is not None:
+            raise ProgramError(f"Cannot set read-only parameter #<{key}>")
+        scope = self.globals if key.startswith("_") else self.frames[-1].locals
+        scope[key] = value
+
+    # -- checks --------------------------------------------------------------------
+
+    def _check(self, block: Block) -> Dict[int, int]:
+        groups: Dict[int, int] = {}
+        for code in block.g:
+            group = GROUP_OF_G.get(code)
+            if group is None:
+                if code in UNSUPPORTED_G:
+                    raise ProgramError(f"{UNSUPPORTED_G[code]} is not supported")
+                raise ProgramError("Unknown g code used")
+            if group in groups:
+                raise ProgramError("Two G codes used from same modal group")
+            groups[group] = code
+        mgroups: Dict[int, int] = {}
+        for code in block.m:
+            group = GROUP_OF_M.get(code)
+            if group is None:
+                if code in (6, 61):
+                    raise ProgramError(f"M{code} (tool change) is not supported")
+                raise ProgramError("Unknown m code used")
+            if group in mgroups:
+                raise ProgramError("Two m codes used from same modal group")
+            mgroups[group] = code
+        if len(block.m) > 5:
+            raise ProgramError("Too many m codes on line")
+        return groups
+
+    # -- execution -----------------------------------------------------------------
+
+    def _execute(self, block: Block) -> None:
+        groups = self._check(block)
+        words = block.words
+        mcodes = set(block.m)
+        axes = [a for a in AXES if a in words]
+        g0 = groups.get(0)
+        motion = groups.get(1, self.motion)
+        uses_axes_0 = g0 in (100, 280, 300, 920)
+        if axes:
+            if 1 in groups and uses_axes_0:
+                raise ProgramError("Cannot use two G codes that both use axis values")
+            if not uses_axes_0:
+                if motion is None:
+                    raise ProgramError("Cannot use axis values without a g code that uses them")
+                if motion == 800:
+                    raise ProgramError("Cannot use axis values with G80")
+        if g0 == 530 and motion not in (0, 10):
+            raise ProgramError("Must use G0 or G1 with G53")
+        self._check_words(block, groups, motion, axes)
+
+        for text in block.comments:
+            self._comment(text)
+        if 5 in groups:
+            self._feed_mode(groups[5])
+        if "f" in words and not self.inverse_time:
+            self.feed = words["f"]
+            self.emit("SET_FEED_RATE", self.feed)
+        if "s" in words:
+            self.speed = words["s"]
+            self.emit("SET_SPINDLE_SPEED", 0, self.speed)
+        if "t" in words:
+            raise ProgramError("T words (tool selection) are not supported")
+        for code in block.m:
+            if GROUP_OF_M[code] == 5:
+                self._io(code, words)
+        for code in block.m:
+            if code in (3, 4, 5):
+                self.emit({3: "START_SPINDLE_CLOCKWISE", 4: "START_SPINDLE_COUNTERCLOCKWISE",
+                           5: "STOP_SPINDLE_TURNING"}[code], 0)
+            elif code == 7:
+                self.emit("MIST_ON")
+            elif code == 8:
+                self.emit("FLOOD_ON")
+            elif code == 9:
+                self.emit("MIST_OFF")
+                self.emit("FLOOD_OFF")
+        if g0 == 40:
+            p = words.get("p")
+            if p is None or p < 0:
+                raise ProgramError("Dwell time missing with g4")
+            self.emit("DWELL", p)
+        if 2 in groups:
+            self.plane = groups[2]
+            self.emit("SELECT_PLANE", {170: "XY", 180: "XZ", 190: "YZ"}[self.plane])
+        if 6 in groups:
+            self._units("in" if groups[6] == 200 else "mm")
+        if 12 in groups:
+            self._coordinate_system(groups[12])
+        if 13 in groups:
+            self._path_control(groups[13], words)
+        if 3 in groups:
+            absolute = groups[3] == 900
+            if absolute != self.absolute:
+                self.emit("COMMENT", "interpreter: distance mode changed to "
+                          + ("absolute" if absolute else "incremental"))
+            self.absolute = absolute
+        if 4 in groups:
+            ijk_absolute = groups[4] == 901
+            if ijk_absolute != self.ijk_absolute:
+                self.emit("COMMENT", "interpreter: IJK distance mode changed to "
+                          + ("absolute" if ijk_absolute else "incremental"))
+            self.ijk_absolute = ijk_absolute
+        if g0 in (100, 280, 281, 300, 301, 920, 921, 922, 923):
+            self._group0(g0, words, axes)
+        if 1 in groups:
+            self.motion = groups[1]
+        if axes and not uses_axes_0 and motion is not None:
+            self._motion(motion, words, axes, g0 == 530)
+        elif 1 in groups and groups[1] in (20, 30) and not axes:
+            self._motion(groups[1], words, axes, False)
+        for code in block.m:
+            if GROUP_OF_M[code] == 4:
+                self._stop(code)
+
+    def _check_words(self, block: Block, groups, motion, axes) -> None:
+        words = block.words
+        arc = motion in (20, 30) and (axes or 1 in groups)
+        m = set(block.m)
+        if any(k in words for k in "ijk") and not arc:
+            letter = next(k for k in "ijk" if k in words)
+            raise ProgramError(f"{letter.upper()} word with no G2 or G3 to use it")
+        if "r" in words and not arc and groups.get(0) != 100:
+            raise ProgramError("R word with no G code that uses it")
+        if "e" in words and 66 not in m:
+            raise ProgramError("E word with no G70, G76, M66, M67 or M68 to use it")
+        if "l" in words and groups.get(0) != 100 and 66 not in m:
+            raise ProgramError("L word with no G10, G76, M66 to use it")
+        if "q" in words and groups.get(13) != 640 and 66 not in m:
+            raise ProgramError("Q word with no G code that uses it")
+        if "p" in words and not (groups.get(0) in (40, 100) or groups.get(13) == 640 or arc
+                                 or m & {62, 63, 64, 65, 66}):
+            raise ProgramError("P word with no G or M code that uses it")
+        if "d" in words or "h" in words:
+            raise ProgramError(f"{'D' if 'd' in words else 'H'} word with no G code that uses it")
+
+    def _comment(self, text: str) -> None:
+        head = text.lstrip()
+        low = head[:6].lower()
+        if low.startswith("msg,"):
+            self.emit("MESSAGE", head[4:])
+        elif low.startswith("debug,"):
+            self.emit("MESSAGE", self._substitute(head[6:]))
+        elif low.startswith("print,"):
+            self.emit("PRINT", self._substitute(head[6:]))
+        else:
+            self.emit("COMMENT", text)
+
+    def _substitute(self, text: str) -> str:
+        """LinuxCNC's (DEBUG,) expansion: #n and #<name> by their values, %f."""
+        out, i = [], 0
+        while i < len(text):
+            c = text[i]
+            if c == "#" and i + 1 < len(text):
+                if text[i + 1] == "<":
+                    end = text.find(">", i)
+                    if end > 0:
+                        name = text[i + 2:end].lower().replace(" ", "")
+                        try:
+                            out.append(f"{self.get_param(name):f}")
+                        except ProgramError:
+                            out.append("######")
+                        i = end + 1
+                        continue
+                j = i + 1
+                while j < len(text) and text[j].isdigit():
+                    j += 1
+                if j > i + 1:
+                    number = int(text[i + 1:j])
+                    out.append(f"{self.get_param(number):f}" if 1 <= number <= 5601 else "######")
+                    i = j
+                    continue
+            out.append(c)
+            i += 1
+        return "".join(out)
+
+    def _feed_mode(self, code: int) -> None:
+        inverse = code == 930
+        self.emit("COMMENT", "interpreter: feed mode set to "
+                  + ("inverse time" if inverse else "units per minute"))
+        self.emit("SET_FEED_MODE", 0, 0)
+        if not inverse:
+            self.feed = 0.0
+            self.emit("SET_FEED_RATE", 0.0)
+        self.inverse_time = inverse
+
+    def _io(self, code: int, words) -> None:
+        if code in (62, 63, 64, 65):
+            p = words.get("p")
+            if p is None:
+                raise ProgramError(f"No valid P word with M{code}")
+            index = int(round(p))
+            if index < 0 or abs(p - index) > 1e-4:
+                raise ProgramError(f"Invalid P word with M{code}")
+            self.emit({62: "SET_MOTION_OUTPUT_BIT", 63: "CLEAR_MOTION_OUTPUT_BIT",
+                       64: "SET_AUX_OUTPUT_BIT", 65: "CLEAR_AUX_OUTPUT_BIT"}[code], index)
+            return
+        # M66: wait on input P (digital) or E (analog), mode L, timeout Q seconds
+        p, e = words.get("p"), words.get("e")
+        if (p is None) == (e is None):
+            raise ProgramError("One of P or E must be given with M66, not both"
+                               if p is not None else "Need P or E word with M66")
+        mode = int(round(words.get("l", 0.0)))
+        if mode < 0 or mode > 4:
+            raise ProgramError("Invalid wait type (L) with M66")
+        timeout = words.get("q", 0.0)
+        if mode != 0 and timeout <= 0.0 and "q" in words:
+            raise ProgramError("Q word with M66 must be positive")
+        kind = 0 if p is not None else 1
+        index = int(round(p if p is not None else e))
+        if kind == 1 and mode != 0:
+            raise ProgramError("Analog wait with M66 only in immediate mode (L0)")
+        self.emit("WAIT", index, kind, mode, timeout)
+
+    def _units(self, units: str) -> None:
+        self.emit("USE_LENGTH_UNITS", units)
+        if units == self.units:
+            return
+        k = MM_PER_INCH if units == "mm" else 1.0 / MM_PER_INCH
+        for v in (self.pos, self.g5x, self.g92):
+            for i in LINEAR:
+                v[i] *= k
+        self.units = units
+
+    def _system_params(self, index: int) -> List[float]:
+        base = 5221 + 20 * (index - 1)
+        return [self._from_machine(self.params.get(base + i, 0.0)) if i in LINEAR
+                else self.params.get(base + i, 0.0) for i in range(6)]
+
+    def _coordinate_system(self, code: int) -> None:
+        index = {540: 1, 550: 2, 560: 3, 570: 4, 580: 5, 590: 6, 591: 7, 592: 8, 593: 9}[code]
+        if index == self.g5x_index:
+            self.emit("COMMENT", "interpreter: continuing to use same coordinate system")
+            return
+        new = self._system_params(index)
+        for i in range(6):
+            self.pos[i] += self.g5x[i] - new[i]
+        self.g5x_index, self.g5x = index, new
+        self.params[5220] = float(index)
+        self.emit("SET_G5X_OFFSET", index, *self.g5x)
+        self.emit("SET_G92_OFFSET", *self.g92)
+        self.emit("SET_XY_ROTATION", 0.0)
+
+    def _path_control(self, code: int, words) -> None:
+        if code == 610:
+            self.emit("SET_MOTION_CONTROL_MODE", "EXACT_PATH", 0.0)
+        elif code == 611:
+            self.emit("SET_MOTION_CONTROL_MODE", "EXACT_STOP", 0.0)
+        else:
+            p = words.get("p", 0.0)
+            q = words.get("q", p if "p" in words else 0.0)
+            if p < 0 or q < 0:
+                raise ProgramError("G64 P and Q must not be negative")
+            self.emit("SET_MOTION_CONTROL_MODE", "CONTINUOUS", p)
+            self.emit("SET_NAIVECAM_TOLERANCE", q)
+
+    # -- G10, G28, G30, G92 --------------------------------------------------------
+
+    def _machine_pos(self) -> List[float]:
+        return [self.pos[i] + self.g5x[i] + self.g92[i] for i in range(6)]
+
+    def _group0(self, code: int, words, axes) -> None:
+        if code == 100:
+            self._g10(words, axes)
+        elif code in (280, 300):
+            self._home(code, words, axes)
+        elif code in (281, 301):
+            base = 5161 if code == 281 else 5181
+            machine = self._machine_pos()
+            for i in range(6):
+                self.params[base + i] = self._to_machine(machine[i]) if i in LINEAR else machine[i]
+        elif code == 920:
+            if not axes:
+                raise ProgramError("All axes missing with G92")
+            for i, a in enumerate(AXES):
+                if a in words:
+                    self.g92[i] = self.pos[i] + self.g92[i] - words[a]
+                    self.pos[i] = words[a]
+            self._store_g92(True)
+            self.emit("SET_G92_OFFSET", *self.g92)
+        elif code in (921, 922):
+            for i in range(6):
+                self.pos[i] += self.g92[i]
+                self.g92[i] = 0.0
+            if code == 921:
+                self._store_g92(False)
+            self.emit("SET_G92_OFFSET", *self.g92)
+        elif code == 923:
+            for i in range(6):
+                stored = self.params.get(5211 + i, 0.0)
+                value = self._from_machine(stored) if i in LINEAR else stored
+                self.pos[i] += self.g92[i] - value
+                self.g92[i] = value
+            self.emit("SET_G92_OFFSET", *self.g92)
+
+    def _store_g92(self, on: bool) -> None:
+        self.params[5210] = 1.0 if on else 0.0
+        for i in range(6):
+            self.params[5211 + i] = self._to_machine(self.g92[i]) if i in LINEAR else self.g92[i]
+
+    def _g10(self, words, axes) -> None:
+        l_word = words.get("l")
+        if l_word is None or int(round(l_word)) not in (2, 20):
+            raise ProgramError("Line with G10 does not have L2 or L20" if l_word is None
+                               else "Line with G10 has L code other than 2 or 20")
+        p = words.get("p")
+        if p is None:
+            raise ProgramError("P word missing with G10 L2" if int(round(l_word)) == 2
+                               else "P word missing with G10 L20")
+        index = int(round(p))
+        if abs(p - index) > 1e-4 or index < 0 or index > 9:
+            raise ProgramError("P value out of range with G10 L2")
+        if index == 0:
+            index = self.g5x_index
+        if "r" in words:
+            raise ProgramError("G10 R (XY rotation) is not supported")
+        current = self._system_params(index)
+        for i, a in enumerate(AXES):
+            if a not in words:
+                continue
+            if int(round(l_word)) == 2:
+                current[i] = words[a]
+            else:  # L20: the offset that makes the current point read words[a]
+                machine = self.pos[i] + self.g5x[i] + self.g92[i]
+                current[i] = machine - self.g92[i] - words[a]
+        base = 5221 + 20 * (index - 1)
+        for i in range(6):
+            self.params[base + i] = self._to_machine(current[i]) if i in LINEAR else current[i]
+        if index == self.g5x_index:
+            for i in range(6):
+                self.pos[i] += self.g5x[i] - current[i]
+            self.g5x = current
+            self.emit("SET_G5X_OFFSET", index, *self.g5x)
+            self.emit("SET_XY_ROTATION", 0.0)
+        else:
+            self.emit("COMMENT", "interpreter: setting coordinate system origin")
+
+    def _home(self, code: int, words, axes) -> None:
+        """G28/G30: through the given point to the stored position (given axes only)."""
+        target = list(self.pos)
+        for i, a in enumerate(AXES):
+            if a in words:
+                target[i] = words[a] if self.absolute else self.pos[i] + words[a]
+        self.emit("STRAIGHT_TRAVERSE", *target)
+        self.pos = target
+        base = 5161 if code == 280 else 5181
+        home = list(self.pos)
+        for i, a in enumerate(AXES):
+            if axes and a not in words:
+                continue
+            stored = self.params.get(base + i, 0.0)
+            machine = self._from_machine(stored) if i in LINEAR else stored
+            home[i] = machine - self.g5x[i] - self.g92[i]
+        self.emit("STRAIGHT_TRAVERSE", *home)
+        self.pos = home
+
+    # -- motion ----------------------------------------------------------------------
+
+    def _end_point(self, words, machine: bool) -> List[float]:
+        end = list(self.pos)
+        for i, a in enumerate(AXES):
+            if a not in words:
+                continue
+            if machine:
+                if not self.absolute:
+                    raise ProgramError("Cannot use G53 incremental")
+                end[i] = words[a] - self.g5x[i] - self.g92[i]
+            elif self.absolute:
+                end[i] = words[a]
+            else:
+                end[i] = self.pos[i] + words[a]
+        return end
+
+    def _motion(self, code: int, words, axes, machine: bool) -> None:
+        if code == 800:
+            return
+        end = self._end_point(words, machine)
+        if code == 0:
+            self.emit("STRAIGHT_TRAVERSE", *end)
+        elif code == 10:
+            self._feed_check("g1", words)
+            if self.inverse_time:
+                self.emit("SET_FEED_RATE", self._inverse_rate(self._straight_length(end), words))
+            self.emit("STRAIGHT_FEED", *end)
+        else:
+            self._arc(code, words, end)
+        self.pos = end
+
+    def _feed_check(self, name: str, words) -> None:
+        if self.inverse_time:
+            if "f" not in words:
+                raise ProgramError(f"F word missing with inverse time {name} move")
+        elif self.feed == 0.0:
+            raise ProgramError(f"Cannot do {name} with zero feed rate")
+
+    def _inverse_rate(self, length: float, words) -> float:
+        return max(0.1, length * words["f"]) if False else length * words["f"]
+
+    def _straight_length(self, end) -> float:
+        d = [end[i] - self.pos[i] for i in range(6)]
+        linear = math.sqrt(d[0] ** 2 + d[1] ** 2 + d[2] ** 2)
+        return linear if linear > 0 else math.sqrt(d[3] ** 2 + d[4] ** 2 + d[5] ** 2)
+
+    def _arc(self, code: int, words, end) -> None:
+        name = "g2" if code == 20 else "g3"
+        p1, p2, p3 = {170: (0, 1, 2), 180: (2, 0, 1), 190: (1, 2, 0)}[self.plane]
+        off1, off2 = {170: ("i", "j"), 180: ("k", "i"), 190: ("j", "k")}[self.plane]
+        other = ({"i", "j", "k"} - {off1, off2}).pop()
+        if self.inverse_time and "f" not in words:
+            raise ProgramError(f"F word missing with inverse time {name} move")
+        if not self.inverse_time and self.feed == 0.0:
+            raise ProgramError("Cannot make arc with zero feed rate")
+        a1, a2 = AXES[p1], AXES[p2]
+        if a1 not in words and a2 not in words and "r" in words:
+            raise ProgramError(f"{a1.upper()} and {a2.upper()} words missing for arc in "
+                               f"{a1.upper()}{a2.upper()} plane")
+        if other in words:
+            raise ProgramError(f"{other.upper()} word given for arc in "
+                               f"{a1.upper()}{a2.upper()} plane")
+        turns = 1
+        if "p" in words:
+            turns = int(round(words["p"]))
+            if turns < 1 or abs(words["p"] - turns) > 1e-4:
+                raise ProgramError("P value not an integer with G2 or G3")
+        tol = ARC_TOLERANCE[self.units]
+        s1, s2, e1, e2 = self.pos[p1], self.pos[p2], end[p1], end[p2]
+        if "r" in words:
+            if off1 in words or off2 in words:
+                raise ProgramError("Mixed radius-ijk format for arc")
+            c1, c2 = _arc_center_r(code, s1, s2, e1, e2, words["r"], tol)
+        else:
+            if off1 not in words and off2 not in words:
+                raise ProgramError("R, I, J, and K words all missing for arc"
+                                   if False else "R i j k words all missing for arc")
+            i1, i2 = words.get(off1, 0.0), words.get(off2, 0.0)
+            c1, c2 = (i1, i2) if self.ijk_absolute else (s1 + i1, s2 + i2)
+            r1 = math.hypot(c1 - s1, c2 - s2)
+            r2 = math.hypot(c1 - e1, c2 - e2)
+            if r1 < 0.1 * tol or r2 < 0.1 * tol:
+                raise ProgramError("Zero radius arc")
+            if abs(r1 - r2) > tol:
+                A, B = a1.upper(), a2.upper()
+                raise ProgramError(
+                    "Radius to end of arc differs from radius to start: "
+                    f"start=({A}{s1:.4f},{B}{s2:.4f}) center=({A}{c1:.4f},{B}{c2:.4f}) "
+                    f"end=({A}{e1:.4f},{B}{e2:.4f}) r1={r1:.4f} r2={r2:.4f}")
+        rotation = -turns if code == 20 else turns
+        if self.inverse_time:
+            self.emit("SET_FEED_RATE", self._inverse_rate(
+                _arc_length(s1, s2, c1, c2, rotation, e1, e2, end[p3] - self.pos[p3]), words))
+        self.emit("ARC_FEED", e1, e2, c1, c2, rotation, end[p3], end[3], end[4], end[5])
+
+    # -- program stop and end --------------------------------------------------------
+
+    def _stop(self, code: int) -> None:
+        if code == 0:
+            self.emit("PROGRAM_STOP")
+        elif code == 1:
+            self.emit("OPTIONAL_PROGRAM_STOP")
+        elif code == 60:
+            self.emit("PALLET_SHUTTLE")
+            self.emit("PROGRAM_STOP")
+        else:
+            if code == 99 and len(self.frames) > 1:
+                raise ProgramError("M99 in a subroutine is not supported")
+            self._program_end(code == 30)
+
+    def _program_end(self, pallet: bool) -> None:
+        if pallet:
+            self.emit("PALLET_SHUTTLE")
+        g54 = self._system_params(1)
+        for i in range(6):
+            self.pos[i] += self.g5x[i] - g54[i]
+        self.g5x_index, self.g5x = 1, g54
+        self.params[5220] = 1.0
+        self.emit("SET_G5X_OFFSET", 1, *self.g5x)
+        self.emit("SET_XY_ROTATION", 0.0)
+        if self.plane != 170:
+            self.plane = 170
+            self.emit("SELECT_PLANE", "XY")
+        self.absolute = True
+        self.inverse_time = False
+        self.emit("SET_FEED_MODE", 0, 0)
+        self.feed = 0.0
+        self.emit("SET_FEED_RATE", 0.0)
+        self.emit("STOP_SPINDLE_TURNING", 0)
+        self.emit("SET_SPINDLE_MODE", 0, 0.0)
+        self.motion = 10
+        self.emit("PROGRAM_END")
+        self.ended = True
+
+    # -- O-words -------------------------------------------------------------------
+
+    def _o_word(self, block: Block, frame: _Frame) -> None:
+        o = block.o
+        assert o is not None
+        kw, label = o.keyword, o.name
+        if block.comments:
+            for text in block.comments:
+                self._comment(text)
+        if kw == "sub":
+            if label in self.subs and self.subs[label][0] == frame.path \
+                    and self.subs[label][2] == frame.index - 1:
+                raise ProgramError(f"File:{frame.path} line:{frame.index} sub: o|{label}| "
+                                   "found in illegal location")
+            self.subs[label] = (frame.path, frame.lines, frame.index, frame.labels)
+            end = self._find(frame, label, ("endsub",))
+            if end is None:
+                raise ProgramError(f"sub o<{label}> has no endsub")
+            frame.index = end + 1
+            return
+        if kw == "call":
+            self._call(label, o.args, frame)
+            return
+        if kw in ("endsub", "return"):
+            if len(self.frames) == 1 or frame.sub_name != label:
+                if kw == "endsub" and len(self.frames) == 1:
+                    raise ProgramError(f"endsub o<{label}> without a sub")
+                raise ProgramError(f"{kw} o<{label}> outside its sub")
+            if o.expr_text:
+                self.globals["_value"] = self.reader.evaluate(o.expr_text)
+                self.globals["_value_returned"] = 1.0
+            self._return(frame)
+            return
+        if kw == "if":
+            if self._condition(o):
+                frame.controls.append(["if", label, frame.index - 1, True])
+            else:
+                self._skip_if(frame, label)
+            return
+        if kw in ("elseif", "else"):
+            top = self._control(frame, "if", label, kw)
+            # reached by falling out of a taken branch: skip to endif
+            end = self._find(frame, label, ("endif",))
+            if end is None:
+                raise ProgramError(f"if o<{label}> has no endif")
+            frame.controls.remove(top)
+            frame.index = end + 1
+            return
+        if kw == "endif":
+            top = self._control(frame, "if", label, kw)
+            frame.controls.remove(top)
+            return
+        if kw == "do":
+            frame.controls.append(["do", label, frame.index - 1, None])
+            return
+        if kw == "while":
+            top = self._find_control(frame, ("do",), label)
+            if top is not None:  # the end of a do ... while
+                if self._condition(o):
+                    frame.index = top[2] + 1
+                else:
+                    frame.controls.remove(top)
+                return
+            if self._condition(o):
+                top = self._find_control(frame, ("while",), label)
+                if top is None:
+                    frame.controls.append(["while", label, frame.index - 1, None])
+            else:
+                top = self._find_control(frame, ("while",), label)
+                if top is not None:
+                    frame.controls.remove(top)
+                self._skip_past(frame, label, ("endwhile",), "while")
+            return
+        if kw == "endwhile":
+            top = self._control(frame, "while", label, kw)
+            frame.index = top[2]  # back to the while, to test again
+            return
+        if kw == "repeat":
+            count = self._condition(o, value=True)
+            if count >= 1:
+                frame.controls.append(["repeat", label, frame.index - 1, int(count)])
+            else:
+                self._skip_past(frame, label, ("endrepeat",), "repeat")
+            return
+        if kw == "endrepeat":
+            top = self._control(frame, "repeat", label, kw)
+            top[3] -= 1
+            if top[3] > 0:
+                frame.index = top[2] + 1
+            else:
+                frame.controls.remove(top)
+            return
+        if kw in ("break", "continue"):
+            top = self._find_control(frame, ("while", "do", "repeat"), label)
+            if top is None:
+                raise ProgramError(f"{kw} o<{label}> outside a loop")
+            ends = {"while": ("endwhile",), "do": ("while",), "repeat": ("endrepeat",)}[top[0]]
+            end = self._find(frame, label, ends, start=frame.index)
+            if end is None:
+                raise ProgramError(f"{top[0]} o<{label}> is not closed")
+            if kw == "break":
+                frame.controls.remove(top)
+                frame.index = end + 1
+            else:
+                frame.index = top[2] if top[0] == "while" else end
+            return
+        raise ProgramError(f"Unknown o-word {kw}")  # pragma: no cover
+
+    def _condition(self, o, value: bool = False) -> float:
+        if not o.expr_text:
+            raise ProgramError(f"{o.keyword} o<{o.name}> needs a [condition]")
+        result = self.reader.evaluate(o.expr_text)
+        return result if value else (1.0 if result != 0.0 else 0.0)
+
+    def _find(self, frame: _Frame, label: str, keywords, start: Optional[int] = None) -> Optional[int]:
+        begin = frame.index if start is None else start
+        for index, kw in frame.labels.get(label, ()):
+            if index >= begin and kw in keywords:
+                return index
+        return None
+
+    def _find_control(self, frame: _Frame, kinds, label: str):
+        for entry in reversed(frame.controls):
+            if entry[1] == label and entry[0] in kinds:
+                return entry
+        return None
+
+    def _control(self, frame: _Frame, kind: str, label: str, kw: str):
+        entry = self._find_control(frame, (kind,), label)
+        if entry is None:
+            raise ProgramError(f"{kw} o<{label}> without {kind}")
+        return entry
+
+    def _skip_if(self, frame: _Frame, label: str) -> None:
+        """From a false if/elseif: to the next elseif (tested), else or endif."""
+        while True:
+            nxt = self._find(frame, label, ("elseif", "else", "endif"))
+            if nxt is None:
+                raise ProgramError(f"if o<{label}> has no endif")
+            kw = dict(frame.labels[label])[nxt] if False else _kw_at(frame, label, nxt)
+            frame.index = nxt + 1
+            self.line = frame.index
+            if kw == "endif":
+                return
+            if kw == "else":
+                frame.controls.append(["if", label, nxt, True])
+                return
+            block = self.reader.read(frame.lines[nxt])
+            assert block.o is not None
+            if self._condition(block.o):
+                frame.controls.append(["if", label, nxt, True])
+                return
+
+    def _skip_past(self, frame: _Frame, label: str, keywords, kind: str) -> None:
+        end = self._find(frame, label, keywords)
+        if end is None:
+            raise ProgramError(f"{kind} o<{label}> is not closed")
+        frame.index = end + 1
+
+    def _call(self, label: str, args: List[float], frame: _Frame) -> None:
+        if len(self.frames) > 50:
+            raise ProgramError("Too many nested subroutine calls")
+        if label in self.subs:
+            path, lines, index, labels = self.subs[label]
+        else:
+            here = self._find(frame, label, ("sub",), start=0)
+            if here is not None:
+                path, lines, index, labels = frame.path, frame.lines, here + 1, frame.labels
+                self.subs[label] = (path, lines, index, labels)
+            else:
+                path, lines, index, labels = self._external(label)
+        new = _Frame(path, lines, index, labels)
+        new.sub_name = label
+        new.call_line = frame.index
+        new.saved = [self.params.get(k, 0.0) for k in range(1, 31)]
+        for k in range(1, 31):
+            self.params[k] = args[k - 1] if k <= len(args) else 0.0
+        self.globals.pop("_value_returned", None)
+        self.globals["_value_returned"] = 0.0
+        self.frames.append(new)
+
+    def _external(self, label: str):
+        for folder in self.search_path:
+            candidate = os.path.join(folder, f"{label}.ngc")
+            if os.path.isfile(candidate):
+                lines = self._load(candidate, self.line)
+                labels = _index_labels(lines)
+                start = None
+                for index, kw in labels.get(label, ()):
+                    if kw == "sub":
+                        start = index + 1
+                        break
+                if start is None:
+                    raise ProgramError(f"{candidate} does not define o<{label}> sub")
+                self.subs[label] = (candidate, lines, start, labels)
+                return candidate, lines, start, labels
+        raise ProgramError(f"Unable to open file <{label}.ngc>: no subroutine o<{label}>")
+
+    def _return(self, frame: _Frame) -> None:
+        for k in range(1, 31):
+            self.params[k] = frame.saved[k - 1]
+        self.frames.pop()
+
+
+def _kw_at(frame: _Frame, label: str, index: int) -> str:
+    for i, kw in frame.labels[label]:
+        if i == index:
+            return kw
+    raise ProgramError("internal: lost o-word")  # pragma: no cover
+
+
+def _index_labels(lines: List[str]) -> Dict[str, List[Tuple[int, str]]]:
+    """Where every O-word line is: label -> [(line index, keyword)], in file order."""
+    out: Dict[str, List[Tuple[int, str]]] = {}
+    for index, raw in enumerate(lines):
+        if "o" not in raw and "O" not in raw:
+            continue
+        try:
+            code, _ = split_comments(raw)
+        except ProgramError:
+            continue
+        if code.startswith("/"):
+            code = code[1:]
+        if code.startswith("n"):
+            j = 1
+            while j < len(code) and (code[j].isdigit() or code[j] == "."):
+                j += 1
+            code = code[j:]
+        if not code.startswith("o"):
+            continue
+        if code[1:2] == "<":
+            end = code.find(">")
+            if end < 0:
+                continue
+            label, rest = code[2:end], code[end + 1:]
+        else:
+            j = 1
+            while j < len(code) and code[j].isdigit():
+                j += 1
+            if j == 1:
+                continue
+            label, rest = str(int(code[1:j])), code[j:]
+        for kw in ("endsub", "endif", "endwhile", "endrepeat", "elseif", "else", "sub",
+                   "call", "return", "if", "do", "while", "repeat", "break", "continue"):
+            if rest.startswith(kw):
+                out.setdefault(label, []).append((index, kw))
+                break
+    return out
+
+
+def _arc_center_r(code: int, s1: float, s2: float, e1: float, e2: float, radius: float,
+                  tol: float) -> Tuple[float, float]:
+    """The centre of an R-format arc (LinuxCNC's construction: on the perpendicular
+    bisector of the chord; negative R for the arc over a half circle)."""
+    if e1 == s1 and e2 == s2:
+        raise ProgramError("Current point same as end point of arc")
+    r = abs(radius)
+    m1, m2 = (e1 + s1) / 2.0, (e2 + s2) / 2.0
+    half = math.hypot(m1 - e1, m2 - e2)
+    if half - r > tol:
+        raise ProgramError("Arc radius too small to reach end point")
+    if half / r > 1.0 - 1e-12:
+        half = r
+    if (code == 20 and radius > 0) or (code == 30 and radius < 0):
+        theta = math.atan2(e2 - s2, e1 - s1) - math.pi / 2
+    else:
+        theta = math.atan2(e2 - s2, e1 - s1) + math.pi / 2
+    offset = r * math.cos(math.asin(half / r))
+    return m1 + offset * math.cos(theta), m2 + offset * math.sin(theta)
+
+
+def _arc_length(s1, s2, c1, c2, rotation, e1, e2, dz) -> float:
+    r = math.hypot(s1 - c1, s2 - c2)
+    a0 = math.atan2(s2 - c2, s1 - c1)
+    a1 = math.atan2(e2 - c2, e1 - c1)
+    if rotation > 0:
+        sweep = a1 - a0
+        if sweep <= 0:
+            sweep += 2 * math.pi
+        sweep += 2 * math.pi * (rotation - 1)
+    else:
+        sweep = a0 - a1
+        if sweep <= 0:
+            sweep += 2 * math.pi
+        sweep += 2 * math.pi * (-rotation - 1)
+    return math.hypot(r * sweep, dz)

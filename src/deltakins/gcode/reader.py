@@ -1,0 +1,418 @@
+"""Reading one line of RS274/NGC into a Block, as LinuxCNC 2.9 reads it.
+
+Spaces and tabs are dropped and letters folded to lower case outside comments;
+``( )`` and ``;`` comments are kept apart (``(MSG,``, ``(DEBUG,``, ``(PRINT,`` become
+messages).  Words are a letter and a value: a number, a ``[expression]``, a parameter
+``#n`` / ``#<name>`` / ``#[expr]``, or a function ``SIN[...]``.  Parameter values are read
+when the line is read; ``#n = value`` settings take effect after the whole line has been
+read, in order (the RS274/NGC rule).  Trigonometry is in degrees.
+"""
+from __future__ import annotations
+
+import math
+from typing import Callable, List, Optional, Tuple, Union
+
+from .errors import ProgramError
+
+ParamKey = Union[int, str]
+Getter = Callable[[ParamKey], float]
+Exists = Callable[[str], bool]
+
+#: letters that can start a word (u, v, w are not axes of this machine)
+WORD_LETTERS = frozenset("abcdefghijklmpqrstxyz")
+MAX_PARAMETER = 5601
+MAX_LINE = 256
+FUNCTIONS = ("abs", "acos", "asin", "atan", "cos", "exists", "exp", "fix", "fup", "ln",
+             "round", "sin", "sqrt", "tan")
+# binary operators, longest spelling first, with LinuxCNC's precedences
+OPERATORS = (("**", 6), ("*", 5), ("/", 5), ("mod", 5), ("+", 4), ("-", 4),
+             ("eq", 3), ("ne", 3), ("gt", 3), ("ge", 3), ("lt", 3), ("le", 3),
+             ("and", 2), ("or", 2), ("xor", 2))
+O_KEYWORDS = ("sub", "endsub", "call", "return", "if", "elseif", "else", "endif", "do",
+              "while", "endwhile", "repeat", "endrepeat", "break", "continue")
+
+
+class OWord:
+    __slots__ = ("name", "keyword", "args", "expr_text")
+
+    def __init__(self, name: str, keyword: str, args: List[float], expr_text: str):
+        self.name, self.keyword, self.args, self.expr_text = name, keyword, args, expr_text
+
+
+class Block:
+    """One line, read: words by letter, G and M codes (G as tenths: G91.1 = 911)."""
+
+    __slots__ = ("text", "delete", "n", "words", "g", "m", "settings", "comments", "o")
+
+    def __init__(self, text: str):
+        self.text = text
+        self.delete = False
+        self.n: Optional[int] = None
+        self.words: dict = {}
+        self.g: List[int] = []
+        self.m: List[int] = []
+        self.settings: List[Tuple[ParamKey, float]] = []
+        self.comments: List[str] = []
+        self.o: Optional[OWord] = None
+
+
+def split_comments(raw: str) -> Tuple[str, List[str]]:
+    """(code, comments): code lower-cased without blanks, comments as written."""
+    if len(raw) > MAX_LINE:
+        raise ProgramError("Command too long")
+    code: List[str] = []
+    comments: List[str] = []
+    i, n = 0, len(raw)
+    while i < n:
+        c = raw[i]
+        if c == "(":
+            j = i + 1
+            while j < n and raw[j] != ")":
+                if raw[j] == "(":
+                    raise ProgramError("Nested comment found")
+                j += 1
+            if j >= n:
+                raise ProgramError("Unclosed comment found")
+            comments.append(raw[i + 1:j])
+            i = j + 1
+            continue
+        if c == ";":
+            comments.append(raw[i + 1:])
+            break
+        if c not in " \t\r\n":
+            code.append(c)
+        i += 1
+    return "".join(code).lower(), comments
+
+
+class LineReader:
+    """Parses the code part of a line; ``get`` reads a parameter's current value."""
+
+    def __init__(self, get: Getter, exists: Exists):
+        self.get = get
+        self.exists = exists
+        self.s = ""
+        self.i = 0
+
+    # -- entry point ---------------------------------------------------------------
+
+    def read(self, raw: str) -> Block:
+        code, comments = split_comments(raw)
+        block = Block(raw)
+        block.comments = comments
+        self.s, self.i = code, 0
+        if self.peek() == "/":
+            block.delete = True
+            self.i += 1
+        if self.peek() == "n":
+            self.i += 1
+            block.n = self.line_number()
+        if self.peek() == "o":
+            block.o = self.o_word()
+            return block
+        while self.i < len(self.s):
+            c = self.s[self.i]
+            if c == "#":
+                self.i += 1
+                key = self.parameter_key()
+                if self.peek() != "=":
+                    raise ProgramError("Equal sign missing in parameter setting")
+                self.i += 1
+                block.settings.append((key, self.real_value()))
+            elif c in WORD_LETTERS:
+                self.i += 1
+                self.word(block, c)
+            elif c == "n":
+                raise ProgramError("Line number not at start of line") if False else \
+                    ProgramError("N word not at start of line")
+            elif c.isalpha():
+                raise ProgramError(f"Bad character '{c}' used")
+            else:
+                raise ProgramError(f"Bad character '{c}' used")
+        return block
+
+    def peek(self) -> str:
+        return self.s[self.i] if self.i < len(self.s) else ""
+
+    def line_number(self) -> int:
+        j = self.i
+        while j < len(self.s) and (self.s[j].isdigit() or self.s[j] == "."):
+            j += 1
+        text = self.s[self.i:j]
+        self.i = j
+        if not text:
+            raise ProgramError("Bad format line number")
+        return int(float(text))
+
+    # -- words ---------------------------------------------------------------------
+
+    def word(self, block: Block, letter: str) -> None:
+        if letter == "g":
+            value = self.real_value()
+            tenths = math.floor(value * 10.0 + 0.5)
+            if abs(value * 10.0 - tenths) > 0.001:
+                raise ProgramError("Unknown g code used")
+            if tenths < 0:
+                raise ProgramError("Negative g code used")
+            block.g.append(tenths)
+            return
+        if letter == "m":
+            value = self.integer_value()
+            if value < 0:
+                raise ProgramError("Negative m code used")
+            block.m.append(value)
+            return
+        if letter in block.words:
+            raise ProgramError(f"Multiple {letter} words on one line")
+        value = self.real_value()
+        if letter == "f" and value < 0:
+            raise ProgramError("Negative f word used")
+        if letter == "s" and value < 0:
+            raise ProgramError("Negative spindle speed used")
+        block.words[letter] = value
+
+    def integer_value(self) -> int:
+        value = self.real_value()
+        near = math.floor(value + 0.5)
+        if abs(value - near) > 0.0001:
+            raise ProgramError("Non-integer value for integer")
+        return int(near)
+
+    # -- values and expressions ----------------------------------------------------
+
+    def real_value(self) -> float:
+        c = self.peek()
+        if c == "[":
+            return self.expression()
+        if c == "#":
+            self.i += 1
+            return self.get(self.parameter_key())
+        if c.isalpha():
+            return self.function()
+        if c in "+-" and self.i + 1 < len(self.s) and self.s[self.i + 1] in "[#" + "abcdefghijklmnopqrstuvwxyz":
+            sign = -1.0 if c == "-" else 1.0
+            self.i += 1
+            return sign * self.real_value()
+        return self.number()
+
+    def number(self) -> float:
+        s, j = self.s, self.i
+        if j < len(s) and s[j] in "+-":
+            j += 1
+        while j < len(s) and (s[j].isdigit() or s[j] == "."):
+            j += 1
+        text = s[self.i:j]
+        self.i = j
+        digits = text.lstrip("+-")
+        if not digits or digits == "." or not any(ch.isdigit() for ch in digits):
+            raise ProgramError(f"bad number format (conversion failed) parsing '{text}'")
+        if digits.count(".") > 1:
+            raise ProgramError(f"bad number format (trailing characters) parsing '{text}'")
+        return float(text)
+
+    def parameter_key(self) -> ParamKey:
+        """After a '#': a named parameter's name, or a parameter number."""
+        s = self.s
+        if self.peek() == "<":
+            end = s.find(">", self.i)
+            if end < 0:
+                raise ProgramError("Named parameter not terminated")
+            name = s[self.i + 1:end]
+            self.i = end + 1
+            if not name:
+                raise ProgramError("Named parameter not terminated")
+            return name
+        value = self.real_value()
+        near = math.floor(value + 0.5)
+        if abs(value - near) > 0.0001:
+            raise ProgramError("Parameter number must be an integer")
+        if near < 1 or near > MAX_PARAMETER:
+            raise ProgramError("Parameter number out of range")
+        return int(near)
+
+    def function(self) -> float:
+        s = self.s
+        for name in FUNCTIONS:
+            if s.startswith(name, self.i):
+                self.i += len(name)
+                break
+        else:
+            raise ProgramError("Unknown word starting with " + s[self.i]
+                               if self.s[self.i] not in WORD_LETTERS else "Unknown operation")
+        if self.peek() != "[":
+            raise ProgramError("Left bracket missing after unary operation name")
+        if name == "exists":
+            self.i += 1
+            if not (self.peek() == "#" and self.s.startswith("#<", self.i)):
+                raise ProgramError("EXISTS argument must be a named parameter")
+            self.i += 1
+            key = self.parameter_key()
+            if self.peek() != "]":
+                raise ProgramError("Right bracket missing after EXISTS argument")
+            self.i += 1
+            return 1.0 if self.exists(str(key)) else 0.0
+        arg = self.expression()
+        if name == "atan":
+            if self.peek() != "/":
+                raise ProgramError("Slash missing after first ATAN argument")
+            self.i += 1
+            if self.peek() != "[":
+                raise ProgramError("Left bracket missing after slash with ATAN")
+            other = self.expression()
+            return math.degrees(math.atan2(arg, other))
+        return unary(name, arg)
+
+    def expression(self) -> float:
+        """A bracketed expression, from its '[' to its ']'."""
+        self.i += 1  # '['
+        values = [self.real_value()]
+        ops: List[Tuple[str, int]] = []
+        while True:
+            if self.peek() == "]":
+                self.i += 1
+                while ops:
+                    values[-2:] = [binary(ops.pop()[0], values[-2], values[-1])]
+                return values[0]
+            op = self.operator()
+            while ops and ops[-1][1] >= op[1]:
+                values[-2:] = [binary(ops.pop()[0], values[-2], values[-1])]
+            ops.append(op)
+            values.append(self.real_value())
+
+    def operator(self) -> Tuple[str, int]:
+        if self.i >= len(self.s):
+            raise ProgramError("Unclosed expression")
+        for spelling, precedence in OPERATORS:
+            if self.s.startswith(spelling, self.i):
+                self.i += len(spelling)
+                return spelling, precedence
+        raise ProgramError("Unknown operation")
+
+    # -- O-words -------------------------------------------------------------------
+
+    def o_word(self) -> OWord:
+        self.i += 1
+        s = self.s
+        if self.peek() == "<":
+            end = s.find(">", self.i)
+            if end < 0:
+                raise ProgramError("Named parameter not terminated")
+            name = s[self.i + 1:end]
+            self.i = end + 1
+        else:
+            j = self.i
+            while j < len(s) and s[j].isdigit():
+                j += 1
+            if j == self.i:
+                raise ProgramError("Bad o-word number")  # o#1 and o[..] are rare
+            name = str(int(s[self.i:j]))
+            self.i = j
+        for keyword in sorted(O_KEYWORDS, key=len, reverse=True):
+            if s.startswith(keyword, self.i):
+                self.i += len(keyword)
+                break
+        else:
+            raise ProgramError("Unknown word where unary operation could be")
+        args: List[float] = []
+        rest = s[self.i:]
+        if keyword == "call":
+            while self.peek() == "[":
+                args.append(self.expression())
+        elif keyword in ("if", "elseif", "while", "repeat", "return", "endsub") and self.peek() == "[":
+            rest = ""  # evaluated later, when the interpreter gets there
+        if self.i < len(s) and keyword == "call":
+            raise ProgramError("Unexpected character after O-word call arguments")
+        return OWord(name, keyword, args, s[self.i:] if keyword != "call" else "")
+
+    def evaluate(self, text: str) -> float:
+        """The value of an O-word's condition or argument, read now."""
+        self.s, self.i = text, 0
+        if self.peek() != "[":
+            raise ProgramError("Left bracket missing")
+        value = self.expression()
+        if self.i != len(self.s):
+            raise ProgramError("Unexpected characters after expression")
+        return value
+
+
+def unary(name: str, x: float) -> float:
+    if name == "abs":
+        return abs(x)
+    if name == "acos":
+        if x < -1.0 or x > 1.0:
+            raise ProgramError("Argument to acos out of range")
+        return math.degrees(math.acos(x))
+    if name == "asin":
+        if x < -1.0 or x > 1.0:
+            raise ProgramError("Argument to asin out of range")
+        return math.degrees(math.asin(x))
+    if name == "cos":
+        return math.cos(math.radians(x))
+    if name == "exp":
+        try:
+            return math.exp(x)
+        except OverflowError:
+            raise ProgramError("Argument to exp out of range") from None
+    if name == "fix":
+        return float(math.floor(x))
+    if name == "fup":
+        return float(math.ceil(x))
+    if name == "ln":
+        if x <= 0.0:
+            raise ProgramError("Zero or negative argument to ln")
+        return math.log(x)
+    if name == "round":
+        return float(math.floor(abs(x) + 0.5)) * (1.0 if x >= 0 else -1.0)
+    if name == "sin":
+        return math.sin(math.radians(x))
+    if name == "sqrt":
+        if x < 0.0:
+            raise ProgramError("Negative argument to sqrt")
+        return math.sqrt(x)
+    if name == "tan":
+        return math.tan(math.radians(x))
+    raise ProgramError("Unknown operation")  # pragma: no cover
+
+
+def binary(op: str, a: float, b: float) -> float:
+    if op == "+":
+        return a + b
+    if op == "-":
+        return a - b
+    if op == "*":
+        return a * b
+    if op == "/":
+        if b == 0.0:
+            raise ProgramError("Attempt to divide by zero")
+        return a / b
+    if op == "**":
+        if a < 0.0 and b != math.floor(b):
+            raise ProgramError("Attempt to raise negative to non-integer power")
+        try:
+            return float(a ** b)
+        except (OverflowError, ZeroDivisionError):
+            raise ProgramError("Attempt to raise negative to non-integer power") from None
+    if op == "mod":
+        if b == 0.0:
+            raise ProgramError("Attempt to divide by zero")
+        r = math.fmod(a, b)
+        return r + abs(b) if r < 0.0 else r
+    if op == "eq":
+        return 1.0 if a == b else 0.0
+    if op == "ne":
+        return 1.0 if a != b else 0.0
+    if op == "gt":
+        return 1.0 if a > b else 0.0
+    if op == "ge":
+        return 1.0 if a >= b else 0.0
+    if op == "lt":
+        return 1.0 if a < b else 0.0
+    if op == "le":
+        return 1.0 if a <= b else 0.0
+    if op == "and":
+        return 1.0 if (a != 0.0 and b != 0.0) else 0.0
+    if op == "or":
+        return 1.0 if (a != 0.0 or b != 0.0) else 0.0
+    if op == "xor":
+        return 1.0 if ((a != 0.0) != (b != 0.0)) else 0.0
+    raise ProgramError("Unknown operation")  # pragma: no cover
