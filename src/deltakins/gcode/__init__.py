@@ -38,5 +38,5 @@ def rs274_lines(commands) -> Iterator[str]:
         if text is None:
             continue
         number += 1
-        tag = "N....." if cmd.n is None else f"N{cmd.n:<5d}"
-        yield f"{number:5d} {tag} {text}"
+        tag = "N..... " if cmd.n is None else f"N{cmd.n:<6d}"
+        yield f"{number:5d} {tag}{text}"

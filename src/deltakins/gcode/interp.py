@@ -102,6 +102,7 @@ class Interpreter:
         self.pos = [0.0] * 6
         self.g5x_index = 1
         self.g5x = [0.0] * 6
+        self.rotation = 0.0  # deg, the current coordinate system's XY rotation
         self.g92 = [0.0] * 6
         self.motion: Optional[int] = None  # G80 at start
         self.plane = 170
@@ -118,12 +119,13 @@ class Interpreter:
         self.percent = False
         self.subs: Dict[str, Tuple[str, List[str], int, dict]] = {}
         self.params[5220] = 1.0
+        self.globals.update({"_value": 0.0, "_value_returned": 0.0})
+        self.spindle_on = False
 
     # -- output --------------------------------------------------------------------
 
     def emit(self, name: str, *args) -> None:
         self.out.append(Canon(name, args, self.file, self.line, self.n))
-        self.n = None
 
     def _offsets(self, values: Sequence[float]) -> Tuple[float, ...]:
         return tuple(values)
@@ -153,6 +155,7 @@ class Interpreter:
             raw = frame.lines[frame.index]
             frame.index += 1
             self.file, self.line = frame.path, frame.index
+            self.n = None
             try:
                 self._line(raw, frame)
             except ProgramError as exc:
@@ -162,6 +165,7 @@ class Interpreter:
             except (ArithmeticError, ValueError) as exc:
                 raise GCodeError(self.file, self.line, f"cannot evaluate: {exc}") from None
             yield from self._flush()
+        self.n = None
         if self.preamble:
             self.emit("ON_RESET")
             self.emit("ON_RESET")
@@ -267,6 +271,15 @@ class Interpreter:
                                   else {7: 591, 8: 592, 9: 593}[self.g5x_index]),
             "ijk_absolute_mode": 1.0 if self.ijk_absolute else 0.0,
             "call_level": float(len(self.frames) - 1),
+            "ccomp": 400.0,
+            "vmajor": 2.9, "vminor": 0.0,
+            "spindle_on": 1.0 if self.spindle_on else 0.0, "spindle_cw": 0.0, "mist": 0.0, "flood": 0.0,
+            "speed_override": 1.0, "feed_override": 1.0, "adaptive_feed": 0.0,
+            "feed_hold": 0.0, "current_tool": 0.0, "current_pocket": 0.0,
+            "selected_tool": -1.0, "selected_pocket": -1.0, "task": 0.0, "remap_level": 0.0,
+            "tool_offset": 0.0, "lathe_diameter_mode": 0.0, "lathe_radius_mode": 1.0,
+            "units_per_rev": 0.0, "spindle_rpm_mode": 1.0, "spindle_css_mode": 0.0,
+            "u": 0.0, "v": 0.0, "w": 0.0,
         }
         return table.get(k)
 
@@ -293,7 +306,10 @@ class Interpreter:
 
     def _check(self, block: Block) -> Dict[int, int]:
         groups: Dict[int, int] = {}
-        for code in block.g:
+        codes = block.g
+        if 800 in codes and sum(GROUP_OF_G.get(c) == 1 for c in codes) > 1:
+            codes = [c for c in codes if c != 800]  # G80 beside a motion code: the motion
+        for code in codes:
             group = GROUP_OF_G.get(code)
             if group is None:
                 if code in UNSUPPORTED_G:
@@ -338,8 +354,8 @@ class Interpreter:
             raise ProgramError("Must use G0 or G1 with G53")
         self._check_words(block, groups, motion, axes)
 
-        for text in block.comments:
-            self._comment(text)
+        if block.comments:  # LinuxCNC passes on the last comment of a line only
+            self._comment(block.comments[-1])
         if 5 in groups:
             self._feed_mode(groups[5])
         if "f" in words and not self.inverse_time:
@@ -355,6 +371,7 @@ class Interpreter:
                 self._io(code, words)
         for code in block.m:
             if code in (3, 4, 5):
+                self.spindle_on = code != 5
                 self.emit({3: "START_SPINDLE_CLOCKWISE", 4: "START_SPINDLE_COUNTERCLOCKWISE",
                            5: "STOP_SPINDLE_TURNING"}[code], 0)
             elif code == 7:
@@ -392,12 +409,13 @@ class Interpreter:
             self.ijk_absolute = ijk_absolute
         if g0 in (100, 280, 281, 300, 301, 920, 921, 922, 923):
             self._group0(g0, words, axes)
+        if groups.get(1) == 800:
+            self.emit("COMMENT", "interpreter: motion mode set to none")
         if 1 in groups:
             self.motion = groups[1]
-        if axes and not uses_axes_0 and motion is not None:
+        # a motion code moves even with no axis word (to where it is: a zero-length move)
+        if (axes and not uses_axes_0 and motion is not None) or 1 in groups:
             self._motion(motion, words, axes, g0 == 530)
-        elif 1 in groups and groups[1] in (20, 30) and not axes:
-            self._motion(groups[1], words, axes, False)
         for code in block.m:
             if GROUP_OF_M[code] == 4:
                 self._stop(code)
@@ -424,7 +442,9 @@ class Interpreter:
             raise ProgramError(f"{'D' if 'd' in words else 'H'} word with no G code that uses it")
 
     def _comment(self, text: str) -> None:
-        head = text.lstrip()
+        head = text.lstrip(" \t")
+        if not head:
+            return
         low = head[:6].lower()
         if low.startswith("msg,"):
             self.emit("MESSAGE", head[4:])
@@ -433,7 +453,7 @@ class Interpreter:
         elif low.startswith("print,"):
             self.emit("PRINT", self._substitute(head[6:]))
         else:
-            self.emit("COMMENT", text)
+            self.emit("COMMENT", head)
 
     def _substitute(self, text: str) -> str:
         """LinuxCNC's (DEBUG,) expansion: #n and #<name> by their values, %f."""
@@ -521,14 +541,18 @@ class Interpreter:
         if index == self.g5x_index:
             self.emit("COMMENT", "interpreter: continuing to use same coordinate system")
             return
-        new = self._system_params(index)
-        for i in range(6):
-            self.pos[i] += self.g5x[i] - new[i]
-        self.g5x_index, self.g5x = index, new
-        self.params[5220] = float(index)
+        self._select_system(index)
         self.emit("SET_G5X_OFFSET", index, *self.g5x)
         self.emit("SET_G92_OFFSET", *self.g92)
-        self.emit("SET_XY_ROTATION", 0.0)
+        self.emit("SET_XY_ROTATION", self.rotation)
+
+    def _select_system(self, index: int) -> None:
+        machine = self._machine_pos()
+        self.g5x = self._system_params(index)
+        self.rotation = self.params.get(5230 + 20 * (index - 1), 0.0)
+        self.g5x_index = index
+        self.params[5220] = float(index)
+        self.pos = self._to_program_point(machine)
 
     def _path_control(self, code: int, words) -> None:
         if code == 610:
@@ -545,8 +569,27 @@ class Interpreter:
 
     # -- G10, G28, G30, G92 --------------------------------------------------------
 
+    def _to_machine_point(self, p: Sequence[float], g5x=None, rotation=None) -> List[float]:
+        """Program point to machine point: m = R (p + g92) + g5x (LinuxCNC's order)."""
+        g5x = self.g5x if g5x is None else g5x
+        rotation = self.rotation if rotation is None else rotation
+        q = [p[i] + self.g92[i] for i in range(6)]
+        if rotation:
+            c, s_ = math.cos(math.radians(rotation)), math.sin(math.radians(rotation))
+            q[0], q[1] = q[0] * c - q[1] * s_, q[0] * s_ + q[1] * c
+        return [q[i] + g5x[i] for i in range(6)]
+
+    def _to_program_point(self, m: Sequence[float], g5x=None, rotation=None) -> List[float]:
+        g5x = self.g5x if g5x is None else g5x
+        rotation = self.rotation if rotation is None else rotation
+        q = [m[i] - g5x[i] for i in range(6)]
+        if rotation:
+            c, s_ = math.cos(math.radians(rotation)), math.sin(math.radians(rotation))
+            q[0], q[1] = q[0] * c + q[1] * s_, -q[0] * s_ + q[1] * c
+        return [q[i] - self.g92[i] for i in range(6)]
+
     def _machine_pos(self) -> List[float]:
-        return [self.pos[i] + self.g5x[i] + self.g92[i] for i in range(6)]
+        return self._to_machine_point(self.pos)
 
     def _group0(self, code: int, words, axes) -> None:
         if code == 100:
@@ -601,26 +644,34 @@ class Interpreter:
             raise ProgramError("P value out of range with G10 L2")
         if index == 0:
             index = self.g5x_index
-        if "r" in words:
-            raise ProgramError("G10 R (XY rotation) is not supported")
-        current = self._system_params(index)
-        for i, a in enumerate(AXES):
-            if a not in words:
-                continue
-            if int(round(l_word)) == 2:
-                current[i] = words[a]
-            else:  # L20: the offset that makes the current point read words[a]
-                machine = self.pos[i] + self.g5x[i] + self.g92[i]
-                current[i] = machine - self.g92[i] - words[a]
         base = 5221 + 20 * (index - 1)
+        current = self._system_params(index)
+        rotation = self.params.get(base + 9, 0.0)
+        if "r" in words:
+            rotation = words["r"]
+        if int(round(l_word)) == 2:
+            for i, a in enumerate(AXES):
+                if a in words:
+                    current[i] = words[a]
+        else:  # L20: the offsets that make the current point read the given values
+            machine = self._machine_pos()
+            wanted = list(self._to_program_point(machine, current, rotation))
+            for i, a in enumerate(AXES):
+                if a in words:
+                    wanted[i] = words[a]
+            placed = self._to_machine_point(wanted, [0.0] * 6, rotation)
+            for i, a in enumerate(AXES):
+                if a in words:
+                    current[i] = machine[i] - placed[i]
         for i in range(6):
             self.params[base + i] = self._to_machine(current[i]) if i in LINEAR else current[i]
+        self.params[base + 9] = rotation
         if index == self.g5x_index:
-            for i in range(6):
-                self.pos[i] += self.g5x[i] - current[i]
-            self.g5x = current
+            machine = self._machine_pos()
+            self.g5x, self.rotation = current, rotation
+            self.pos = self._to_program_point(machine)
             self.emit("SET_G5X_OFFSET", index, *self.g5x)
-            self.emit("SET_XY_ROTATION", 0.0)
+            self.emit("SET_XY_ROTATION", self.rotation)
         else:
             self.emit("COMMENT", "interpreter: setting coordinate system origin")
 
@@ -633,13 +684,13 @@ class Interpreter:
         self.emit("STRAIGHT_TRAVERSE", *target)
         self.pos = target
         base = 5161 if code == 280 else 5181
-        home = list(self.pos)
+        machine = self._machine_pos()
         for i, a in enumerate(AXES):
             if axes and a not in words:
                 continue
             stored = self.params.get(base + i, 0.0)
-            machine = self._from_machine(stored) if i in LINEAR else stored
-            home[i] = machine - self.g5x[i] - self.g92[i]
+            machine[i] = self._from_machine(stored) if i in LINEAR else stored
+        home = self._to_program_point(machine)
         self.emit("STRAIGHT_TRAVERSE", *home)
         self.pos = home
 
@@ -647,14 +698,18 @@ class Interpreter:
 
     def _end_point(self, words, machine: bool) -> List[float]:
         end = list(self.pos)
+        if machine:
+            if not self.absolute:
+                raise ProgramError("Cannot use G53 incremental")
+            target = self._machine_pos()
+            for i, a in enumerate(AXES):
+                if a in words:
+                    target[i] = words[a]
+            return self._to_program_point(target)
         for i, a in enumerate(AXES):
             if a not in words:
                 continue
-            if machine:
-                if not self.absolute:
-                    raise ProgramError("Cannot use G53 incremental")
-                end[i] = words[a] - self.g5x[i] - self.g92[i]
-            elif self.absolute:
+            if self.absolute:
                 end[i] = words[a]
             else:
                 end[i] = self.pos[i] + words[a]
@@ -755,15 +810,9 @@ class Interpreter:
             self._program_end(code == 30)
 
     def _program_end(self, pallet: bool) -> None:
-        if pallet:
-            self.emit("PALLET_SHUTTLE")
-        g54 = self._system_params(1)
-        for i in range(6):
-            self.pos[i] += self.g5x[i] - g54[i]
-        self.g5x_index, self.g5x = 1, g54
-        self.params[5220] = 1.0
+        self._select_system(1)
         self.emit("SET_G5X_OFFSET", 1, *self.g5x)
-        self.emit("SET_XY_ROTATION", 0.0)
+        self.emit("SET_XY_ROTATION", self.rotation)
         if self.plane != 170:
             self.plane = 170
             self.emit("SELECT_PLANE", "XY")
@@ -773,7 +822,10 @@ class Interpreter:
         self.feed = 0.0
         self.emit("SET_FEED_RATE", 0.0)
         self.emit("STOP_SPINDLE_TURNING", 0)
+        self.spindle_on = False
         self.emit("SET_SPINDLE_MODE", 0, 0.0)
+        if pallet:
+            self.emit("PALLET_SHUTTLE")
         self.motion = 10
         self.emit("PROGRAM_END")
         self.ended = True
@@ -785,8 +837,7 @@ class Interpreter:
         assert o is not None
         kw, label = o.keyword, o.name
         if block.comments:
-            for text in block.comments:
-                self._comment(text)
+            self._comment(block.comments[-1])
         if kw == "sub":
             if label in self.subs and self.subs[label][0] == frame.path \
                     and self.subs[label][2] == frame.index - 1:
@@ -809,6 +860,9 @@ class Interpreter:
             if o.expr_text:
                 self.globals["_value"] = self.reader.evaluate(o.expr_text)
                 self.globals["_value_returned"] = 1.0
+            else:
+                self.globals["_value"] = 0.0
+                self.globals["_value_returned"] = 0.0
             self._return(frame)
             return
         if kw == "if":
@@ -974,7 +1028,12 @@ class Interpreter:
                     raise ProgramError(f"{candidate} does not define o<{label}> sub")
                 self.subs[label] = (candidate, lines, start, labels)
                 return candidate, lines, start, labels
-        raise ProgramError(f"Unable to open file <{label}.ngc>: no subroutine o<{label}>")
+        # as LinuxCNC: it looked for the sub through the rest of the file, to its end
+        frame = self.frames[-1]
+        call_line = self.line
+        self.line = len(frame.lines)
+        raise ProgramError(f"EOF in file:{os.path.basename(frame.path)} seeking o-word: "
+                           f"o<{label}> from line: {call_line}")
 
     def _return(self, frame: _Frame) -> None:
         for k in range(1, 31):

@@ -12,7 +12,30 @@ from __future__ import annotations
 import math
 from typing import Callable, List, Optional, Tuple, Union
 
+import numpy as np
+
 from .errors import ProgramError
+
+# LinuxCNC does its trigonometry in long double with M_PIl (sin 180 is -5e-20, not
+# +1.2e-16), which shows in the fourth decimal of a scaled result: so do we.
+_LD = np.longdouble
+_PI_L = _LD("3.14159265358979323846264338327950288")
+
+
+def _sind(x: float) -> float:
+    return float(np.sin(_LD(x) * _PI_L / 180))
+
+
+def _cosd(x: float) -> float:
+    return float(np.cos(_LD(x) * _PI_L / 180))
+
+
+def _tand(x: float) -> float:
+    return float(np.tan(_LD(x) * _PI_L / 180))
+
+
+def _deg(radians_ld) -> float:
+    return float(radians_ld * 180 / _PI_L)
 
 ParamKey = Union[int, str]
 Getter = Callable[[ParamKey], float]
@@ -21,6 +44,7 @@ Exists = Callable[[str], bool]
 #: letters that can start a word (u, v, w are not axes of this machine)
 WORD_LETTERS = frozenset("abcdefghijklmpqrstxyz")
 MAX_PARAMETER = 5601
+TOLERANCE_EQUAL = 0.0001
 MAX_LINE = 256
 FUNCTIONS = ("abs", "acos", "asin", "atan", "cos", "exists", "exp", "fix", "fup", "ln",
              "round", "sin", "sqrt", "tan")
@@ -76,8 +100,7 @@ def split_comments(raw: str) -> Tuple[str, List[str]]:
             comments.append(raw[i + 1:j])
             i = j + 1
             continue
-        if c == ";":
-            comments.append(raw[i + 1:])
+        if c == ";":  # to the end of the line, and not passed on
             break
         if c not in " \t\r\n":
             code.append(c)
@@ -259,7 +282,7 @@ class LineReader:
             if self.peek() != "[":
                 raise ProgramError("Left bracket missing after slash with ATAN")
             other = self.expression()
-            return math.degrees(math.atan2(arg, other))
+            return _deg(np.arctan2(_LD(arg), _LD(other)))
         return unary(name, arg)
 
     def expression(self) -> float:
@@ -341,13 +364,13 @@ def unary(name: str, x: float) -> float:
     if name == "acos":
         if x < -1.0 or x > 1.0:
             raise ProgramError("Argument to acos out of range")
-        return math.degrees(math.acos(x))
+        return _deg(np.arccos(_LD(x)))
     if name == "asin":
         if x < -1.0 or x > 1.0:
             raise ProgramError("Argument to asin out of range")
-        return math.degrees(math.asin(x))
+        return _deg(np.arcsin(_LD(x)))
     if name == "cos":
-        return math.cos(math.radians(x))
+        return _cosd(x)
     if name == "exp":
         try:
             return math.exp(x)
@@ -364,13 +387,13 @@ def unary(name: str, x: float) -> float:
     if name == "round":
         return float(math.floor(abs(x) + 0.5)) * (1.0 if x >= 0 else -1.0)
     if name == "sin":
-        return math.sin(math.radians(x))
+        return _sind(x)
     if name == "sqrt":
         if x < 0.0:
             raise ProgramError("Negative argument to sqrt")
         return math.sqrt(x)
     if name == "tan":
-        return math.tan(math.radians(x))
+        return _tand(x)
     raise ProgramError("Unknown operation")  # pragma: no cover
 
 
@@ -397,10 +420,10 @@ def binary(op: str, a: float, b: float) -> float:
             raise ProgramError("Attempt to divide by zero")
         r = math.fmod(a, b)
         return r + abs(b) if r < 0.0 else r
-    if op == "eq":
-        return 1.0 if a == b else 0.0
+    if op == "eq":  # LinuxCNC compares for equality within 1e-4
+        return 1.0 if abs(a - b) < TOLERANCE_EQUAL else 0.0
     if op == "ne":
-        return 1.0 if a != b else 0.0
+        return 0.0 if abs(a - b) < TOLERANCE_EQUAL else 1.0
     if op == "gt":
         return 1.0 if a > b else 0.0
     if op == "ge":
