@@ -146,7 +146,7 @@ class Interpreter:
         while not self.ended:
             frame = self.frames[-1]
             if frame.index >= len(frame.lines):
-                self.file, self.line = frame.path, len(frame.lines)
+                self.file, self.line = frame.path, _last_line(frame.lines)
                 if len(self.frames) > 1:
                     self._fail(f"File ended with no endsub for o<{frame.sub_name}>")
                 if self.percent:
@@ -513,8 +513,8 @@ class Interpreter:
         if mode < 0 or mode > 4:
             raise ProgramError("Invalid wait type (L) with M66")
         timeout = words.get("q", 0.0)
-        if mode != 0 and timeout <= 0.0 and "q" in words:
-            raise ProgramError("Q word with M66 must be positive")
+        if mode != 0 and timeout <= 0.0:
+            raise ProgramError("Zero timeout with wait type != immediate return")
         kind = 0 if p is not None else 1
         index = int(round(p if p is not None else e))
         if kind == 1 and mode != 0:
@@ -845,8 +845,9 @@ class Interpreter:
                                    "found in illegal location")
             self.subs[label] = (frame.path, frame.lines, frame.index, frame.labels)
             end = self._find(frame, label, ("endsub",))
-            if end is None:
-                raise ProgramError(f"sub o<{label}> has no endsub")
+            if end is None:  # LinuxCNC skips to the end of the file looking for it
+                self.line = _last_line(frame.lines)
+                raise ProgramError("File ended with no percent sign or program end")
             frame.index = end + 1
             return
         if kw == "call":
@@ -924,10 +925,10 @@ class Interpreter:
             else:
                 frame.controls.remove(top)
             return
-        if kw in ("break", "continue"):
-            top = self._find_control(frame, ("while", "do", "repeat"), label)
+        if kw in ("break", "continue"):  # LinuxCNC: for while and do loops only
+            top = self._find_control(frame, ("while", "do"), label)
             if top is None:
-                raise ProgramError(f"{kw} o<{label}> outside a loop")
+                raise ProgramError(f"no matching while/do label for {kw} o<{label}>")
             ends = {"while": ("endwhile",), "do": ("while",), "repeat": ("endrepeat",)}[top[0]]
             end = self._find(frame, label, ends, start=frame.index)
             if end is None:
@@ -1031,7 +1032,7 @@ class Interpreter:
         # as LinuxCNC: it looked for the sub through the rest of the file, to its end
         frame = self.frames[-1]
         call_line = self.line
-        self.line = len(frame.lines)
+        self.line = _last_line(frame.lines)
         raise ProgramError(f"EOF in file:{os.path.basename(frame.path)} seeking o-word: "
                            f"o<{label}> from line: {call_line}")
 
@@ -1039,6 +1040,12 @@ class Interpreter:
         for k in range(1, 31):
             self.params[k] = frame.saved[k - 1]
         self.frames.pop()
+
+
+def _last_line(lines: List[str]) -> int:
+    """The number of the file's last line (a final newline does not start a line)."""
+    n = len(lines)
+    return n - 1 if n > 1 and lines[-1] == "" else max(n, 1)
 
 
 def _kw_at(frame: _Frame, label: str, index: int) -> str:
