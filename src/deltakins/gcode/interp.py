@@ -88,7 +88,10 @@ class Interpreter:
                  block_delete: bool = False, machine_units: str = "mm",
                  preamble: bool = True):
         self.path = os.fspath(path)
-        self.search_path = [os.path.dirname(os.path.abspath(self.path)), *search_path]
+        # subroutine files: where rs274 looks (the current folder), the program's folder,
+        # then the given ones (LinuxCNC's SUBROUTINE_PATH)
+        self.search_path = [os.getcwd(), os.path.dirname(os.path.abspath(self.path)),
+                            *search_path]
         self.block_delete = block_delete
         if machine_units not in ("mm", "in"):
             raise ValueError("machine_units must be 'mm' or 'in'")
@@ -1029,12 +1032,9 @@ class Interpreter:
                     raise ProgramError(f"{candidate} does not define o<{label}> sub")
                 self.subs[label] = (candidate, lines, start, labels)
                 return candidate, lines, start, labels
-        # as LinuxCNC: it looked for the sub through the rest of the file, to its end
-        frame = self.frames[-1]
-        call_line = self.line
-        self.line = _last_line(frame.lines)
-        raise ProgramError(f"EOF in file:{os.path.basename(frame.path)} seeking o-word: "
-                           f"o<{label}> from line: {call_line}")
+        folders = ", ".join(self.search_path)
+        raise ProgramError(f"no subroutine o<{label}>: not in this file, and no "
+                           f"{label}.ngc in {folders}")
 
     def _return(self, frame: _Frame) -> None:
         for k in range(1, 31):
