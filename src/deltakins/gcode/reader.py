@@ -10,6 +10,7 @@ read, in order (the RS274/NGC rule).  Trigonometry is in degrees.
 from __future__ import annotations
 
 import math
+import re
 from typing import Callable, List, Optional, Tuple, Union
 
 import numpy as np
@@ -80,10 +81,21 @@ class Block:
         self.o: Optional[OWord] = None
 
 
+_BLANKS = str.maketrans("", "", " \t\r\n")
+# a line of plain words (letter, number) and nothing else: read without the full parser
+_PLAIN_NUMBER = r"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)"
+_PLAIN_LINE = re.compile(r"(?:[abcdefghijklmpqrstxyz]" + _PLAIN_NUMBER + ")*")
+_PLAIN_WORD = re.compile(r"([a-z])(" + _PLAIN_NUMBER + ")")
+_NUMBER = re.compile(r"[+-]?[0-9.]*")
+_AXIS_OR_ARC = frozenset("xyzabcijkrpq")
+
+
 def split_comments(raw: str) -> Tuple[str, List[str]]:
     """(code, comments): code lower-cased without blanks, comments as written."""
     if len(raw) > MAX_LINE:
         raise ProgramError("Command too long")
+    if "(" not in raw and ";" not in raw:
+        return raw.translate(_BLANKS).lower(), []
     code: List[str] = []
     comments: List[str] = []
     i, n = 0, len(raw)
@@ -133,6 +145,10 @@ class LineReader:
         if self.peek() == "o":
             block.o = self.o_word()
             return block
+        if self.i == 0 and _PLAIN_LINE.fullmatch(code):
+            for letter, text in _PLAIN_WORD.findall(code):
+                self._plain_word(block, letter, text)
+            return block
         while self.i < len(self.s):
             c = self.s[self.i]
             if c == "#":
@@ -153,6 +169,36 @@ class LineReader:
             else:
                 raise ProgramError(f"Bad character '{c}' used")
         return block
+
+    def _plain_word(self, block: Block, letter: str, text: str) -> None:
+        """A word whose value is a plain number: the common case, made quick."""
+        value = float(text)
+        if letter in _AXIS_OR_ARC:
+            if letter in block.words:
+                raise ProgramError(f"Multiple {letter} words on one line")
+            block.words[letter] = value
+        elif letter == "g":
+            tenths = math.floor(value * 10.0 + 0.5)
+            if abs(value * 10.0 - tenths) > 0.001:
+                raise ProgramError("Unknown g code used")
+            if tenths < 0:
+                raise ProgramError("Negative g code used")
+            block.g.append(tenths)
+        elif letter == "m":
+            near = math.floor(value + 0.5)
+            if abs(value - near) > 0.0001:
+                raise ProgramError("Non-integer value for integer")
+            if near < 0:
+                raise ProgramError("Negative m code used")
+            block.m.append(int(near))
+        else:
+            if letter in block.words:
+                raise ProgramError(f"Multiple {letter} words on one line")
+            if letter == "f" and value < 0:
+                raise ProgramError("Negative f word used")
+            if letter == "s" and value < 0:
+                raise ProgramError("Negative spindle speed used")
+            block.words[letter] = value
 
     def peek(self) -> str:
         return self.s[self.i] if self.i < len(self.s) else ""
@@ -219,13 +265,8 @@ class LineReader:
         return self.number()
 
     def number(self) -> float:
-        s, j = self.s, self.i
-        if j < len(s) and s[j] in "+-":
-            j += 1
-        while j < len(s) and (s[j].isdigit() or s[j] == "."):
-            j += 1
-        text = s[self.i:j]
-        self.i = j
+        text = _NUMBER.match(self.s, self.i).group()
+        self.i += len(text)
         digits = text.lstrip("+-")
         if not digits or digits == "." or not any(ch.isdigit() for ch in digits):
             raise ProgramError(f"bad number format (conversion failed) parsing '{text}'")
