@@ -9,7 +9,7 @@ emitting canonical commands (:class:`Canon`) with their source file and line.
 from __future__ import annotations
 
 import os
-from typing import Iterator, Sequence
+from typing import Iterator, Optional, Sequence
 
 from .canon import Canon
 from .errors import GCodeError
@@ -19,12 +19,14 @@ __all__ = ["Canon", "GCodeError", "Interpreter", "interpret", "rs274_lines"]
 
 
 def interpret(path: "str | os.PathLike[str]", *, search_path: Sequence[str] = (),
-              block_delete: bool = False, machine_units: str = "mm") -> Iterator[Canon]:
+              block_delete: bool = False, machine_units: str = "mm",
+              max_lines: Optional[int] = None) -> Iterator[Canon]:
     """The canonical commands of a program, in order, as they are interpreted.
 
-    Raises :class:`GCodeError` (``FILE:LINE: message``) where LinuxCNC would stop."""
+    Raises :class:`GCodeError` (``FILE:LINE: message``) where LinuxCNC would stop, and
+    after ``max_lines`` executed lines if given (a guard against endless loops)."""
     return Interpreter(path, search_path=search_path, block_delete=block_delete,
-                       machine_units=machine_units).run()
+                       machine_units=machine_units, max_lines=max_lines).run()
 
 
 def rs274_lines(commands) -> Iterator[str]:

@@ -86,7 +86,7 @@ class Interpreter:
 
     def __init__(self, path: "str | os.PathLike[str]", *, search_path: Sequence[str] = (),
                  block_delete: bool = False, machine_units: str = "mm",
-                 preamble: bool = True):
+                 preamble: bool = True, max_lines: Optional[int] = None):
         self.path = os.fspath(path)
         # subroutine files: where rs274 looks (the current folder), the program's folder,
         # then the given ones (LinuxCNC's SUBROUTINE_PATH)
@@ -97,6 +97,8 @@ class Interpreter:
             raise ValueError("machine_units must be 'mm' or 'in'")
         self.machine_units = machine_units
         self.preamble = preamble
+        self.max_lines = max_lines  # lines executed before an endless loop is assumed
+        self.executed = 0
         self.out: List[Canon] = []
         self.reader = LineReader(self.get_param, self.named_exists)
         self.params: Dict[int, float] = {}
@@ -159,6 +161,9 @@ class Interpreter:
             frame.index += 1
             self.file, self.line = frame.path, frame.index
             self.n = None
+            self.executed += 1
+            if self.max_lines is not None and self.executed > self.max_lines:
+                self._fail(f"more than {self.max_lines} lines executed: an endless loop?")
             try:
                 self._line(raw, frame)
             except ProgramError as exc:
