@@ -58,6 +58,12 @@ _FORMAT = {
     "PALLET_SHUTTLE": lambda a: "",
     "PROGRAM_END": lambda a: "",
     "ON_RESET": lambda a: "",
+    "MIST_ON": lambda a: "",
+    "MIST_OFF": lambda a: "",
+    "FLOOD_ON": lambda a: "",
+    "FLOOD_OFF": lambda a: "",
+    "USE_TOOL_LENGTH_OFFSET": lambda a: "0.0000 0.0000 0.0000, 0.0000 0.0000 0.0000, "
+                                        "0.0000 0.0000 0.0000",
     "WAIT": None,   # M66: (index, input type 0 digital / 1 analog, mode L, timeout s)
     "PRINT": None,  # (PRINT,...): rs274 writes the text itself, not as a call
 }
@@ -74,7 +80,7 @@ class Canon:
 
     def text(self) -> Optional[str]:
         """``NAME(args)`` as rs274 -g prints it, or None if rs274 prints nothing."""
-        fmt = _FORMAT.get(self.name)
+        fmt = _FORMAT[self.name]  # every command the interpreter makes is in the table
         if fmt is None:
             return None
         return f"{self.name}({fmt(self.args)})"

@@ -399,6 +399,10 @@ class Interpreter:
             self.emit("SELECT_PLANE", {170: "XY", 180: "XZ", 190: "YZ"}[self.plane])
         if 6 in groups:
             self._units("in" if groups[6] == 200 else "mm")
+        if 7 in groups:  # G40: there is no cutter compensation to turn off
+            self.emit("COMMENT", "interpreter: cutter radius compensation off")
+        if 8 in groups:  # G49: no tool length offset
+            self.emit("USE_TOOL_LENGTH_OFFSET")
         if 12 in groups:
             self._coordinate_system(groups[12])
         if 13 in groups:
@@ -415,6 +419,9 @@ class Interpreter:
                 self.emit("COMMENT", "interpreter: IJK distance mode changed to "
                           + ("absolute" if ijk_absolute else "incremental"))
             self.ijk_absolute = ijk_absolute
+        if 10 in groups:
+            self.emit("COMMENT", "interpreter: retract mode set to "
+                      + ("old_z" if groups[10] == 980 else "r_plane"))
         if g0 in (100, 280, 281, 300, 301, 920, 921, 922, 923):
             self._group0(g0, words, axes)
         if groups.get(1) == 800:
