@@ -132,9 +132,6 @@ class Interpreter:
     def emit(self, name: str, *args) -> None:
         self.out.append(Canon(name, args, self.file, self.line, self.n))
 
-    def _offsets(self, values: Sequence[float]) -> Tuple[float, ...]:
-        return tuple(values)
-
     # -- running -------------------------------------------------------------------
 
     def run(self) -> Iterator[Canon]:
@@ -345,7 +342,6 @@ class Interpreter:
     def _execute(self, block: Block) -> None:
         groups = self._check(block)
         words = block.words
-        mcodes = set(block.m)
         axes = [a for a in AXES if a in words]
         g0 = groups.get(0)
         motion = groups.get(1, self.motion)
@@ -429,7 +425,7 @@ class Interpreter:
         if 1 in groups:
             self.motion = groups[1]
         # a motion code moves even with no axis word (to where it is: a zero-length move)
-        if (axes and not uses_axes_0 and motion is not None) or 1 in groups:
+        if motion is not None and ((axes and not uses_axes_0) or 1 in groups):
             self._motion(motion, words, axes, g0 == 530)
         for code in block.m:
             if GROUP_OF_M[code] == 4:
@@ -753,7 +749,7 @@ class Interpreter:
             raise ProgramError(f"Cannot do {name} with zero feed rate")
 
     def _inverse_rate(self, length: float, words) -> float:
-        return max(0.1, length * words["f"]) if False else length * words["f"]
+        return length * words["f"]
 
     def _straight_length(self, end) -> float:
         d = [end[i] - self.pos[i] for i in range(6)]
@@ -789,8 +785,7 @@ class Interpreter:
             c1, c2 = _arc_center_r(code, s1, s2, e1, e2, words["r"], tol)
         else:
             if off1 not in words and off2 not in words:
-                raise ProgramError("R, I, J, and K words all missing for arc"
-                                   if False else "R i j k words all missing for arc")
+                raise ProgramError("R i j k words all missing for arc")
             i1, i2 = words.get(off1, 0.0), words.get(off2, 0.0)
             c1, c2 = (i1, i2) if self.ijk_absolute else (s1 + i1, s2 + i2)
             r1 = math.hypot(c1 - s1, c2 - s2)
@@ -987,7 +982,7 @@ class Interpreter:
             nxt = self._find(frame, label, ("elseif", "else", "endif"))
             if nxt is None:
                 raise ProgramError(f"if o<{label}> has no endif")
-            kw = dict(frame.labels[label])[nxt] if False else _kw_at(frame, label, nxt)
+            kw = _kw_at(frame, label, nxt)
             frame.index = nxt + 1
             self.line = frame.index
             if kw == "endif":

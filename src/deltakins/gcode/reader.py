@@ -90,6 +90,11 @@ _NUMBER = re.compile(r"[+-]?[0-9.]*")
 _AXIS_OR_ARC = frozenset("xyzabcijkrpq")
 
 
+def _NUMBER_START(c: str) -> bool:
+    """A sign before a digit or point is the number's; before [ # or a name, a unary."""
+    return c.isdigit() or c == "."
+
+
 def split_comments(raw: str) -> Tuple[str, List[str]]:
     """(code, comments): code lower-cased without blanks, comments as written."""
     if len(raw) > MAX_LINE:
@@ -147,7 +152,7 @@ class LineReader:
             return block
         if self.i == 0 and _PLAIN_LINE.fullmatch(code):
             for letter, text in _PLAIN_WORD.findall(code):
-                self._plain_word(block, letter, text)
+                store_word(block, letter, float(text))
             return block
         while self.i < len(self.s):
             c = self.s[self.i]
@@ -161,44 +166,9 @@ class LineReader:
             elif c in WORD_LETTERS:
                 self.i += 1
                 self.word(block, c)
-            elif c == "n":
-                raise ProgramError("Line number not at start of line") if False else \
-                    ProgramError("N word not at start of line")
-            elif c.isalpha():
-                raise ProgramError(f"Bad character '{c}' used")
-            else:
+            else:  # n not at the start, u v w, punctuation: as LinuxCNC says it
                 raise ProgramError(f"Bad character '{c}' used")
         return block
-
-    def _plain_word(self, block: Block, letter: str, text: str) -> None:
-        """A word whose value is a plain number: the common case, made quick."""
-        value = float(text)
-        if letter in _AXIS_OR_ARC:
-            if letter in block.words:
-                raise ProgramError(f"Multiple {letter} words on one line")
-            block.words[letter] = value
-        elif letter == "g":
-            tenths = math.floor(value * 10.0 + 0.5)
-            if abs(value * 10.0 - tenths) > 0.001:
-                raise ProgramError("Unknown g code used")
-            if tenths < 0:
-                raise ProgramError("Negative g code used")
-            block.g.append(tenths)
-        elif letter == "m":
-            near = math.floor(value + 0.5)
-            if abs(value - near) > 0.0001:
-                raise ProgramError("Non-integer value for integer")
-            if near < 0:
-                raise ProgramError("Negative m code used")
-            block.m.append(int(near))
-        else:
-            if letter in block.words:
-                raise ProgramError(f"Multiple {letter} words on one line")
-            if letter == "f" and value < 0:
-                raise ProgramError("Negative f word used")
-            if letter == "s" and value < 0:
-                raise ProgramError("Negative spindle speed used")
-            block.words[letter] = value
 
     def peek(self) -> str:
         return self.s[self.i] if self.i < len(self.s) else ""
@@ -216,29 +186,9 @@ class LineReader:
     # -- words ---------------------------------------------------------------------
 
     def word(self, block: Block, letter: str) -> None:
-        if letter == "g":
-            value = self.real_value()
-            tenths = math.floor(value * 10.0 + 0.5)
-            if abs(value * 10.0 - tenths) > 0.001:
-                raise ProgramError("Unknown g code used")
-            if tenths < 0:
-                raise ProgramError("Negative g code used")
-            block.g.append(tenths)
-            return
-        if letter == "m":
-            value = self.integer_value()
-            if value < 0:
-                raise ProgramError("Negative m code used")
-            block.m.append(value)
-            return
-        if letter in block.words:
+        if letter not in "gm" and letter in block.words:
             raise ProgramError(f"Multiple {letter} words on one line")
-        value = self.real_value()
-        if letter == "f" and value < 0:
-            raise ProgramError("Negative f word used")
-        if letter == "s" and value < 0:
-            raise ProgramError("Negative spindle speed used")
-        block.words[letter] = value
+        store_word(block, letter, self.real_value())
 
     def integer_value(self) -> int:
         value = self.real_value()
@@ -258,14 +208,15 @@ class LineReader:
             return self.get(self.parameter_key())
         if c.isalpha():
             return self.function()
-        if c in "+-" and self.i + 1 < len(self.s) and self.s[self.i + 1] in "[#" + "abcdefghijklmnopqrstuvwxyz":
+        if c in "+-" and self.i + 1 < len(self.s) and not _NUMBER_START(self.s[self.i + 1]):
             sign = -1.0 if c == "-" else 1.0
             self.i += 1
             return sign * self.real_value()
         return self.number()
 
     def number(self) -> float:
-        text = _NUMBER.match(self.s, self.i).group()
+        found = _NUMBER.match(self.s, self.i)
+        text = found.group() if found else ""
         self.i += len(text)
         digits = text.lstrip("+-")
         if not digits or digits == "." or not any(ch.isdigit() for ch in digits):
@@ -378,15 +329,14 @@ class LineReader:
         else:
             raise ProgramError("Unknown word where unary operation could be")
         args: List[float] = []
-        rest = s[self.i:]
         if keyword == "call":
             while self.peek() == "[":
                 args.append(self.expression())
-        elif keyword in ("if", "elseif", "while", "repeat", "return", "endsub") and self.peek() == "[":
-            rest = ""  # evaluated later, when the interpreter gets there
-        if self.i < len(s) and keyword == "call":
-            raise ProgramError("Unexpected character after O-word call arguments")
-        return OWord(name, keyword, args, s[self.i:] if keyword != "call" else "")
+            if self.i < len(s):
+                raise ProgramError("Unexpected character after O-word call arguments")
+            return OWord(name, keyword, args, "")
+        # a condition or value is evaluated when the interpreter gets to it
+        return OWord(name, keyword, args, s[self.i:])
 
     def evaluate(self, text: str) -> float:
         """The value of an O-word's condition or argument, read now."""
@@ -397,6 +347,36 @@ class LineReader:
         if self.i != len(self.s):
             raise ProgramError("Unexpected characters after expression")
         return value
+
+
+def store_word(block: Block, letter: str, value: float) -> None:
+    """Put a word's value into the block, with LinuxCNC's checks on it."""
+    if letter in _AXIS_OR_ARC:
+        if letter in block.words:
+            raise ProgramError(f"Multiple {letter} words on one line")
+        block.words[letter] = value
+    elif letter == "g":
+        tenths = math.floor(value * 10.0 + 0.5)
+        if abs(value * 10.0 - tenths) > 0.001:
+            raise ProgramError("Unknown g code used")
+        if tenths < 0:
+            raise ProgramError("Negative g code used")
+        block.g.append(tenths)
+    elif letter == "m":
+        near = math.floor(value + 0.5)
+        if abs(value - near) > 0.0001:
+            raise ProgramError("Non-integer value for integer")
+        if near < 0:
+            raise ProgramError("Negative m code used")
+        block.m.append(int(near))
+    else:
+        if letter in block.words:
+            raise ProgramError(f"Multiple {letter} words on one line")
+        if letter == "f" and value < 0:
+            raise ProgramError("Negative f word used")
+        if letter == "s" and value < 0:
+            raise ProgramError("Negative spindle speed used")
+        block.words[letter] = value
 
 
 def unary(name: str, x: float) -> float:
