@@ -99,3 +99,40 @@ def test_canon_command_exit_codes(tmp_path):
     junk.write_bytes(bytes(range(256)) * 3)
     proc = canon(str(junk))
     assert proc.returncode == 2 and proc.stderr.startswith(f"{junk}:") and "Traceback" not in proc.stderr
+
+
+# -- the C fast path for plain motion lines agrees with the Python interpreter ------
+
+def commands_of(path, fast):
+    out = []
+    try:
+        for c in interpret(path, machine_units="in", max_lines=50_000) if fast else \
+                _interp(path):
+            out.append((c.name, c.args, c.file, c.line, c.n))
+    except GCodeError as exc:
+        out.append(("ERROR", str(exc)))
+    return out
+
+
+def _interp(path):
+    from deltakins.gcode import Interpreter
+    return Interpreter(path, machine_units="in", max_lines=50_000, fast=False).run()
+
+
+CORPUS = sorted((ROOT / "tests" / "gcode").glob("*/*.ngc")) + sorted((ROOT / "gcode").glob("*.ngc"))
+
+
+@pytest.mark.parametrize("path", CORPUS, ids=lambda p: p.name)
+def test_fast_path_equals_interpreter_on_the_corpus(path):
+    assert commands_of(path, True) == commands_of(path, False)
+
+
+def test_fast_path_is_used_on_plain_lines(tmp_path):
+    from deltakins.gcode import Interpreter
+    path = write(tmp_path, "G21\n" + "G1 X1 Y2 F100\nG0 X3\n" * 50 + "M2\n")
+    it = Interpreter(path)
+    calls = []
+    original = it._fast_lines
+    it._fast_lines = lambda frame: calls.append(original(frame)) or calls[-1]
+    list(it.run())
+    assert max(calls) == 100  # one call ran all the plain lines

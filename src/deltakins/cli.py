@@ -59,17 +59,25 @@ def cmd_canon(args) -> int:
     from .gcode import GCodeError, interpret, rs274_lines
 
     out = sys.stdout
+    chunk: List[str] = []
     try:
         # rs274's standalone interpreter keeps its parameters in inches: so do we here,
         # so that the two outputs can be compared line for line
         for text in rs274_lines(interpret(args.program, search_path=args.path,
                                           block_delete=args.block_delete,
                                           machine_units=args.machine_units)):
-            out.write(text + "\n")
+            chunk.append(text)
+            if len(chunk) >= 4096:
+                out.write("\n".join(chunk) + "\n")
+                chunk.clear()
     except GCodeError as exc:
+        if chunk:
+            out.write("\n".join(chunk) + "\n")
         out.flush()
         print(str(exc), file=sys.stderr)
         return EXIT_BAD_INPUT
+    if chunk:
+        out.write("\n".join(chunk) + "\n")
     return EXIT_OK
 
 

@@ -31,14 +31,17 @@ def interpret(path: "str | os.PathLike[str]", *, search_path: Sequence[str] = ()
 
 def rs274_lines(commands) -> Iterator[str]:
     """The commands as LinuxCNC's ``rs274 -g`` prints them, numbered from 1."""
+    from .canon import _FORMAT
+
     number = 0
     for cmd in commands:
-        if cmd.name == "PRINT":
-            yield cmd.args[0]
-            continue
-        text = cmd.text()
-        if text is None:
+        name = cmd.name
+        fmt = _FORMAT[name]
+        if fmt is None:
+            if name == "PRINT":
+                yield cmd.args[0]
             continue
         number += 1
-        tag = "N..... " if cmd.n is None else f"N{cmd.n:<6d}"
-        yield f"{number:5d} {tag}{text}"
+        n = cmd.n
+        yield (f"{number:5d} N..... {name}({fmt(cmd.args)})" if n is None
+               else f"{number:5d} N{n:<6d}{name}({fmt(cmd.args)})")

@@ -17,8 +17,11 @@ from typing import Optional, Tuple
 PLANES = {170: "XY", 180: "XZ", 190: "YZ"}
 
 
+_F4 = {n: ", ".join(["%.4f"] * n) for n in range(1, 10)}
+
+
 def _f4(values) -> str:
-    return ", ".join(f"{v:.4f}" for v in values)
+    return _F4[len(values)] % tuple(values)
 
 
 def _quote(text: str) -> str:
@@ -29,7 +32,7 @@ def _quote(text: str) -> str:
 _FORMAT = {
     "STRAIGHT_TRAVERSE": _f4,
     "STRAIGHT_FEED": _f4,
-    "ARC_FEED": lambda a: f"{_f4(a[:4])}, {a[4]:d}, {_f4(a[5:])}",
+    "ARC_FEED": lambda a: "%.4f, %.4f, %.4f, %.4f, %d, %.4f, %.4f, %.4f, %.4f" % a,
     "DWELL": _f4,
     "SET_FEED_RATE": _f4,
     "SET_FEED_MODE": lambda a: f"{a[0]:d}, {a[1]:d}",

@@ -16,6 +16,9 @@ import math
 import os
 from typing import Dict, Iterator, List, Optional, Sequence, Tuple
 
+import numpy as np
+
+from .._kinematics import ffi, lib
 from .canon import Canon
 from .errors import GCodeError, ProgramError
 from .reader import Block, LineReader, ParamKey, split_comments
@@ -59,6 +62,10 @@ UNSUPPORTED_G = {
     150: "G15", 160: "G16", 171: "G17.1", 181: "G18.1", 191: "G19.1", 521: "G52",
 }
 ARC_TOLERANCE = {"mm": 0.005, "in": 0.0005}  # LinuxCNC's radius mismatch tolerance
+# dk_gcmd as numpy sees it (checked against the C layout at import)
+_GCMD = np.dtype([("kind", "i4"), ("line", "i4"), ("n", "i4"), ("rotation", "i4"),
+                  ("v", "f8", (9,))])
+assert _GCMD.itemsize == ffi.sizeof("dk_gcmd")
 
 
 def _g(code: int) -> str:
@@ -69,10 +76,12 @@ class _Frame:
     """One level of the call stack: a file, where we are in it, its locals."""
 
     __slots__ = ("path", "lines", "index", "call_line", "saved", "locals", "controls",
-                 "sub_name", "labels")
+                 "sub_name", "labels", "text", "starts")
 
     def __init__(self, path: str, lines: List[str], index: int, labels):
         self.path, self.lines, self.index = path, lines, index
+        self.text = None    # the file as bytes and where each line starts, for the
+        self.starts = None  # C fast path (made when first needed)
         self.call_line = 0
         self.saved: List[float] = []
         self.locals: Dict[str, float] = {}
@@ -86,7 +95,8 @@ class Interpreter:
 
     def __init__(self, path: "str | os.PathLike[str]", *, search_path: Sequence[str] = (),
                  block_delete: bool = False, machine_units: str = "mm",
-                 preamble: bool = True, max_lines: Optional[int] = None):
+                 preamble: bool = True, max_lines: Optional[int] = None,
+                 fast: bool = True):
         self.path = os.fspath(path)
         # subroutine files: where rs274 looks (the current folder), the program's folder,
         # then the given ones (LinuxCNC's SUBROUTINE_PATH)
@@ -98,6 +108,7 @@ class Interpreter:
         self.machine_units = machine_units
         self.preamble = preamble
         self.max_lines = max_lines  # lines executed before an endless loop is assumed
+        self.fast = fast  # plain motion lines through csrc/dk_gcode.c
         self.executed = 0
         self.out: List[Canon] = []
         self.reader = LineReader(self.get_param, self.named_exists)
@@ -154,6 +165,9 @@ class Interpreter:
                 if self.percent:
                     self._fail("File ended with no percent sign")
                 self._fail("File ended with no percent sign or program end")
+            if self.fast and not self.inverse_time and self._fast_lines(frame):
+                yield from self._flush()
+                continue
             raw = frame.lines[frame.index]
             frame.index += 1
             self.file, self.line = frame.path, frame.index
@@ -175,6 +189,60 @@ class Interpreter:
             self.emit("ON_RESET")
             self.emit("ON_RESET")
         yield from self._flush()
+
+    _FAST_KINDS = {lib.DK_GCMD_FEED_RATE: "SET_FEED_RATE", lib.DK_GCMD_TRAVERSE: "STRAIGHT_TRAVERSE",
+                   lib.DK_GCMD_FEED: "STRAIGHT_FEED", lib.DK_GCMD_ARC: "ARC_FEED"}
+
+    def _fast_lines(self, frame: _Frame) -> int:
+        """Run the plain motion lines ahead in C; 0 if the next line is not one."""
+        if frame.text is None:
+            frame.text = "\n".join(frame.lines).encode("latin-1")
+            starts, at = [], 0
+            for raw in frame.lines:
+                starts.append(at)
+                at += len(raw) + 1
+            frame.starts = starts
+            self._fast_buf = getattr(self, "_fast_buf", None) or (
+                ffi.new("dk_gstate *"), ffi.new("dk_gcmd[]", 4096), ffi.new("ptrdiff_t *"),
+                ffi.new("ptrdiff_t *"))
+        st, cmds, offset, ncmds = self._fast_buf
+        st.pos = self.pos
+        st.feed = self.feed
+        st.motion = -1 if self.motion is None else self.motion
+        st.plane = self.plane
+        st.absolute = self.absolute
+        st.ijk_absolute = self.ijk_absolute
+        st.arc_tolerance = ARC_TOLERANCE[self.units]
+        offset[0] = frame.starts[frame.index]
+        budget = 2048
+        if self.max_lines is not None:
+            budget = min(budget, self.max_lines - self.executed)
+        done = lib.dk_gcode_plain(st, frame.text, len(frame.text), offset, budget, cmds,
+                                  4096, ncmds)
+        if done <= 0:
+            return 0
+        first = frame.index
+        count = ncmds[0]
+        # read the records through numpy: one conversion instead of a cffi access a field
+        rec = np.frombuffer(ffi.buffer(cmds, count * ffi.sizeof("dk_gcmd")), dtype=_GCMD)
+        kinds, lines, ns, rots = (rec[f].tolist() for f in ("kind", "line", "n", "rotation"))
+        values = rec["v"].tolist()
+        out, names, path = self.out, self._FAST_KINDS, frame.path
+        for kind, line, n, rot, v in zip(kinds, lines, ns, rots, values):
+            if kind == 4:
+                args = (v[0], v[1], v[2], v[3], rot, v[4], v[5], v[6], v[7])
+            elif kind == 1:
+                args = (v[0],)
+            else:
+                args = tuple(v[:6])
+            out.append(Canon(names[kind], args, path, first + line + 1, None if n < 0 else n))
+        self.pos = list(st.pos)
+        self.feed = st.feed
+        self.motion = None if st.motion < 0 else st.motion
+        frame.index += done
+        self.executed += done
+        self.file, self.line = path, frame.index
+        return done
 
     def _flush(self) -> Iterator[Canon]:
         if self.out:
@@ -788,8 +856,8 @@ class Interpreter:
                 raise ProgramError("R i j k words all missing for arc")
             i1, i2 = words.get(off1, 0.0), words.get(off2, 0.0)
             c1, c2 = (i1, i2) if self.ijk_absolute else (s1 + i1, s2 + i2)
-            r1 = math.hypot(c1 - s1, c2 - s2)
-            r2 = math.hypot(c1 - e1, c2 - e2)
+            r1 = lib.dk_hypot(c1 - s1, c2 - s2)  # libm's, as LinuxCNC and the fast path
+            r2 = lib.dk_hypot(c1 - e1, c2 - e2)
             if r1 < 0.1 * tol or r2 < 0.1 * tol:
                 raise ProgramError("Zero radius arc")
             if abs(r1 - r2) > tol:
@@ -1104,22 +1172,15 @@ def _index_labels(lines: List[str]) -> Dict[str, List[Tuple[int, str]]]:
 def _arc_center_r(code: int, s1: float, s2: float, e1: float, e2: float, radius: float,
                   tol: float) -> Tuple[float, float]:
     """The centre of an R-format arc (LinuxCNC's construction: on the perpendicular
-    bisector of the chord; negative R for the arc over a half circle)."""
-    if e1 == s1 and e2 == s2:
+    bisector of the chord; negative R for the arc over a half circle), in C so that the
+    fast path and this interpreter agree to the bit."""
+    c = ffi.new("double[2]")
+    status = lib.dk_arc_center_r(code, s1, s2, e1, e2, radius, tol, c, c + 1)
+    if status == lib.DK_ARC_SAME_POINT:
         raise ProgramError("Current point same as end point of arc")
-    r = abs(radius)
-    m1, m2 = (e1 + s1) / 2.0, (e2 + s2) / 2.0
-    half = math.hypot(m1 - e1, m2 - e2)
-    if half - r > tol:
+    if status == lib.DK_ARC_RADIUS_TOO_SMALL:
         raise ProgramError("Arc radius too small to reach end point")
-    if half / r > 1.0 - 1e-12:
-        half = r
-    if (code == 20 and radius > 0) or (code == 30 and radius < 0):
-        theta = math.atan2(e2 - s2, e1 - s1) - math.pi / 2
-    else:
-        theta = math.atan2(e2 - s2, e1 - s1) + math.pi / 2
-    offset = r * math.cos(math.asin(half / r))
-    return m1 + offset * math.cos(theta), m2 + offset * math.sin(theta)
+    return c[0], c[1]
 
 
 def _arc_length(s1, s2, c1, c2, rotation, e1, e2, dz) -> float:
