@@ -160,7 +160,7 @@ static int run_plain(dk_gstate *st, const plain_words *w, int line, dk_gcmd *out
         if (HAS(w, axes[k]))
             end[k] = st->absolute ? w->v[axes[k] - 'a'] : st->pos[k] + w->v[axes[k] - 'a'];
     }
-    double arcv[9];
+    double arcv[8] = {0.0};  /* first/second end, first/second centre, axis end, a b c */
     int rot = 0;
     if (moves && code == 10 && feed == 0.0)
         return 0;
@@ -194,7 +194,7 @@ static int run_plain(dk_gstate *st, const plain_words *w, int line, dk_gcmd *out
                 return 0;
         }
         rot = code == 20 ? -1 : 1;
-        double v[9] = {e1, e2, c1, c2, 0.0, end[p3], end[3], end[4], end[5]};
+        double v[8] = {e1, e2, c1, c2, end[p3], end[3], end[4], end[5]};
         memcpy(arcv, v, sizeof v);
     }
     /* checked: now commit */
@@ -210,11 +210,8 @@ static int run_plain(dk_gstate *st, const plain_words *w, int line, dk_gcmd *out
             put(&out[count++], DK_GCMD_TRAVERSE, line, w->n, end, 6, 0);
         else if (code == 10)
             put(&out[count++], DK_GCMD_FEED, line, w->n, end, 6, 0);
-        else {
-            double v[9] = {arcv[0], arcv[1], arcv[2], arcv[3], arcv[5], arcv[6], arcv[7],
-                           arcv[8], 0.0};
-            put(&out[count++], DK_GCMD_ARC, line, w->n, v, 8, rot);
-        }
+        else
+            put(&out[count++], DK_GCMD_ARC, line, w->n, arcv, 8, rot);
         memcpy(st->pos, end, sizeof end);
     }
     return count ? count : -1;  /* -1: a plain line with nothing to say */

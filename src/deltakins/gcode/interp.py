@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import math
 import os
-from typing import Dict, Iterator, List, Optional, Sequence, Tuple
+from typing import Any, Dict, Iterator, List, Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -80,8 +80,10 @@ class _Frame:
 
     def __init__(self, path: str, lines: List[str], index: int, labels):
         self.path, self.lines, self.index = path, lines, index
-        self.text = None    # the file as bytes and where each line starts, for the
-        self.starts = None  # C fast path (made when first needed)
+        # the file as bytes and where each line starts, for the C fast path (made when
+        # first needed)
+        self.text: Optional[bytes] = None
+        self.starts: List[int] = []
         self.call_line = 0
         self.saved: List[float] = []
         self.locals: Dict[str, float] = {}
@@ -109,6 +111,7 @@ class Interpreter:
         self.preamble = preamble
         self.max_lines = max_lines  # lines executed before an endless loop is assumed
         self.fast = fast  # plain motion lines through csrc/dk_gcode.c
+        self._fast_buf: Any = None  # cffi buffers, made when first needed
         self.executed = 0
         self.out: List[Canon] = []
         self.reader = LineReader(self.get_param, self.named_exists)
@@ -202,9 +205,9 @@ class Interpreter:
                 starts.append(at)
                 at += len(raw) + 1
             frame.starts = starts
-            self._fast_buf = getattr(self, "_fast_buf", None) or (
-                ffi.new("dk_gstate *"), ffi.new("dk_gcmd[]", 4096), ffi.new("ptrdiff_t *"),
-                ffi.new("ptrdiff_t *"))
+        if self._fast_buf is None:
+            self._fast_buf = (ffi.new("dk_gstate *"), ffi.new("dk_gcmd[]", 4096),
+                              ffi.new("ptrdiff_t *"), ffi.new("ptrdiff_t *"))
         st, cmds, offset, ncmds = self._fast_buf
         st.pos = self.pos
         st.feed = self.feed
@@ -228,6 +231,7 @@ class Interpreter:
         kinds, lines, ns, rots = (rec[f].tolist() for f in ("kind", "line", "n", "rotation"))
         values = rec["v"].tolist()
         out, names, path = self.out, self._FAST_KINDS, frame.path
+        args: Tuple[float, ...]
         for kind, line, n, rot, v in zip(kinds, lines, ns, rots, values):
             if kind == 4:
                 args = (v[0], v[1], v[2], v[3], rot, v[4], v[5], v[6], v[7])
