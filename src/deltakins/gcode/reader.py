@@ -225,18 +225,19 @@ class LineReader:
             raise ProgramError(f"bad number format (trailing characters) parsing '{text}'")
         return float(text)
 
+    def bracketed_name(self) -> str:
+        """``<name>`` (at '<'), as named parameters and O-word labels are written."""
+        end = self.s.find(">", self.i)
+        if end < 0 or end == self.i + 1:
+            raise ProgramError("Named parameter not terminated")
+        name = self.s[self.i + 1:end]
+        self.i = end + 1
+        return name
+
     def parameter_key(self) -> ParamKey:
         """After a '#': a named parameter's name, or a parameter number."""
-        s = self.s
         if self.peek() == "<":
-            end = s.find(">", self.i)
-            if end < 0:
-                raise ProgramError("Named parameter not terminated")
-            name = s[self.i + 1:end]
-            self.i = end + 1
-            if not name:
-                raise ProgramError("Named parameter not terminated")
-            return name
+            return self.bracketed_name()
         value = self.real_value()
         near = math.floor(value + 0.5)
         if abs(value - near) > 0.0001:
@@ -309,11 +310,7 @@ class LineReader:
         self.i += 1
         s = self.s
         if self.peek() == "<":
-            end = s.find(">", self.i)
-            if end < 0:
-                raise ProgramError("Named parameter not terminated")
-            name = s[self.i + 1:end]
-            self.i = end + 1
+            name = self.bracketed_name()
         else:
             j = self.i
             while j < len(s) and s[j].isdigit():
