@@ -102,8 +102,8 @@ class Interpreter:
         self.path = os.fspath(path)
         # subroutine files: where rs274 looks (the current folder), the program's folder,
         # then the given ones (LinuxCNC's SUBROUTINE_PATH)
-        self.search_path = [os.getcwd(), os.path.dirname(os.path.abspath(self.path)),
-                            *search_path]
+        folders = [os.getcwd(), os.path.dirname(os.path.abspath(self.path)), *search_path]
+        self.search_path = list(dict.fromkeys(os.path.abspath(f) for f in folders))
         self.block_delete = block_delete
         if machine_units not in ("mm", "in"):
             raise ValueError("machine_units must be 'mm' or 'in'")
