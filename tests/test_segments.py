@@ -7,7 +7,7 @@ import pytest
 from conftest import ROOT
 
 from deltakins.gcode import interpret
-from deltakins.planner import Arc, Dwell, Line, Output, PathMode, Stop, Wait, segments
+from deltakins.planner import Arc, Dwell, Line, Output, Wait, segments
 
 
 def items(tmp_path, text):

@@ -1,0 +1,62 @@
+"""One segment, planned: its joint path and its time-optimal speed under the limits."""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Union
+
+import numpy as np
+
+from ..kinematics import Delta
+from .segments import Arc, Line
+from .topp import Limits, duration, path_constraints, topp
+
+STEP = 0.01  # mm: central-difference step for the joint path's derivatives
+
+
+@dataclass
+class Profile:
+    segment: Union[Line, Arc]
+    s: np.ndarray        # (N,) arc length, mm (deg for a pure A move)
+    x: np.ndarray        # (N,) (ds/dt)^2
+    t: np.ndarray        # (N,) s
+    points: np.ndarray   # (N, 4) x y z mm, a deg
+    joints: np.ndarray   # (N, 4) deg
+
+    @property
+    def time(self) -> float:
+        return float(self.t[-1])
+
+
+def joint_path(robot: Delta, seg: Union[Line, Arc], s: np.ndarray):
+    """Points, joint angles and d theta / ds, d2 theta / ds2 (deg/mm, deg/mm^2) along
+    the segment, and the tool path's curvature (1/mm)."""
+    h = STEP if seg.length > 10 * STEP else seg.length / 10
+    pm, p0, pp = seg.at(s - h), seg.at(s), seg.at(s + h)
+    tm, t0, tp = robot.inverse(pm), robot.inverse(p0), robot.inverse(pp)
+    dtheta = (tp - tm) / (2 * h)
+    ddtheta = (tp - 2 * t0 + tm) / (h * h)
+    curvature = np.linalg.norm((pp - 2 * p0 + pm)[:, :3], axis=1) / (h * h)
+    return p0, t0, dtheta, ddtheta, curvature
+
+
+def plan_segment(robot: Delta, seg: Union[Line, Arc], limits: Limits, traverse: float,
+                 spacing: float = 2.0, x_start: float = 0.0, x_end: float = 0.0) -> Profile:
+    """The time-optimal profile of one segment on a grid of about ``spacing`` mm,
+    from speed^2 ``x_start`` to ``x_end`` (at rest by default).  ``traverse``: the
+    speed of a rapid (mm/s).  Raises WorkspaceError where the path leaves the
+    workspace, ValueError where no profile meets the limits."""
+    n = max(16, int(math.ceil(seg.length / spacing)) + 1)
+    s = np.linspace(0.0, seg.length, n)
+    points, joints, dtheta, ddtheta, curvature = joint_path(robot, seg, s)
+    if np.isnan(joints).any():
+        from ..kinematics import WorkspaceError
+        bad = points[np.isnan(joints).any(axis=1)][0]
+        raise WorkspaceError(f"the path leaves the workspace at ({bad[0]:.3f}, {bad[1]:.3f}, "
+                             f"{bad[2]:.3f}) mm", bad[:3])
+    rotary_only = float(np.linalg.norm((seg.end - seg.start)[:3])) == 0.0 and isinstance(seg, Line)
+    speed = traverse if getattr(seg, "rapid", False) else seg.feed
+    lim = limits if not rotary_only else Limits(limits.joint_velocity, limits.joint_acceleration)
+    cons = path_constraints(dtheta, ddtheta, curvature, lim, speed)
+    x = topp(s, cons, x_start, x_end)
+    return Profile(seg, s, x, duration(s, x), points, joints)

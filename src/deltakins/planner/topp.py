@@ -1,0 +1,151 @@
+"""Time-optimal speed along a path under joint and Cartesian limits (TOPP-RA).
+
+The path is sampled on a grid of arc lengths s_i.  With x = ds/dt squared and
+u = d2s/dt2 (constant between grid points, so x_{i+1} = x_i + 2 (s_{i+1} - s_i) u_i),
+every limit is linear in (u, x) at a grid point:
+
+* joint velocity  |theta'_j| sqrt(x) <= v_j                 ->  x <= (v_j / theta'_j)^2
+* joint accel.    |theta'_j u + theta''_j x| <= a_j
+* feed, [TRAJ] max velocity: the tool speed is ds/dt      ->  x <= v^2
+* tool accel.     |p' u + p'' x| = |(u, kappa x)| <= A     (kappa the curvature: p' is a
+  unit vector and p'' is normal to it) as a 16-sided polygon inside that circle
+
+where theta' = d theta/ds comes from the inverse Jacobian and theta'' from differences of
+it along the path (the Jacobian varies: this is where a delta differs from a Cartesian
+machine).  TOPP-RA (Pham & Pham, 2018) finds, backwards, the set of speeds from which
+the end is still reachable at every grid point, then, forwards, the fastest admissible
+speed within those sets: time-optimal for the grid.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Optional, Sequence
+
+import numpy as np
+
+POLYGON = 16  # sides of the tool-acceleration polygon (inscribed: at most 2 % conservative)
+
+
+@dataclass(frozen=True)
+class Limits:
+    """Limits for the planner: joints in deg, deg/s, deg/s^2 (the 4th joint is the A
+    axis); the tool in mm/s, mm/s^2."""
+
+    joint_velocity: Sequence[float]
+    joint_acceleration: Sequence[float]
+    linear_velocity: float = math.inf
+    linear_acceleration: float = math.inf
+
+
+@dataclass
+class Constraints:
+    """Per grid point: rows a u + b x <= c, and an upper bound on x."""
+
+    a: np.ndarray   # (N, M)
+    b: np.ndarray   # (N, M)
+    c: np.ndarray   # (N, M)
+    x_max: np.ndarray  # (N,)
+
+
+def path_constraints(dtheta: np.ndarray, ddtheta: np.ndarray, curvature: np.ndarray,
+                     limits: Limits, speed: float) -> Constraints:
+    """Constraints at N grid points from the joint path derivatives (N, J) in deg/mm and
+    deg/mm^2, the tool path's curvature (N,) in 1/mm, and the speed cap in mm/s (the
+    feed, or the traverse limit)."""
+    n, joints = dtheta.shape
+    v = np.asarray(limits.joint_velocity, float)[:joints]
+    acc = np.asarray(limits.joint_acceleration, float)[:joints]
+    with np.errstate(divide="ignore"):
+        x_joint = np.min(np.where(np.abs(dtheta) > 0, (v / np.abs(dtheta)) ** 2, np.inf), axis=1)
+    cap = min(speed, limits.linear_velocity)
+    x_max = np.minimum(x_joint, cap * cap)
+    rows_a = [dtheta, -dtheta]
+    rows_b = [ddtheta, -ddtheta]
+    rows_c = [np.broadcast_to(acc, (n, joints)), np.broadcast_to(acc, (n, joints))]
+    if math.isfinite(limits.linear_acceleration):
+        phi = 2 * math.pi * np.arange(POLYGON) / POLYGON
+        apothem = limits.linear_acceleration * math.cos(math.pi / POLYGON)
+        rows_a.append(np.broadcast_to(np.cos(phi), (n, POLYGON)))
+        rows_b.append(np.sin(phi)[None, :] * curvature[:, None])
+        rows_c.append(np.full((n, POLYGON), apothem))
+    return Constraints(np.concatenate(rows_a, axis=1), np.concatenate(rows_b, axis=1),
+                       np.concatenate(rows_c, axis=1), x_max)
+
+
+def _lp_bounds(a, b, c, x_max, delta, lo, hi):
+    """min and max of x over {(u, x): a u + b x <= c, 0 <= x <= x_max,
+    lo <= x + 2 delta u <= hi}: the vertices of a convex polygon, enumerated."""
+    A = np.concatenate([a, [0.0, 0.0, 2 * delta, -2 * delta]])
+    B = np.concatenate([b, [1.0, -1.0, 1.0, -1.0]])
+    C = np.concatenate([c, [x_max, 0.0, hi, -lo]])
+    i, j = np.triu_indices(len(A), 1)
+    det = A[i] * B[j] - A[j] * B[i]
+    ok = np.abs(det) > 1e-12
+    i, j, det = i[ok], j[ok], det[ok]
+    u = (C[i] * B[j] - C[j] * B[i]) / det
+    x = (A[i] * C[j] - A[j] * C[i]) / det
+    slack = A[:, None] * u[None, :] + B[:, None] * x[None, :] - C[:, None]
+    scale = np.abs(C)[:, None] + 1e-9 * (1.0 + np.abs(x)[None, :])
+    feasible = np.all(slack <= 1e-9 * scale + 1e-12, axis=0)
+    if not feasible.any():
+        return None
+    xs = x[feasible]
+    return max(0.0, xs.min()), max(0.0, xs.max())
+
+
+def topp(s: np.ndarray, cons: Constraints, x_start: float = 0.0, x_end: float = 0.0) -> np.ndarray:
+    """x = (ds/dt)^2 at every grid point: time-optimal, from x_start to x_end.
+
+    Raises ValueError when no admissible profile exists (a limit that cannot be met
+    even at rest, e.g. a joint acceleration needed to hold the path)."""
+    n = len(s)
+    delta = np.diff(s)
+    lo = np.zeros(n)
+    hi = np.zeros(n)
+    lo[-1] = hi[-1] = min(x_end, cons.x_max[-1])
+    for i in range(n - 2, -1, -1):  # backward: the controllable sets
+        bounds = _lp_bounds(cons.a[i], cons.b[i], cons.c[i], cons.x_max[i], delta[i],
+                            lo[i + 1], hi[i + 1])
+        if bounds is None:
+            raise ValueError(f"no admissible speed at s = {s[i]:.3f} mm")
+        lo[i], hi[i] = bounds
+    x = np.zeros(n)
+    x[0] = min(max(x_start, lo[0]), hi[0])
+    for i in range(n - 1):  # forward: the fastest speed that stays controllable
+        a, b, c = cons.a[i], cons.b[i], cons.c[i]
+        rhs = c - b * x[i]
+        pos, neg = a > 1e-15, a < -1e-15
+        u_hi = np.min(rhs[pos] / a[pos]) if pos.any() else math.inf
+        u_lo = np.max(rhs[neg] / a[neg]) if neg.any() else -math.inf
+        u_hi = min(u_hi, (hi[i + 1] - x[i]) / (2 * delta[i]))
+        u_lo = max(u_lo, (lo[i + 1] - x[i]) / (2 * delta[i]))
+        u = u_hi if u_hi >= u_lo else u_lo
+        x[i + 1] = min(max(x[i] + 2 * delta[i] * u, lo[i + 1]), hi[i + 1])
+    return x
+
+
+def duration(s: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """Time at every grid point (s) of the profile x, constant acceleration between."""
+    v = np.sqrt(np.maximum(x, 0.0))
+    ds = np.diff(s)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        dt = np.where(v[1:] + v[:-1] > 0, 2 * ds / (v[1:] + v[:-1]), 0.0)
+    return np.concatenate([[0.0], np.cumsum(dt)])
+
+
+def sample(s: np.ndarray, x: np.ndarray, period: float, t: Optional[np.ndarray] = None):
+    """(times, path positions s(t)) at multiples of the period, the last sample exactly
+    at the end of the profile."""
+    t = duration(s, x) if t is None else t
+    total = t[-1]
+    times = np.arange(0.0, total, period)
+    times = np.append(times, total) if (len(times) == 0 or times[-1] < total) else times
+    k = np.clip(np.searchsorted(t, times, side="right") - 1, 0, len(s) - 2)
+    v0 = np.sqrt(np.maximum(x[k], 0.0))
+    ds = s[k + 1] - s[k]
+    u = np.where(ds > 0, (x[k + 1] - x[k]) / (2 * np.where(ds > 0, ds, 1.0)), 0.0)
+    tau = times - t[k]
+    pos = np.minimum(s[k] + v0 * tau + 0.5 * u * tau * tau, s[k + 1])
+    pos[-1] = s[-1]
+    return times, pos

@@ -1,0 +1,100 @@
+"""The time-optimal speed profile: limits met at every servo sample (finite
+differences), the end reached exactly, and the time within a few percent of toppra's
+time-optimal parameterisation of the same joint path under the same limits."""
+import math
+
+import numpy as np
+import pytest
+
+import deltakins as dk
+from deltakins.planner.plan import plan_segment
+from deltakins.planner.segments import Arc, Line, Source
+from deltakins.planner.topp import Limits, sample
+
+SRC = Source("test", 1)
+LIMITS = Limits(joint_velocity=[250, 250, 250, 360], joint_acceleration=[2500, 2500, 2500, 3600],
+                linear_velocity=2000.0, linear_acceleration=20000.0)
+
+
+def line(a, b, feed=1e6):
+    return Line(np.array(a, float), np.array(b, float), False, feed, SRC)
+
+
+def arc_xy(center, radius, start_deg, sweep_deg, z=-1000.0, feed=1e6):
+    c = np.array([center[0], center[1], z])
+    a0 = math.radians(start_deg)
+    start = np.append(c + radius * np.array([math.cos(a0), math.sin(a0), 0]), 0.0)
+    a1 = a0 + math.radians(sweep_deg)
+    end = np.append(c + radius * np.array([math.cos(a1), math.sin(a1), 0]), 0.0)
+    return Arc(start, end, c, np.array([0.0, 0.0, 1.0]), math.radians(sweep_deg), radius, radius,
+               0.0, feed, SRC)
+
+
+SEGMENTS = {
+    "adept-across": line([-152.5, 0, -950, 0], [152.5, 0, -950, 0]),
+    "up-down": line([0, 100, -1000, 0], [0, 100, -900, 0]),
+    "diagonal": line([-300, -200, -1100, 0], [250, 300, -850, 90]),
+    "arc": arc_xy((0, 0), 200, 0, 270),
+}
+
+
+def finite_difference_check(robot, prof, period=0.001):
+    times, s = sample(prof.s, prof.x, period)
+    pts = prof.segment.at(s)
+    theta = robot.inverse(pts)
+    vel = np.diff(theta, axis=0) / np.diff(times)[:, None]
+    acc = np.diff(vel, axis=0) / np.diff(times)[1:, None]
+    return times, pts, theta, vel, acc
+
+
+@pytest.mark.parametrize("name", sorted(SEGMENTS))
+def test_limits_hold_at_every_servo_sample(name):
+    robot = dk.Delta()
+    seg = SEGMENTS[name]
+    prof = plan_segment(robot, seg, LIMITS, traverse=2000.0, spacing=1.0)
+    times, pts, theta, vel, acc = finite_difference_check(robot, prof)
+    np.testing.assert_allclose(pts[-1], seg.end, atol=1e-9)
+    np.testing.assert_allclose(pts[0], seg.start, atol=1e-9)
+    v_lim = np.array(LIMITS.joint_velocity)
+    a_lim = np.array(LIMITS.joint_acceleration)
+    assert (np.abs(vel) <= v_lim * 1.01).all(), np.abs(vel).max(axis=0)
+    # accelerations from second differences of 1 ms samples: allow for the sampling
+    assert (np.abs(acc[1:-1]) <= a_lim * 1.05).all(), np.abs(acc).max(axis=0)
+    tool_speed = np.linalg.norm(np.diff(pts[:, :3], axis=0), axis=1) / np.diff(times)
+    assert tool_speed.max() <= LIMITS.linear_velocity * 1.01
+    # and some limit is actually reached (time-optimal, not timid)
+    assert np.abs(vel).max(axis=0)[:3].max() > 0.9 * v_lim[0] or \
+        np.abs(acc).max(axis=0)[:3].max() > 0.8 * a_lim[0] or tool_speed.max() > 0.9 * 2000
+
+
+@pytest.mark.parametrize("name", sorted(SEGMENTS))
+def test_time_is_within_a_few_percent_of_toppra(name):
+    toppra = pytest.importorskip("toppra")
+    import toppra.algorithm as algo
+    import toppra.constraint as constraint
+    robot = dk.Delta()
+    seg = SEGMENTS[name]
+    limits = Limits(LIMITS.joint_velocity, LIMITS.joint_acceleration)  # joints only
+    ours = plan_segment(robot, seg, limits, traverse=2000.0, spacing=1.0)
+    # toppra on the same joint path (a spline through fine IK samples), same limits
+    ss = np.linspace(0, seg.length, 400)
+    joints = robot.inverse(seg.at(ss))
+    moving = np.ptp(joints, axis=0) > 0  # a joint that stays put constrains nothing
+    # (toppra is happier with the path on [0, 1] than on hundreds of millimetres)
+    path = toppra.SplineInterpolator(ss / seg.length, joints[:, moving])
+    v = np.array(limits.joint_velocity)[moving]
+    a = np.array(limits.joint_acceleration)[moving]
+    pc_vel = constraint.JointVelocityConstraint(np.column_stack([-v, v]))
+    pc_acc = constraint.JointAccelerationConstraint(np.column_stack([-a, a]))
+    instance = algo.TOPPRA([pc_vel, pc_acc], path, gridpoints=np.linspace(0, 1, 1001),
+                           parametrizer="ParametrizeConstAccel")
+    trajectory = instance.compute_trajectory(0, 0)
+    reference = trajectory.duration
+    assert ours.time == pytest.approx(reference, rel=0.03)
+
+
+def test_a_path_that_leaves_the_workspace_is_refused():
+    robot = dk.Delta()
+    far = line([0, 0, -900, 0], [0, 0, -2500, 0])
+    with pytest.raises(dk.WorkspaceError):
+        plan_segment(robot, far, LIMITS, traverse=2000.0)
