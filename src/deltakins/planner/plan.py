@@ -28,9 +28,10 @@ class Profile:
         return float(self.t[-1])
 
 
-def joint_path(robot: Delta, seg: Union[Line, Arc], s: np.ndarray):
+def joint_path(robot: Delta, seg, s: np.ndarray):
     """Points, joint angles and d theta / ds, d2 theta / ds2 (deg/mm, deg/mm^2) along
-    the segment, and the tool path's curvature (1/mm)."""
+    the segment (anything with ``length`` and ``at(s)``: a Line, an Arc, a chain of
+    them), and the tool path's curvature (1/mm)."""
     h = STEP if seg.length > 10 * STEP else seg.length / 10
     pm, p0, pp = seg.at(s - h), seg.at(s), seg.at(s + h)
     tm, t0, tp = robot.inverse(pm), robot.inverse(p0), robot.inverse(pp)
@@ -60,3 +61,15 @@ def plan_segment(robot: Delta, seg: Union[Line, Arc], limits: Limits, traverse: 
     cons = path_constraints(dtheta, ddtheta, curvature, lim, speed)
     x = topp(s, cons, x_start, x_end)
     return Profile(seg, s, x, duration(s, x), points, joints)
+
+
+def limits_from_ini(ini) -> Limits:
+    """[JOINT_0..3] MAX_VELOCITY / MAX_ACCELERATION and [TRAJ] MAX_LINEAR_VELOCITY /
+    MAX_LINEAR_ACCELERATION (mm/s, mm/s^2) of a config (an Ini or a path)."""
+    from ..config import Ini
+
+    ini = ini if isinstance(ini, Ini) else Ini.read(ini)
+    v = [ini.number(f"JOINT_{j}", "MAX_VELOCITY") for j in range(4)]
+    a = [ini.number(f"JOINT_{j}", "MAX_ACCELERATION") for j in range(4)]
+    return Limits(v, a, ini.number("TRAJ", "MAX_LINEAR_VELOCITY"),
+                  ini.number("TRAJ", "MAX_LINEAR_ACCELERATION"))

@@ -85,8 +85,10 @@ def _lp_bounds(a, b, c, x_max, delta, lo, hi):
     i, j, det = i[ok], j[ok], det[ok]
     u = (C[i] * B[j] - C[j] * B[i]) / det
     x = (A[i] * C[j] - A[j] * C[i]) / det
-    slack = A[:, None] * u[None, :] + B[:, None] * x[None, :] - C[:, None]
-    scale = np.abs(C)[:, None] + 1e-9 * (1.0 + np.abs(x)[None, :])
+    au, bx = A[:, None] * u[None, :], B[:, None] * x[None, :]
+    slack = au + bx - C[:, None]
+    # relative to the size of the terms: a vertex on a constraint is on it to rounding
+    scale = np.abs(au) + np.abs(bx) + np.abs(C)[:, None]
     feasible = np.all(slack <= 1e-9 * scale + 1e-12, axis=0)
     if not feasible.any():
         return None
@@ -129,6 +131,10 @@ def duration(s: np.ndarray, x: np.ndarray) -> np.ndarray:
     """Time at every grid point (s) of the profile x, constant acceleration between."""
     v = np.sqrt(np.maximum(x, 0.0))
     ds = np.diff(s)
+    stuck = (v[1:] + v[:-1] == 0) & (ds > 0)
+    if stuck.any():  # a stretch the profile cannot move through: never skip it silently
+        raise ValueError(f"no admissible speed between s = {s[:-1][stuck][0]:.3f} and "
+                         f"{s[1:][stuck][0]:.3f} mm")
     with np.errstate(divide="ignore", invalid="ignore"):
         dt = np.where(v[1:] + v[:-1] > 0, 2 * ds / (v[1:] + v[:-1]), 0.0)
     return np.concatenate([[0.0], np.cumsum(dt)])

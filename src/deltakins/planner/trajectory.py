@@ -1,0 +1,279 @@
+"""From motion items to a timed trajectory sampled at the servo period.
+
+Consecutive moves are planned together as a *chain* where the path lets them be: a
+corner between two lines is rounded by a circular blend inside the G64 P tolerance
+(the arc's deviation from the corner is at most P, and it takes at most half of either
+line), tangent junctions join as they are, and the chain is given one time-optimal
+speed profile (TOPP-RA) that starts and ends at rest.  A chain ends at G61/G61.1 exact
+stops, dwells, immediate outputs, waits, program stops, a corner that cannot be
+blended (a reversal, an arc), and after MAX_CHAIN moves: that bound is the look-ahead
+window, so a program of any length is planned in constant memory.
+
+Samples come out in blocks (:class:`Block`): times, tool points, joint angles and the
+source line of each sample; events (outputs, dwells, waits, stops) with their times.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Iterable, Iterator, List, Optional, Tuple, Union
+
+import numpy as np
+
+from ..kinematics import Delta
+from .plan import joint_path
+from .segments import Arc, Dwell, Line, Output, PathMode, Source, Stop, Wait
+from .topp import Limits, duration, path_constraints, sample, topp
+
+MAX_CHAIN = 64          # moves planned together at most (the look-ahead window)
+TANGENT = 1e-3          # rad: junctions turning less than this need no blend
+REVERSAL = math.radians(170.0)
+
+
+@dataclass
+class Event:
+    time: float
+    kind: str            # "output", "dwell", "wait", "stop"
+    source: Source
+    detail: tuple = ()
+
+
+@dataclass
+class Block:
+    """Servo samples of one chain (or one dwell): t (k,), points (k, 4), joints (k, 4),
+    lines (k,) the source line of each sample, files the matching files."""
+
+    t: np.ndarray
+    points: np.ndarray
+    joints: np.ndarray
+    lines: np.ndarray
+    files: List[str]
+    events: List[Event] = field(default_factory=list)
+
+
+Piece = Union[Line, Arc]
+
+
+class Chain:
+    """Pieces joined end to end, evaluated by global arc length."""
+
+    def __init__(self, pieces: List[Piece]):
+        self.pieces = pieces
+        self.ends = np.cumsum([p.length for p in pieces])
+        self.length = float(self.ends[-1]) if pieces else 0.0
+
+    def locate(self, s: np.ndarray) -> np.ndarray:
+        return np.clip(np.searchsorted(self.ends, s, side="left"), 0, len(self.pieces) - 1)
+
+    def at(self, s) -> np.ndarray:
+        s = np.asarray(s, dtype=float)
+        idx = self.locate(s)
+        out = np.empty(s.shape + (4,))
+        starts = np.concatenate([[0.0], self.ends[:-1]])
+        for k in np.unique(idx):
+            sel = idx == k
+            out[sel] = self.pieces[k].at(s[sel] - starts[k])
+        return out
+
+
+def _blend(l1: Line, l2: Line, tolerance: float, half1: float, half2: float):
+    """(trimmed l1, blend arc, trimmed l2) rounding the corner between two lines, or None
+    when the corner cannot be blended."""
+    d1 = (l1.end - l1.start)[:3]
+    d2 = (l2.end - l2.start)[:3]
+    n1, n2 = np.linalg.norm(d1), np.linalg.norm(d2)
+    if n1 == 0 or n2 == 0:
+        return None
+    d1, d2 = d1 / n1, d2 / n2
+    turn = math.acos(max(-1.0, min(1.0, float(np.dot(d1, d2)))))
+    if turn < TANGENT:
+        return l1, None, l2
+    if turn > REVERSAL:
+        return None
+    half = math.tan(turn / 2)
+    radius = min(half1, half2) / half
+    if tolerance > 0:
+        radius = min(radius, tolerance / (1.0 / math.cos(turn / 2) - 1.0))
+    cut = radius * half
+    corner = l1.end
+    t1 = corner[:3] - cut * d1
+    t2 = corner[:3] + cut * d2
+    # the A axis keeps its linear course along each line
+    a1 = l1.start[3] + (l1.end[3] - l1.start[3]) * (1 - cut / n1) if n1 else corner[3]
+    a2 = l2.start[3] + (l2.end[3] - l2.start[3]) * (cut / n2) if n2 else corner[3]
+    p1 = np.append(t1, a1)
+    p2 = np.append(t2, a2)
+    bis = d2 - d1
+    bis /= np.linalg.norm(bis)
+    centre = corner[:3] + bis * radius / math.cos(turn / 2)
+    normal = np.cross(d1, d2)
+    normal /= np.linalg.norm(normal)
+    # the blend goes no faster than either line: a rapid counts as unbounded here, the
+    # planner caps it at the traverse speed
+    feed = min(math.inf if l1.rapid else l1.feed, math.inf if l2.rapid else l2.feed)
+    arc = Arc(p1, p2, centre, normal, turn, radius, radius, 0.0, feed, l2.source)
+    return (Line(l1.start, p1, l1.rapid, l1.feed, l1.source), arc,
+            Line(p2, l2.end, l2.rapid, l2.feed, l2.source))
+
+
+def _tangent(piece: Piece, at_end: bool) -> np.ndarray:
+    s = piece.length
+    h = min(1e-3, s / 4) if s > 0 else 0.0
+    if h == 0:
+        return np.zeros(3)
+    a = piece.at(s - h if at_end else 0.0)[:3]
+    b = piece.at(s if at_end else h)[:3]
+    d = b - a
+    return d / (np.linalg.norm(d) or 1.0)
+
+
+class Planner:
+    """Plans motion items into servo-period sample blocks."""
+
+    def __init__(self, robot: Delta, limits: Limits, period: float = 0.001,
+                 traverse: Optional[float] = None, spacing: float = 2.0):
+        self.robot, self.limits, self.period = robot, limits, period
+        self.traverse = traverse if traverse is not None else limits.linear_velocity
+        if not math.isfinite(self.traverse):
+            raise ValueError("a traverse speed (G0) is needed: [TRAJ]MAX_LINEAR_VELOCITY")
+        self.spacing = spacing
+        self.time = 0.0
+        self.tolerance: Optional[float] = 0.0  # G64 by default; None for exact stop
+        self.position: Optional[np.ndarray] = None
+
+    # -- chains -----------------------------------------------------------------
+
+    def _speeds(self, chain: Chain, s: np.ndarray) -> np.ndarray:
+        idx = chain.locate(s)
+        speed = np.array([self.traverse if getattr(p, "rapid", False) or not math.isfinite(p.feed)
+                          else p.feed for p in chain.pieces])
+        return speed[idx]
+
+    def _plan_chain(self, pieces: List[Piece]) -> Optional[Block]:
+        pieces = [p for p in pieces if p.length > 1e-12]
+        if not pieces:
+            return None
+        chain = Chain(pieces)
+        grid = [np.linspace(0, p.length, max(4, int(math.ceil(p.length / self.spacing)) + 1))
+                for p in pieces]
+        starts = np.concatenate([[0.0], chain.ends[:-1]])
+        s = np.unique(np.concatenate([g + o for g, o in zip(grid, starts)]))
+        points, joints, dtheta, ddtheta, curvature = joint_path(self.robot, chain, s)
+        if np.isnan(joints).any():
+            from ..kinematics import WorkspaceError
+            k = int(np.argmax(np.isnan(joints).any(axis=1)))
+            src = pieces[int(chain.locate(s[k:k + 1])[0])].source
+            bad = points[k]
+            raise WorkspaceError(f"{src.file}:{src.line}: the path leaves the workspace at "
+                                 f"({bad[0]:.3f}, {bad[1]:.3f}, {bad[2]:.3f}) mm", bad[:3])
+        rotary = np.linalg.norm(np.diff(points[:, :3], axis=0)).sum() == 0.0
+        lim = self.limits if not rotary else Limits(self.limits.joint_velocity,
+                                                    self.limits.joint_acceleration)
+        cons = path_constraints(dtheta, ddtheta, curvature, lim, math.inf)
+        cons.x_max = np.minimum(cons.x_max, self._speeds(chain, s) ** 2)
+        x = topp(s, cons)
+        t = duration(s, x)
+        times, pos = sample(s, x, self.period, t)
+        pts = chain.at(pos)
+        th = self.robot.inverse(pts)
+        owners = chain.locate(pos)
+        lines = np.array([pieces[k].source.line for k in owners])
+        files = [pieces[k].source.file for k in owners]
+        block = Block(self.time + times, pts, th, lines, files)
+        self.time += float(t[-1])
+        self.position = pts[-1]
+        return block
+
+    # -- the stream -------------------------------------------------------------
+
+    def run(self, items: Iterable) -> Iterator[Block]:
+        pending: List[Piece] = []
+        pending_events: List[Event] = []
+
+        def flush() -> Iterator[Block]:
+            nonlocal pending, pending_events
+            block = self._plan_chain(pending)
+            pending = []
+            if block is None:
+                if pending_events:
+                    p = self.position if self.position is not None else np.zeros(4)
+                    block = Block(np.array([self.time]), p[None, :].copy(),
+                                  self.robot.inverse(p[None, :]), np.array([0]), [""])
+                else:
+                    return
+            for e in pending_events:
+                e.time = block.t[0]
+            block.events.extend(pending_events)
+            pending_events = []
+            yield block
+
+        for item in items:
+            if isinstance(item, (Line, Arc)):
+                if pending and not self._extend(pending, item):
+                    yield from flush()
+                if not pending:
+                    pending.append(item)
+                if len(pending) >= MAX_CHAIN:
+                    yield from flush()
+            elif isinstance(item, PathMode):
+                self.tolerance = None if item.mode != "blend" else item.tolerance
+            elif isinstance(item, Output) and item.synchronized:
+                # M62/M63: switches when the next move starts
+                yield from flush()
+                pending_events.append(Event(self.time, "output", item.source,
+                                            (item.index, item.on, "motion")))
+            else:
+                yield from flush()
+                yield from self._event_block(item)
+
+        yield from flush()
+
+    def _extend(self, pending: List[Piece], item: Piece) -> bool:
+        """Join item to the chain (blending the corner if it is one): False where the
+        junction needs a stop, so that the chain must end before item."""
+        if self.tolerance is None:
+            return False  # G61 / G61.1: stop at every junction
+        prev = pending[-1]
+        if isinstance(prev, Line) and isinstance(item, Line):
+            half1 = 0.5 * float(np.linalg.norm((prev.end - prev.start)[:3]))
+            half2 = 0.5 * float(np.linalg.norm((item.end - item.start)[:3]))
+            blended = _blend(prev, item, self.tolerance, half1, half2)
+            if blended is None:
+                return False
+            first, arc, second = blended
+            pending[-1] = first
+            if arc is not None:
+                pending.append(arc)
+            pending.append(second)
+            return True
+        turn = math.acos(max(-1.0, min(1.0, float(np.dot(_tangent(prev, True),
+                                                           _tangent(item, False))))))
+        if turn < 0.02:  # tangent enough: the speed may stay up across it
+            pending.append(item)
+            return True
+        return False
+
+    def _event_block(self, item) -> Iterator[Block]:
+        p = self.position if self.position is not None else np.zeros(4)
+        if isinstance(item, Dwell):
+            n = max(1, int(round(item.seconds / self.period)))
+            t = self.time + self.period * np.arange(1, n + 1)
+            block = Block(t, np.repeat(p[None, :], n, axis=0),
+                          np.repeat(self.robot.inverse(p[None, :]), n, axis=0),
+                          np.full(n, item.source.line), [item.source.file] * n,
+                          [Event(self.time, "dwell", item.source, (item.seconds,))])
+            self.time += item.seconds
+            yield block
+            return
+        kind = ("output" if isinstance(item, Output) else "wait" if isinstance(item, Wait)
+                else "stop" if isinstance(item, Stop) else "other")
+        detail: Tuple = ()
+        if isinstance(item, Output):
+            detail = (item.index, item.on, "aux")
+        elif isinstance(item, Wait):
+            detail = (item.index, item.analog, item.mode, item.timeout)
+        elif isinstance(item, Stop):
+            detail = (item.kind,)
+        yield Block(np.array([self.time]), p[None, :].copy(), self.robot.inverse(p[None, :]),
+                    np.array([item.source.line]), [item.source.file],
+                    [Event(self.time, kind, item.source, detail)])

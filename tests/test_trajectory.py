@@ -1,0 +1,101 @@
+"""Whole programs planned: every servo sample within the limits (finite differences),
+corners inside the G64 tolerance, the program's end points reached exactly, dwells and
+outputs at their times."""
+import numpy as np
+import pytest
+from conftest import ROOT
+
+import deltakins as dk
+from deltakins.planner import limits_from_ini, plan_program
+
+SIM = ROOT / "configs" / "sim.ini"
+
+
+def run(path, start=(0, 0, -1000, 0), **kw):
+    robot = dk.Delta.from_ini(SIM)
+    limits = limits_from_ini(SIM)
+    blocks = list(plan_program(path, robot, limits, start=list(start), **kw))
+    t = np.concatenate([b.t for b in blocks])
+    pts = np.concatenate([b.points for b in blocks])
+    th = np.concatenate([b.joints for b in blocks])
+    events = [e for b in blocks for e in b.events]
+    return robot, limits, t, pts, th, events, blocks
+
+
+def write(tmp_path, text):
+    p = tmp_path / "p.ngc"
+    p.write_text(text)
+    return p
+
+
+def check_limits(limits, t, th):
+    keep = np.diff(t) > 1e-9
+    dt = np.diff(t)[keep]
+    vel = np.diff(th, axis=0)[keep] / dt[:, None]
+    assert (np.abs(vel) <= np.array(limits.joint_velocity) * 1.02).all(), np.abs(vel).max(axis=0)
+    return vel
+
+
+def test_adept_cycle_at_an_absurd_feed_stays_within_every_joint_limit(tmp_path):
+    prog = write(tmp_path, "G21 G90 G64 P1\nG0 X-152.5 Y0 Z-1000\nF1000000\n"
+                           "G1 Z-975\nG1 X152.5\nG1 Z-1000\nG1 Z-975\nG1 X-152.5\nG1 Z-1000\nM2\n")
+    robot, limits, t, pts, th, events, blocks = run(prog)
+    check_limits(limits, t, th)
+    np.testing.assert_allclose(pts[-1], [-152.5, 0, -1000, 0], atol=1e-9)
+    assert np.all(np.diff(t) >= -1e-12)
+    # the feed asks for far more: some limit binds, reached (time-optimal, not timid)
+    keep = np.diff(t) > 1e-9
+    v = np.diff(pts[:, :3], axis=0)[keep] / np.diff(t)[keep][:, None]
+    acc = np.linalg.norm(np.diff(v, axis=0), axis=1) / np.diff(t)[keep][1:]
+    joint_acc = np.abs(np.diff(np.diff(th, axis=0)[keep] / np.diff(t)[keep][:, None], axis=0)
+                       / np.diff(t)[keep][1:, None])
+    assert (acc.max() > 0.9 * limits.linear_acceleration
+            or (joint_acc.max(axis=0)[:3] > 0.9 * np.array(limits.joint_acceleration[:3])).any())
+
+
+def test_corners_stay_inside_the_g64_tolerance(tmp_path):
+    corners = [(-200, -200), (200, -200), (200, 200), (-200, 200), (-200, -200)]
+    moves = "\n".join(f"G1 X{x} Y{y}" for x, y in corners)
+    for tol in (0.5, 5.0):
+        prog = write(tmp_path, f"G21 G90 G64 P{tol}\nG0 X-200 Y-200 Z-1000\nF60000\n{moves}\nM2\n")
+        robot, limits, t, pts, th, events, blocks = run(prog, start=(-200, -200, -1000, 0))
+        # distance of every sample to the programmed square's edges
+        xy = pts[:, :2]
+        d = np.minimum.reduce([np.abs(xy[:, 0] - 200), np.abs(xy[:, 0] + 200),
+                               np.abs(xy[:, 1] - 200), np.abs(xy[:, 1] + 200)])
+        assert d.max() <= tol * 1.0001 + 1e-9
+        # the three inner corners are really cut (blended), not visited and stopped at
+        for cx, cy in corners[1:4]:
+            assert np.hypot(xy[:, 0] - cx, xy[:, 1] - cy).min() > 0.3 * tol
+
+
+def test_dwells_and_outputs_happen_at_their_times(tmp_path):
+    prog = write(tmp_path, "G21 G90\nG0 X0 Y0 Z-1000\nG1 Z-975 F6000\nM64 P0\nG4 P0.035\n"
+                           "M62 P1\nG1 Z-1000\nM65 P0\nM2\n")
+    robot, limits, t, pts, th, events, blocks = run(prog)
+    kinds = [(e.kind, e.detail[:2] if e.kind == "output" else None) for e in events]
+    assert ("output", (0, True)) in kinds and ("dwell", None) in kinds
+    dwell = next(e for e in events if e.kind == "dwell")
+    aux_on = next(e for e in events if e.kind == "output" and e.detail[:2] == (0, True))
+    sync_on = next(e for e in events if e.kind == "output" and e.detail[:2] == (1, True))
+    # the vacuum switches when the arm is at Z-975 and at rest; the dwell follows it
+    at = np.searchsorted(t, aux_on.time)
+    np.testing.assert_allclose(pts[at, 2], -975.0, atol=1e-9)
+    assert dwell.time == pytest.approx(aux_on.time)
+    # M62 switches as the next move starts, after the dwell
+    assert sync_on.time == pytest.approx(dwell.time + 0.035, abs=1e-3)
+    during = (t >= dwell.time) & (t <= dwell.time + 0.035)
+    assert np.ptp(pts[during, 2]) == 0.0
+
+
+def test_the_path_leaving_the_workspace_is_reported_with_its_line(tmp_path):
+    prog = write(tmp_path, "G21 G90\nG0 X0 Y0 Z-1000\nG1 X0 Y0 Z-2500 F600\nM2\n")
+    with pytest.raises(dk.WorkspaceError, match=f"{prog}:3:"):
+        run(prog)
+
+
+def test_the_example_programs_plan(tmp_path):
+    for name in ("pick_and_place.ngc", "adept_cycle.ngc", "arcs.ngc"):
+        robot, limits, t, pts, th, events, blocks = run(ROOT / "gcode" / name)
+        check_limits(limits, t, th)
+        assert not np.isnan(th).any()
