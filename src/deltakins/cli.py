@@ -81,6 +81,36 @@ def cmd_canon(args) -> int:
     return EXIT_OK
 
 
+def cmd_check(args) -> int:
+    from .check import check_program
+    from .gcode import GCodeError
+
+    config = args.config or str(_default_config())
+    try:
+        violations = check_program(args.program, config)
+    except GCodeError as exc:
+        print(str(exc), file=sys.stderr)
+        return EXIT_BAD_INPUT
+    for v in violations:
+        print(v)
+    if violations:
+        print(f"{args.program}: {len(violations)} violation{'s' if len(violations) > 1 else ''}",
+              file=sys.stderr)
+        return EXIT_REFUSED
+    print(f"{args.program}: ok")
+    return EXIT_OK
+
+
+def _default_config():
+    from pathlib import Path
+
+    here = Path(__file__).resolve().parent
+    for candidate in (here / "data" / "sim.ini", here.parents[1] / "configs" / "sim.ini"):
+        if candidate.exists():
+            return candidate
+    raise ConfigError("sim.ini", None, "no --config given and no embedded configs/sim.ini")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="deltakins", description="Rotary DELTA robot kinematics and control.")
     parser.add_argument("--version", action="version", version=f"deltakins {__version__}")
@@ -115,6 +145,15 @@ def build_parser() -> argparse.ArgumentParser:
                        help="units of the offset parameters #5161-#5390 (default: in, "
                             "as rs274)")
     canon.set_defaults(func=cmd_canon)
+
+    check = sub.add_parser("check", help="verify a program along its whole path",
+                           description="Interpret and plan FILE.ngc without running it and "
+                           "verify the whole path: workspace, joint and passive limits, "
+                           "singularities, joint speed and acceleration, collisions. One "
+                           "FILE:LINE: message per violation; exit 1 if any.")
+    check.add_argument("program", metavar="FILE.ngc")
+    check.add_argument("--config", metavar="INI", help="machine config (default: configs/sim.ini)")
+    check.set_defaults(func=cmd_check)
 
     for p in (ik, fk):
         p.add_argument("--config", metavar="INI", help="machine config ([KINS] geometry); "

@@ -25,7 +25,7 @@ from .config import ConfigError, Ini
 
 __all__ = [
     "Chain", "Delta", "WorkspaceError", "SingularPoseError", "PoseKind",
-    "Jacobians", "Singularity", "PassiveAngles", "DEFAULT_GEOMETRY",
+    "Jacobians", "Singularity", "PassiveAngles", "Links", "DEFAULT_GEOMETRY",
 ]
 
 #: The embedded default geometry, an industrial-size delta (mm).
@@ -74,6 +74,16 @@ class Singularity(NamedTuple):
     det_theta: np.ndarray  # det J_theta normalised, in [-1, 1]
     cond: np.ndarray       # 2-norm condition number of J (inf at a singular pose)
     kind: np.ndarray       # PoseKind values (int32); -1 where unreachable
+
+
+class Links(NamedTuple):
+    """Where the robot's joints are (mm, base frame): ``base`` (3, 3) the actuated
+    joints, ``elbow`` (..., 3, 3), ``joint`` (..., 3, 3) the platform joints; index -2
+    is the chain."""
+
+    base: np.ndarray
+    elbow: np.ndarray
+    joint: np.ndarray
 
 
 class PassiveAngles(NamedTuple):
@@ -414,6 +424,25 @@ class Delta:
     def condition_number(self, points, *, elbow: str = "out") -> np.ndarray:
         """2-norm condition number of J (dimensionless: J is mm/rad throughout)."""
         return self.singularity(points, elbow=elbow).cond
+
+    def links(self, points, joints=None) -> Links:
+        """The joint positions of the arms at tool points (..., 3 or 4); ``joints``
+        (deg), if already known, saves the inverse kinematics."""
+        pts = np.asarray(points, dtype=_F64)[..., :3]
+        theta = self.inverse(pts) if joints is None else np.asarray(joints, dtype=_F64)[..., :3]
+        platform = pts + np.array([0.0, 0.0, self._lE])
+        base = np.empty((3, 3))
+        elbow = np.empty(pts.shape[:-1] + (3, 3))
+        joint = np.empty_like(elbow)
+        for i in range(3):
+            c = self._model.chain[i]
+            b = np.array(list(c.base))
+            e1, e2 = np.array(list(c.e1)), np.array(list(c.e2))
+            t = np.radians(theta[..., i] + c.offset)[..., None]
+            base[i] = b
+            elbow[..., i, :] = b + c.l1 * (np.cos(t) * e1 + np.sin(t) * e2)
+            joint[..., i, :] = platform + np.array(list(c.joint))
+        return Links(base, elbow, joint)
 
     def passive_angles(self, points, *, elbow: str = "out") -> PassiveAngles:
         """Passive joint angles per chain at tool points, deg (see :class:`PassiveAngles`).

@@ -120,6 +120,9 @@ def topp(s: np.ndarray, cons: Constraints, x_start: float = 0.0, x_end: float = 
         pos, neg = a > 1e-15, a < -1e-15
         u_hi = np.min(rhs[pos] / a[pos]) if pos.any() else math.inf
         u_lo = np.max(rhs[neg] / a[neg]) if neg.any() else -math.inf
+        if delta[i] <= 0.0:  # a junction's two grid points: the same speed on both sides
+            x[i + 1] = min(max(x[i], lo[i + 1]), hi[i + 1])
+            continue
         u_hi = min(u_hi, (hi[i + 1] - x[i]) / (2 * delta[i]))
         u_lo = max(u_lo, (lo[i + 1] - x[i]) / (2 * delta[i]))
         u = u_hi if u_hi >= u_lo else u_lo

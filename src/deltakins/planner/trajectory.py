@@ -154,11 +154,20 @@ class Planner:
         if not pieces:
             return None
         chain = Chain(pieces)
-        grid = [np.linspace(0, p.length, max(4, int(math.ceil(p.length / self.spacing)) + 1))
-                for p in pieces]
+        # each piece on its own grid, its derivatives from its own geometry: at a
+        # junction the grid has the point twice, once with each side's curvature, so
+        # that a jump in curvature (a line into a blend) is seen from both sides
         starts = np.concatenate([[0.0], chain.ends[:-1]])
-        s = np.unique(np.concatenate([g + o for g, o in zip(grid, starts)]))
-        points, joints, dtheta, ddtheta, curvature = joint_path(self.robot, chain, s)
+        parts = []
+        for piece, offset in zip(pieces, starts):
+            n = max(4, int(math.ceil(piece.length / self.spacing)) + 1)
+            if isinstance(piece, Arc):
+                n = max(n, int(math.ceil(piece.sweep / math.radians(1.0))) + 1)
+            local = np.linspace(0.0, piece.length, n)
+            parts.append((local + offset, joint_path(self.robot, piece, local)))
+        s = np.concatenate([p[0] for p in parts])
+        points, joints, dtheta, ddtheta, curvature = (
+            np.concatenate([p[1][k] for p in parts]) for k in range(5))
         if np.isnan(joints).any():
             from ..kinematics import WorkspaceError
             k = int(np.argmax(np.isnan(joints).any(axis=1)))
@@ -171,6 +180,18 @@ class Planner:
                                                     self.limits.joint_acceleration)
         cons = path_constraints(dtheta, ddtheta, curvature, lim, math.inf)
         cons.x_max = np.minimum(cons.x_max, self._speeds(chain, s) ** 2)
+        # where a joint's rate d theta/ds jumps (the A axis between a turning and a
+        # straight move, a corner left sharp), its speed jumps by |jump| ds/dt in one
+        # servo period: keep that to a quarter of the acceleration the joint may have
+        junction = np.nonzero(np.diff(s) == 0.0)[0]
+        if len(junction):
+            jump = np.abs(dtheta[junction + 1] - dtheta[junction])
+            acc = np.asarray(self.limits.joint_acceleration, float)[:jump.shape[1]]
+            with np.errstate(divide="ignore"):
+                kink = np.min(np.where(jump > 1e-12, (0.25 * acc * self.period / jump) ** 2, np.inf),
+                              axis=1)
+            for rows in (junction, junction + 1):
+                cons.x_max[rows] = np.minimum(cons.x_max[rows], kink)
         x = topp(s, cons)
         t = duration(s, x)
         times, pos = sample(s, x, self.period, t)

@@ -1,0 +1,275 @@
+"""Off-line verification of a program against the robot, along the whole path.
+
+LinuxCNC checks joint limits at a move's end points only; on a delta a move between two
+reachable points can leave the workspace, overspeed a joint, or bend a passive joint
+too far in between.  This samples every move finely (the programmed geometry, then the
+planned, timed trajectory) and reports each violation once per program line, at its
+worst point, as ``FILE:LINE: message``:
+
+* reachability (the workspace), active joint limits ([JOINT_n] MIN_LIMIT, MAX_LIMIT),
+* passive joint limits ([KINS] SWING_LIMIT, ELBOW_MIN, ELBOW_MAX),
+* distance to singularities ([KINS] MIN_CONDITIONING, the reciprocal condition number
+  of the Jacobian),
+* collisions of the tool, the platform and the arms (segments of radius
+  [KINS] LINK_RADIUS) with the obstacles ([OBSTACLE_n]: TYPE = box with MIN/MAX
+  corners, or TYPE = cylinder with CENTER x y, RADIUS, Z_MIN, Z_MAX),
+* joint velocity and acceleration of the planned trajectory.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Dict, List, Optional, Sequence, Tuple
+
+import numpy as np
+
+from .config import ConfigError, Ini
+from .kinematics import Delta, WorkspaceError
+from .planner import Arc, Line, Planner, limits_from_ini, segments
+
+STEP = 1.0  # mm between checked points along a move
+
+
+@dataclass(frozen=True)
+class Violation:
+    file: str
+    line: int
+    kind: str       # workspace, joint_limit, passive, singularity, collision, velocity, ...
+    message: str
+    point: Tuple[float, float, float]
+
+    def __str__(self) -> str:
+        return f"{self.file}:{self.line}: {self.message}"
+
+
+@dataclass(frozen=True)
+class Obstacle:
+    name: str
+    kind: str                  # "box" or "cylinder"
+    lo: np.ndarray             # box: min corner; cylinder: (cx, cy, z_min)
+    hi: np.ndarray             # box: max corner; cylinder: (radius, 0, z_max)
+
+    def inside(self, p: np.ndarray, margin: float) -> np.ndarray:
+        """Which points (..., 3) are within margin of the obstacle."""
+        if self.kind == "box":
+            return np.all((p >= self.lo - margin) & (p <= self.hi + margin), axis=-1)
+        cx, cy, z0 = self.lo
+        radius, _, z1 = self.hi
+        r = np.hypot(p[..., 0] - cx, p[..., 1] - cy)
+        return (r <= radius + margin) & (p[..., 2] >= z0 - margin) & (p[..., 2] <= z1 + margin)
+
+
+def _vector(ini: Ini, section: str, key: str, n: int) -> np.ndarray:
+    text = ini.get(section, key)
+    line = ini.line_of(section, key)
+    if text is None:
+        raise ConfigError(ini.path, ini.line_of(section), f"[{section}] needs {key}")
+    try:
+        values = [float(v) for v in text.replace(",", " ").split()]
+    except ValueError:
+        raise ConfigError(ini.path, line, f"[{section}]{key} = {text!r}: numbers expected") from None
+    if len(values) != n or not all(math.isfinite(v) for v in values):
+        raise ConfigError(ini.path, line, f"[{section}]{key} needs {n} finite numbers")
+    return np.array(values)
+
+
+def obstacles_from_ini(ini: Ini) -> List[Obstacle]:
+    out = []
+    for section in ini.sections:
+        if not section.startswith("OBSTACLE"):
+            continue
+        kind = (ini.get(section, "TYPE") or "").strip().lower()
+        if kind == "box":
+            lo, hi = _vector(ini, section, "MIN", 3), _vector(ini, section, "MAX", 3)
+            if (lo > hi).any():
+                raise ConfigError(ini.path, ini.line_of(section, "MIN"), f"[{section}] MIN > MAX")
+            out.append(Obstacle(section, "box", lo, hi))
+        elif kind == "cylinder":
+            c = _vector(ini, section, "CENTER", 2)
+            radius = ini.number(section, "RADIUS")
+            z0, z1 = ini.number(section, "Z_MIN"), ini.number(section, "Z_MAX")
+            out.append(Obstacle(section, "cylinder", np.array([c[0], c[1], z0]),
+                                np.array([radius, 0.0, z1])))
+        else:
+            raise ConfigError(ini.path, ini.line_of(section, "TYPE"),
+                              f"[{section}]TYPE must be box or cylinder")
+    return out
+
+
+@dataclass
+class CheckConfig:
+    robot: Delta
+    joint_min: np.ndarray
+    joint_max: np.ndarray
+    swing_limit: float
+    elbow_min: float
+    elbow_max: float
+    min_conditioning: float
+    link_radius: float
+    obstacles: List[Obstacle]
+    ini: Ini
+
+    @classmethod
+    def from_ini(cls, path) -> "CheckConfig":
+        ini = path if isinstance(path, Ini) else Ini.read(path)
+        robot = Delta.from_ini(ini)
+        jmin = np.array([ini.number(f"JOINT_{j}", "MIN_LIMIT", -math.inf) for j in range(4)])
+        jmax = np.array([ini.number(f"JOINT_{j}", "MAX_LIMIT", math.inf) for j in range(4)])
+        return cls(robot, jmin, jmax,
+                   ini.number("KINS", "SWING_LIMIT", math.inf),
+                   ini.number("KINS", "ELBOW_MIN", -math.inf),
+                   ini.number("KINS", "ELBOW_MAX", math.inf),
+                   ini.number("KINS", "MIN_CONDITIONING", 0.0),
+                   ini.number("KINS", "LINK_RADIUS", 0.0),
+                   obstacles_from_ini(ini), ini)
+
+
+class Report:
+    """Collects violations, keeping the worst point per (line, kind)."""
+
+    def __init__(self):
+        self.worst: Dict[Tuple[str, int, str], Tuple[float, Violation]] = {}
+
+    def add(self, file: str, line: int, kind: str, badness: float, message: str, point) -> None:
+        key = (file, line, kind)
+        if key not in self.worst or badness > self.worst[key][0]:
+            v = Violation(file, line, kind, message, tuple(float(c) for c in point[:3]))
+            self.worst[key] = (badness, v)
+
+    def violations(self) -> List[Violation]:
+        return sorted((v for _, v in self.worst.values()), key=lambda v: (v.file, v.line, v.kind))
+
+
+def _fmt(p) -> str:
+    return f"({p[0]:.3f}, {p[1]:.3f}, {p[2]:.3f})"
+
+
+def check_points(cfg: CheckConfig, pts: np.ndarray, file: str, line: int, report: Report) -> None:
+    """The geometric checks at the tool points pts (N, 4) of one move."""
+    robot = cfg.robot
+    theta, status = robot.inverse_status(pts)
+    out = status != 0
+    if out.any():
+        k = int(np.argmax(out))
+        chains = [i for i in range(3) if status[k] >> (8 + i) & 1]
+        report.add(file, line, "workspace", float(out.sum()),
+                   f"outside the workspace at {_fmt(pts[k])} mm (chain{'s' if len(chains) > 1 else ''} "
+                   f"{', '.join(map(str, chains))} cannot reach)", pts[k])
+    ok = ~out
+    if not ok.any():
+        return
+    p, th = pts[ok], theta[ok]
+    th4 = np.column_stack([th[:, :3], p[:, 3]])
+    for j in range(4):
+        over = th4[:, j] - cfg.joint_max[j]
+        under = cfg.joint_min[j] - th4[:, j]
+        for excess, bound, name in ((over, cfg.joint_max[j], "MAX_LIMIT"),
+                                    (under, cfg.joint_min[j], "MIN_LIMIT")):
+            if (excess > 1e-9).any():
+                k = int(np.argmax(excess))
+                report.add(file, line, f"joint_limit_{j}", float(excess[k]),
+                           f"joint {j} at {th4[k, j]:.3f} deg is beyond [JOINT_{j}]{name} = "
+                           f"{bound:g} at {_fmt(p[k])} mm", p[k])
+    swing, elbow = robot.passive_angles(p)
+    sw = np.abs(swing).max(axis=1)
+    if (sw > cfg.swing_limit).any():
+        k = int(np.argmax(sw))
+        report.add(file, line, "swing", float(sw[k]), f"passive swing {sw[k]:.2f} deg is beyond "
+                   f"[KINS]SWING_LIMIT = {cfg.swing_limit:g} at {_fmt(p[k])} mm", p[k])
+    lo, hi = elbow.min(axis=1), elbow.max(axis=1)
+    if (lo < cfg.elbow_min).any():
+        k = int(np.argmin(lo))
+        report.add(file, line, "elbow_min", float(-lo[k]), f"elbow angle {lo[k]:.2f} deg is below "
+                   f"[KINS]ELBOW_MIN = {cfg.elbow_min:g} at {_fmt(p[k])} mm", p[k])
+    if (hi > cfg.elbow_max).any():
+        k = int(np.argmax(hi))
+        report.add(file, line, "elbow_max", float(hi[k]), f"elbow angle {hi[k]:.2f} deg is above "
+                   f"[KINS]ELBOW_MAX = {cfg.elbow_max:g} at {_fmt(p[k])} mm", p[k])
+    if cfg.min_conditioning > 0:
+        cond = robot.condition_number(p)
+        inv = 1.0 / cond
+        if (inv < cfg.min_conditioning).any():
+            k = int(np.argmin(inv))
+            report.add(file, line, "singularity", float(-inv[k]), f"too close to a singularity: "
+                       f"conditioning 1/cond(J) = {inv[k]:.4f} < [KINS]MIN_CONDITIONING = "
+                       f"{cfg.min_conditioning:g} at {_fmt(p[k])} mm", p[k])
+    if cfg.obstacles:
+        _collisions(cfg, p, th, file, line, report)
+
+
+def _collisions(cfg: CheckConfig, p: np.ndarray, th: np.ndarray, file: str, line: int,
+                report: Report) -> None:
+    links = cfg.robot.links(p, th)
+    tool = p[:, :3]
+    platform = tool + np.array([0.0, 0.0, cfg.robot.lE])
+    bodies = [("tool", tool[:, None, :], platform[:, None, :])]
+    for i in range(3):
+        bodies.append((f"upper arm {i}", np.broadcast_to(links.base[i], (len(p), 1, 3)),
+                       links.elbow[:, i:i + 1, :]))
+        bodies.append((f"forearm {i}", links.elbow[:, i:i + 1, :], links.joint[:, i:i + 1, :]))
+    f = np.linspace(0.0, 1.0, 9)[None, :, None]
+    for ob in cfg.obstacles:
+        for name, a, b in bodies:
+            samples = a + f * (b - a)           # (N, 9, 3) along the link
+            hit = ob.inside(samples, cfg.link_radius).any(axis=1)
+            if hit.any():
+                k = int(np.argmax(hit))
+                report.add(file, line, f"collision {name} {ob.name}", float(hit.sum()),
+                           f"the {name} collides with [{ob.name}] ({ob.kind}) at tool point "
+                           f"{_fmt(p[k])} mm", p[k])
+
+
+def check_program(program, config, *, start: Optional[Sequence[float]] = None,
+                  period: float = 0.001, timing: bool = True) -> List[Violation]:
+    """All violations of a program (see the module doc).  Raises GCodeError and
+    ConfigError for bad input."""
+    from .gcode import interpret
+
+    cfg = config if isinstance(config, CheckConfig) else CheckConfig.from_ini(config)
+    report = Report()
+    items = list(segments(interpret(program), start=start))
+    for it in items:
+        if isinstance(it, (Line, Arc)):
+            n = max(2, int(math.ceil(it.length / STEP)) + 1)
+            pts = it.at(np.linspace(0.0, it.length, n))
+            check_points(cfg, pts, it.source.file, it.source.line, report)
+    if timing and not any(v.kind == "workspace" for v in report.violations()):
+        _check_timing(cfg, items, period, report)
+    return report.violations()
+
+
+def _check_timing(cfg: CheckConfig, items, period: float, report: Report) -> None:
+    """Joint speed and acceleration of the planned trajectory, by finite differences
+    of the servo samples (the planner keeps to the limits: this verifies it)."""
+    limits = limits_from_ini(cfg.ini)
+    vmax = np.asarray(limits.joint_velocity)
+    amax = np.asarray(limits.joint_acceleration)
+    try:
+        blocks = list(Planner(cfg.robot, limits, period).run(iter(items)))
+    except (WorkspaceError, ValueError) as exc:
+        src = next((it.source for it in items if isinstance(it, (Line, Arc))), None)
+        if src is not None:
+            report.add(src.file, src.line, "plan", 1.0, f"cannot plan the motion: {exc}", (0, 0, 0))
+        return
+    for b in blocks:
+        if len(b.t) < 3:
+            continue
+        dt = np.diff(b.t)
+        keep = dt > 1e-12
+        th = np.column_stack([b.joints[:, :3], b.points[:, 3]])
+        vel = np.diff(th, axis=0)[keep] / dt[keep][:, None]
+        lines = b.lines[1:][keep]
+        over = np.abs(vel) / vmax - 1.02
+        if (over > 0).any():
+            k, j = np.unravel_index(np.argmax(over), over.shape)
+            report.add(b.files[0], int(lines[k]), f"velocity_{j}", float(over[k, j]),
+                       f"joint {j} speed {abs(vel[k, j]):.1f} deg/s exceeds [JOINT_{j}]MAX_VELOCITY "
+                       f"= {vmax[j]:g}", b.points[1:][keep][k])
+        if len(vel) > 2:
+            acc = np.diff(vel, axis=0) / dt[keep][1:, None]
+            over = np.abs(acc[1:-1]) / amax - 1.05
+            if (over > 0).any():
+                k, j = np.unravel_index(np.argmax(over), over.shape)
+                report.add(b.files[0], int(lines[k + 1]), f"acceleration_{j}", float(over[k, j]),
+                           f"joint {j} acceleration {abs(acc[k + 1, j]):.0f} deg/s^2 exceeds "
+                           f"[JOINT_{j}]MAX_ACCELERATION = {amax[j]:g}", b.points[k + 2])
