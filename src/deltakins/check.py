@@ -36,7 +36,7 @@ class Violation:
     line: int
     kind: str       # workspace, joint_limit, passive, singularity, collision, velocity, ...
     message: str
-    point: Tuple[float, float, float]
+    point: Tuple[float, ...]
 
     def __str__(self) -> str:
         return f"{self.file}:{self.line}: {self.message}"
@@ -208,19 +208,25 @@ def _collisions(cfg: CheckConfig, p: np.ndarray, th: np.ndarray, file: str, line
                        links.elbow[:, i:i + 1, :]))
         bodies.append((f"forearm {i}", links.elbow[:, i:i + 1, :], links.joint[:, i:i + 1, :]))
     f = np.linspace(0.0, 1.0, 9)[None, :, None]
-    for ob in cfg.obstacles:
+    for ob in cfg.obstacles:  # one message per obstacle, naming every body that hits it
+        hits = []
         for name, a, b in bodies:
             samples = a + f * (b - a)           # (N, 9, 3) along the link
             hit = ob.inside(samples, cfg.link_radius).any(axis=1)
             if hit.any():
-                k = int(np.argmax(hit))
-                report.add(file, line, f"collision {name} {ob.name}", float(hit.sum()),
-                           f"the {name} collides with [{ob.name}] ({ob.kind}) at tool point "
-                           f"{_fmt(p[k])} mm", p[k])
+                hits.append((name, hit))
+        if hits:
+            first = min(int(np.argmax(hit)) for _, hit in hits)
+            names = [name for name, _ in hits]
+            who = names[0] if len(names) == 1 else ", ".join(names[:-1]) + " and " + names[-1]
+            report.add(file, line, f"collision {ob.name}", float(sum(h.sum() for _, h in hits)),
+                       f"the {who} collide{'s' if len(names) == 1 else ''} with [{ob.name}] "
+                       f"({ob.kind}) at tool point {_fmt(p[first])} mm", p[first])
 
 
 def check_program(program, config, *, start: Optional[Sequence[float]] = None,
-                  period: float = 0.001, timing: bool = True) -> List[Violation]:
+                  period: float = 0.001, timing: bool = True,
+                  planner_limits=None) -> List[Violation]:
     """All violations of a program (see the module doc).  Raises GCodeError and
     ConfigError for bad input."""
     from .gcode import interpret
@@ -234,18 +240,20 @@ def check_program(program, config, *, start: Optional[Sequence[float]] = None,
             pts = it.at(np.linspace(0.0, it.length, n))
             check_points(cfg, pts, it.source.file, it.source.line, report)
     if timing and not any(v.kind == "workspace" for v in report.violations()):
-        _check_timing(cfg, items, period, report)
+        _check_timing(cfg, items, period, report, planner_limits)
     return report.violations()
 
 
-def _check_timing(cfg: CheckConfig, items, period: float, report: Report) -> None:
+def _check_timing(cfg: CheckConfig, items, period: float, report: Report,
+                  planner_limits=None) -> None:
     """Joint speed and acceleration of the planned trajectory, by finite differences
-    of the servo samples (the planner keeps to the limits: this verifies it)."""
+    of the servo samples (the planner keeps to the limits: this verifies it; a test
+    plans with other limits to see it catch a trajectory that does not)."""
     limits = limits_from_ini(cfg.ini)
     vmax = np.asarray(limits.joint_velocity)
     amax = np.asarray(limits.joint_acceleration)
     try:
-        blocks = list(Planner(cfg.robot, limits, period).run(iter(items)))
+        blocks = list(Planner(cfg.robot, planner_limits or limits, period).run(iter(items)))
     except (WorkspaceError, ValueError) as exc:
         src = next((it.source for it in items if isinstance(it, (Line, Arc))), None)
         if src is not None:

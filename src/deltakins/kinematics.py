@@ -213,7 +213,7 @@ class Delta:
         return Delta(**self._nominal, lE=self._lE, chains=chains)
 
     @classmethod
-    def from_ini(cls, path: "str | os.PathLike[str]") -> "Delta":
+    def from_ini(cls, path: "str | os.PathLike[str] | Ini") -> "Delta":
         """Read ``[KINS]`` (R, r, l1, l2, optional lE) and, for the exact model, any
         ``[CHAIN_0]``..``[CHAIN_2]`` sections (keys in :data:`CHAIN_KEYS`, defaulting to
         the nominal chain).  Raises :class:`~deltakins.config.ConfigError`."""

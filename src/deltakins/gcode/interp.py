@@ -21,7 +21,7 @@ import numpy as np
 from .._kinematics import ffi, lib
 from .canon import Canon
 from .errors import GCodeError, ProgramError
-from .reader import Block, LineReader, ParamKey, split_comments
+from .reader import _DIGITS, Block, LineReader, ParamKey, split_comments
 
 AXES = "xyzabc"
 LINEAR = (0, 1, 2)
@@ -555,7 +555,7 @@ class Interpreter:
                         i = end + 1
                         continue
                 j = i + 1
-                while j < len(text) and text[j].isdigit():
+                while j < len(text) and (text[j] in _DIGITS):
                     j += 1
                 if j > i + 1:
                     number = int(text[i + 1:j])
@@ -1148,7 +1148,7 @@ def _index_labels(lines: List[str]) -> Dict[str, List[Tuple[int, str]]]:
             code = code[1:]
         if code.startswith("n"):
             j = 1
-            while j < len(code) and (code[j].isdigit() or code[j] == "."):
+            while j < len(code) and ((code[j] in _DIGITS) or code[j] == "."):
                 j += 1
             code = code[j:]
         if not code.startswith("o"):
@@ -1160,7 +1160,7 @@ def _index_labels(lines: List[str]) -> Dict[str, List[Tuple[int, str]]]:
             label, rest = code[2:end], code[end + 1:]
         else:
             j = 1
-            while j < len(code) and code[j].isdigit():
+            while j < len(code) and (code[j] in _DIGITS):
                 j += 1
             if j == 1:
                 continue

@@ -17,6 +17,9 @@ import numpy as np
 
 from .errors import ProgramError
 
+_DIGITS = frozenset("0123456789")  # ASCII only: '²'.isdigit() is True
+_LETTERS = frozenset("abcdefghijklmnopqrstuvwxyz")
+
 # LinuxCNC does its trigonometry in long double with M_PIl (sin 180 is -5e-20, not
 # +1.2e-16), which shows in the fourth decimal of a scaled result: so do we.
 _LD = np.longdouble
@@ -92,7 +95,7 @@ _AXIS_OR_ARC = frozenset("xyzabcijkrpq")
 
 def _NUMBER_START(c: str) -> bool:
     """A sign before a digit or point is the number's; before [ # or a name, a unary."""
-    return c.isdigit() or c == "."
+    return (c in _DIGITS) or c == "."
 
 
 def split_comments(raw: str) -> Tuple[str, List[str]]:
@@ -175,7 +178,7 @@ class LineReader:
 
     def line_number(self) -> int:
         j = self.i
-        while j < len(self.s) and (self.s[j].isdigit() or self.s[j] == "."):
+        while j < len(self.s) and ((self.s[j] in _DIGITS) or self.s[j] == "."):
             j += 1
         text = self.s[self.i:j]
         self.i = j
@@ -206,7 +209,7 @@ class LineReader:
         if c == "#":
             self.i += 1
             return self.get(self.parameter_key())
-        if c.isalpha():
+        if c in _LETTERS:
             return self.function()
         if c in "+-" and self.i + 1 < len(self.s) and not _NUMBER_START(self.s[self.i + 1]):
             sign = -1.0 if c == "-" else 1.0
@@ -219,7 +222,7 @@ class LineReader:
         text = found.group() if found else ""
         self.i += len(text)
         digits = text.lstrip("+-")
-        if not digits or digits == "." or not any(ch.isdigit() for ch in digits):
+        if not digits or digits == "." or not any((ch in _DIGITS) for ch in digits):
             raise ProgramError(f"bad number format (conversion failed) parsing '{text}'")
         if digits.count(".") > 1:
             raise ProgramError(f"bad number format (trailing characters) parsing '{text}'")
@@ -313,7 +316,7 @@ class LineReader:
             name = self.bracketed_name()
         else:
             j = self.i
-            while j < len(s) and s[j].isdigit():
+            while j < len(s) and (s[j] in _DIGITS):
                 j += 1
             if j == self.i:
                 raise ProgramError("Bad o-word number")  # o#1 and o[..] are rare
