@@ -211,6 +211,18 @@ int dk_arc_center_r(int code, double s1, double s2, double e1, double e2, double
 /* libm's hypot, as LinuxCNC uses it (Python's math.hypot rounds differently). */
 double dk_hypot(double a, double b);
 
+/* -- Planning: TOPP-RA passes (src/deltakins/planner/topp.py) --------------------- */
+
+#define DK_TOPP_MAX_ROWS 64
+
+/* Time-optimal x = (ds/dt)^2 on a grid s (n points, non-decreasing; a repeated point
+   is a junction) under the rows a u + b x <= c (n x m, row-major) and x <= xmax, from
+   x_start to x_end: lo/hi receive the controllable sets, x the profile.  Returns 0,
+   -DK_BAD_ARGUMENT, or k > 0 when no admissible speed exists at grid point k - 1. */
+ptrdiff_t dk_topp(ptrdiff_t n, const double *s, const double *a, const double *b,
+                  const double *c, int m, const double *xmax, double x_start, double x_end,
+                  double *lo, double *hi, double *x);
+
 /* A short English description of a status code. */
 const char *dk_status_message(int32_t status);
 

@@ -99,3 +99,40 @@ def test_the_example_programs_plan(tmp_path):
         robot, limits, t, pts, th, events, blocks = run(ROOT / "gcode" / name)
         check_limits(limits, t, th)
         assert not np.isnan(th).any()
+
+
+def test_the_standard_cycle_is_within_5_percent_of_time_optimal():
+    """The blended up-across-down path of the standard cycle, planned with the joint
+    limits, against toppra's time-optimal parameterisation of the same joint path."""
+    toppra = pytest.importorskip("toppra")
+    import toppra.algorithm as algo
+    import toppra.constraint as constraint
+
+    from deltakins.gcode import interpret
+    from deltakins.planner import Limits, Line, Planner, segments
+    from deltakins.planner.trajectory import Chain
+
+    robot = dk.Delta.from_ini(SIM)
+    machine = limits_from_ini(SIM)
+    limits = Limits(machine.joint_velocity, machine.joint_acceleration)  # joints only, both
+    planner = Planner(robot, limits, traverse=2000.0)
+    planner.tolerance = 5.0
+    moves = [i for i in segments(interpret(ROOT / "gcode" / "standard_cycle.ngc"))
+             if isinstance(i, Line)][1:4]  # up, across, down
+    chain = [moves[0]]
+    for m in moves[1:]:
+        assert planner._extend(chain, m)
+    ours = planner._plan_chain(list(chain))
+    ours_time = ours.t[-1] - ours.t[0]
+    path = Chain(chain)
+    ss = np.linspace(0, path.length, 2000)
+    joints = robot.inverse(path.at(ss))[:, :3]
+    spline = toppra.SplineInterpolator(ss / path.length, joints)
+    v = np.array(limits.joint_velocity[:3])
+    a = np.array(limits.joint_acceleration[:3])
+    inst = algo.TOPPRA([constraint.JointVelocityConstraint(np.column_stack([-v, v])),
+                        constraint.JointAccelerationConstraint(np.column_stack([-a, a]))],
+                       spline, gridpoints=np.linspace(0, 1, 2001), parametrizer="ParametrizeConstAccel")
+    reference = inst.compute_trajectory(0, 0).duration
+    assert ours_time == pytest.approx(reference, rel=0.05)
+    assert ours_time >= reference * 0.99  # not faster than optimal: the limits hold

@@ -24,6 +24,8 @@ from typing import Optional, Sequence
 
 import numpy as np
 
+from .._kinematics import ffi, lib
+
 POLYGON = 16  # sides of the tool-acceleration polygon (inscribed: at most 2 % conservative)
 
 
@@ -73,60 +75,25 @@ def path_constraints(dtheta: np.ndarray, ddtheta: np.ndarray, curvature: np.ndar
                        np.concatenate(rows_c, axis=1), x_max)
 
 
-def _lp_bounds(a, b, c, x_max, delta, lo, hi):
-    """min and max of x over {(u, x): a u + b x <= c, 0 <= x <= x_max,
-    lo <= x + 2 delta u <= hi}: the vertices of a convex polygon, enumerated."""
-    A = np.concatenate([a, [0.0, 0.0, 2 * delta, -2 * delta]])
-    B = np.concatenate([b, [1.0, -1.0, 1.0, -1.0]])
-    C = np.concatenate([c, [x_max, 0.0, hi, -lo]])
-    i, j = np.triu_indices(len(A), 1)
-    det = A[i] * B[j] - A[j] * B[i]
-    ok = np.abs(det) > 1e-12
-    i, j, det = i[ok], j[ok], det[ok]
-    u = (C[i] * B[j] - C[j] * B[i]) / det
-    x = (A[i] * C[j] - A[j] * C[i]) / det
-    au, bx = A[:, None] * u[None, :], B[:, None] * x[None, :]
-    slack = au + bx - C[:, None]
-    # relative to the size of the terms: a vertex on a constraint is on it to rounding
-    scale = np.abs(au) + np.abs(bx) + np.abs(C)[:, None]
-    feasible = np.all(slack <= 1e-9 * scale + 1e-12, axis=0)
-    if not feasible.any():
-        return None
-    xs = x[feasible]
-    return max(0.0, xs.min()), max(0.0, xs.max())
-
-
 def topp(s: np.ndarray, cons: Constraints, x_start: float = 0.0, x_end: float = 0.0) -> np.ndarray:
-    """x = (ds/dt)^2 at every grid point: time-optimal, from x_start to x_end.
+    """x = (ds/dt)^2 at every grid point: time-optimal, from x_start to x_end (the two
+    passes run in C, csrc/dk_topp.c).
 
     Raises ValueError when no admissible profile exists (a limit that cannot be met
     even at rest, e.g. a joint acceleration needed to hold the path)."""
     n = len(s)
-    delta = np.diff(s)
-    lo = np.zeros(n)
-    hi = np.zeros(n)
-    lo[-1] = hi[-1] = min(x_end, cons.x_max[-1])
-    for i in range(n - 2, -1, -1):  # backward: the controllable sets
-        bounds = _lp_bounds(cons.a[i], cons.b[i], cons.c[i], cons.x_max[i], delta[i],
-                            lo[i + 1], hi[i + 1])
-        if bounds is None:
-            raise ValueError(f"no admissible speed at s = {s[i]:.3f} mm")
-        lo[i], hi[i] = bounds
-    x = np.zeros(n)
-    x[0] = min(max(x_start, lo[0]), hi[0])
-    for i in range(n - 1):  # forward: the fastest speed that stays controllable
-        a, b, c = cons.a[i], cons.b[i], cons.c[i]
-        rhs = c - b * x[i]
-        pos, neg = a > 1e-15, a < -1e-15
-        u_hi = np.min(rhs[pos] / a[pos]) if pos.any() else math.inf
-        u_lo = np.max(rhs[neg] / a[neg]) if neg.any() else -math.inf
-        if delta[i] <= 0.0:  # a junction's two grid points: the same speed on both sides
-            x[i + 1] = min(max(x[i], lo[i + 1]), hi[i + 1])
-            continue
-        u_hi = min(u_hi, (hi[i + 1] - x[i]) / (2 * delta[i]))
-        u_lo = max(u_lo, (lo[i + 1] - x[i]) / (2 * delta[i]))
-        u = u_hi if u_hi >= u_lo else u_lo
-        x[i + 1] = min(max(x[i] + 2 * delta[i] * u, lo[i + 1]), hi[i + 1])
+    m = cons.a.shape[1]
+    if m > lib.DK_TOPP_MAX_ROWS:
+        raise ValueError(f"too many constraint rows ({m} > {lib.DK_TOPP_MAX_ROWS})")
+    arrays = [np.ascontiguousarray(v, dtype=np.float64) for v in (s, cons.a, cons.b, cons.c, cons.x_max)]
+    lo, hi, x = np.empty(n), np.empty(n), np.empty(n)
+    ptr = [ffi.from_buffer("double[]", v) for v in (*arrays, lo, hi, x)]
+    status = lib.dk_topp(n, ptr[0], ptr[1], ptr[2], ptr[3], m, ptr[4], float(x_start),
+                         float(x_end), ptr[5], ptr[6], ptr[7])
+    if status < 0:
+        raise ValueError("bad arguments to the TOPP passes")
+    if status > 0:
+        raise ValueError(f"no admissible speed at s = {s[status - 1]:.3f} mm")
     return x
 
 

@@ -1,0 +1,96 @@
+/*
+ * dk_topp.c - the TOPP-RA passes (src/deltakins/planner/topp.py explains the method):
+ * backward, the controllable speed sets; forward, the fastest admissible profile.
+ * Every stage is a linear program in two variables (u, x), solved exactly by
+ * enumerating the vertices of its feasible polygon.
+ */
+#include <math.h>
+
+#include "deltakins.h"
+
+/* min and max of x over {a u + b x <= c (m rows), 0 <= x <= xmax,
+   lo <= x + 2 delta u <= hi}; 0 if empty. */
+static int lp_bounds(const double *a, const double *b, const double *c, int m, double xmax,
+                     double delta, double lo, double hi, double *xmin_out, double *xmax_out)
+{
+    double A[DK_TOPP_MAX_ROWS + 4], B[DK_TOPP_MAX_ROWS + 4], C[DK_TOPP_MAX_ROWS + 4];
+    int rows = m + 4;
+    for (int k = 0; k < m; k++) {
+        A[k] = a[k];
+        B[k] = b[k];
+        C[k] = c[k];
+    }
+    A[m] = 0.0;          B[m] = 1.0;      C[m] = xmax;
+    A[m + 1] = 0.0;      B[m + 1] = -1.0; C[m + 1] = 0.0;
+    A[m + 2] = 2 * delta; B[m + 2] = 1.0;  C[m + 2] = hi;
+    A[m + 3] = -2 * delta; B[m + 3] = -1.0; C[m + 3] = -lo;
+    int found = 0;
+    double best_lo = INFINITY, best_hi = -INFINITY;
+    for (int i = 0; i < rows; i++) {
+        for (int j = i + 1; j < rows; j++) {
+            double det = A[i] * B[j] - A[j] * B[i];
+            if (!(fabs(det) > 1e-12))
+                continue;
+            double u = (C[i] * B[j] - C[j] * B[i]) / det;
+            double x = (A[i] * C[j] - A[j] * C[i]) / det;
+            int ok = 1;
+            for (int k = 0; k < rows && ok; k++) {
+                double au = A[k] * u, bx = B[k] * x;
+                double slack = au + bx - C[k];
+                /* relative to the terms' size: a vertex on a constraint is on it */
+                ok = slack <= 1e-9 * (fabs(au) + fabs(bx) + fabs(C[k])) + 1e-12;
+            }
+            if (ok) {
+                found = 1;
+                if (x < best_lo) best_lo = x;
+                if (x > best_hi) best_hi = x;
+            }
+        }
+    }
+    if (!found)
+        return 0;
+    *xmin_out = best_lo > 0.0 ? best_lo : 0.0;
+    *xmax_out = best_hi > 0.0 ? best_hi : 0.0;
+    return 1;
+}
+
+ptrdiff_t dk_topp(ptrdiff_t n, const double *s, const double *a, const double *b,
+                  const double *c, int m, const double *xmax, double x_start, double x_end,
+                  double *lo, double *hi, double *x)
+{
+    if (n < 2 || !s || !a || !b || !c || !xmax || !lo || !hi || !x || m < 0 ||
+        m > DK_TOPP_MAX_ROWS || !(x_start >= 0.0) || !(x_end >= 0.0))
+        return -DK_BAD_ARGUMENT;
+    double end = x_end < xmax[n - 1] ? x_end : xmax[n - 1];
+    lo[n - 1] = hi[n - 1] = end;
+    for (ptrdiff_t i = n - 2; i >= 0; i--) {
+        double delta = s[i + 1] - s[i];
+        if (!lp_bounds(a + i * m, b + i * m, c + i * m, m, xmax[i], delta, lo[i + 1],
+                       hi[i + 1], &lo[i], &hi[i]))
+            return i + 1;  /* no admissible speed at grid point i: report it (1-based) */
+    }
+    double x0 = x_start > lo[0] ? x_start : lo[0];
+    x[0] = x0 < hi[0] ? x0 : hi[0];
+    for (ptrdiff_t i = 0; i + 1 < n; i++) {
+        double delta = s[i + 1] - s[i];
+        if (delta <= 0.0) {  /* a junction's two grid points: the same speed */
+            double v = x[i] > lo[i + 1] ? x[i] : lo[i + 1];
+            x[i + 1] = v < hi[i + 1] ? v : hi[i + 1];
+            continue;
+        }
+        double u_hi = (hi[i + 1] - x[i]) / (2 * delta);
+        double u_lo = (lo[i + 1] - x[i]) / (2 * delta);
+        for (int k = 0; k < m; k++) {
+            double ak = a[i * m + k], rhs = c[i * m + k] - b[i * m + k] * x[i];
+            if (ak > 1e-15 && rhs / ak < u_hi)
+                u_hi = rhs / ak;
+            else if (ak < -1e-15 && rhs / ak > u_lo)
+                u_lo = rhs / ak;
+        }
+        double u = u_hi >= u_lo ? u_hi : u_lo;
+        double v = x[i] + 2 * delta * u;
+        v = v > lo[i + 1] ? v : lo[i + 1];
+        x[i + 1] = v < hi[i + 1] ? v : hi[i + 1];
+    }
+    return 0;
+}
