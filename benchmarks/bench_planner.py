@@ -104,8 +104,8 @@ def main():
     print(f"throughput: {n:,} moves planned in {wall:.2f} s: {n / wall:,.0f} moves/s, "
           f"{traj / wall:.1f} s of trajectory per wall second ({samples:,} samples of 1 ms)")
     cycle, joint_only, bound = standard_cycle(robot, limits)
-    print(f"\nstandard cycle on configs/sim.ini (joints 250 deg/s, 2500 deg/s^2; tool 2 m/s, "
-          f"20 m/s^2):")
+    print("\nstandard cycle on configs/sim.ini (joints 250 deg/s, 2500 deg/s^2; tool 2 m/s, "
+          "20 m/s^2):")
     print(f"  planned cycle time           {cycle * 1000:8.1f} ms   {60 / cycle:6.1f} cycles/min")
     print(f"  with the joint limits only   {joint_only * 1000:8.1f} ms")
     print(f"  time-optimal bound (toppra)  {bound * 1000:8.1f} ms   (same paths, joint limits only)")
