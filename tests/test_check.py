@@ -130,3 +130,15 @@ def test_the_failing_example_fails_where_it_says():
     assert "collision OBSTACLE_0" in by_line[10]
     assert "joint_limit_0" in by_line[12]
     assert not ({7, 9} & set(by_line))  # the moves to the start points are fine
+
+
+def test_preview_draws_the_path_and_marks_the_violations(tmp_path):
+    import pytest
+    pytest.importorskip("matplotlib")
+    from deltakins.preview import preview
+    out = tmp_path / "p.png"
+    result = preview(ROOT / "gcode" / "adept_cycle.ngc", ROOT / "configs" / "sim.ini", out)
+    assert out.stat().st_size > 10_000 and result["violations"] == []
+    assert 5.0 < result["duration"] < 20.0
+    result = preview(ROOT / "gcode" / "check_fails.ngc", ROOT / "configs" / "sim.ini", out)
+    assert len(result["violations"]) >= 3 and result["duration"] != result["duration"]  # NaN

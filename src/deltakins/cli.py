@@ -101,6 +101,25 @@ def cmd_check(args) -> int:
     return EXIT_OK
 
 
+def cmd_preview(args) -> int:
+    from .gcode import GCodeError
+
+    try:
+        from .preview import preview
+        result = preview(args.program, args.config or str(_default_config()), args.png)
+    except GCodeError as exc:
+        print(str(exc), file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except ImportError:
+        print("deltakins preview needs matplotlib: pip install 'deltakins[viz]'", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    n = len(result["violations"])
+    motion = (f"{result['duration']:.3f} s of motion" if result["duration"] == result["duration"]
+              else "cannot be planned")
+    print(f"{args.png}: {motion}, {n} violation{'s' * (n != 1)} marked")
+    return EXIT_OK
+
+
 def _default_config():
     from pathlib import Path
 
@@ -154,6 +173,14 @@ def build_parser() -> argparse.ArgumentParser:
     check.add_argument("program", metavar="FILE.ngc")
     check.add_argument("--config", metavar="INI", help="machine config (default: configs/sim.ini)")
     check.set_defaults(func=cmd_check)
+
+    prev = sub.add_parser("preview", help="draw a program's path coloured by speed",
+                          description="Plan FILE.ngc and draw its path in 3D and from above, "
+                          "coloured by the tool's speed, with the check's violations marked.")
+    prev.add_argument("program", metavar="FILE.ngc")
+    prev.add_argument("--png", required=True, metavar="OUT.png")
+    prev.add_argument("--config", metavar="INI", help="machine config (default: configs/sim.ini)")
+    prev.set_defaults(func=cmd_preview)
 
     for p in (ik, fk):
         p.add_argument("--config", metavar="INI", help="machine config ([KINS] geometry); "
