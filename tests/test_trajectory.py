@@ -136,3 +136,25 @@ def test_the_standard_cycle_is_within_5_percent_of_time_optimal():
     reference = inst.compute_trajectory(0, 0).duration
     assert ours_time == pytest.approx(reference, rel=0.05)
     assert ours_time >= reference * 0.99  # not faster than optimal: the limits hold
+
+
+def test_a_long_blended_path_keeps_its_speed_across_the_look_ahead_window(tmp_path):
+    """A 300-move polygon approximating a circle, blended: planned window by window, the
+    speed never drops to rest at a window's edge, and the limits hold throughout."""
+    from deltakins.planner import trajectory
+    n = 5 * trajectory.MAX_CHAIN
+    ang = np.linspace(0, 2 * np.pi, n + 1)
+    moves = "\n".join(f"G1 X{200 * np.cos(a):.4f} Y{200 * np.sin(a):.4f}" for a in ang[1:])
+    prog = write(tmp_path, f"G21 G90 G64 P0.5\nG0 X200 Y0 Z-1000\nF60000\n{moves}\nM2\n")
+    robot, limits, t, pts, th, events, blocks = run(prog, start=(200, 0, -1000, 0))
+    check_limits(limits, t, th)
+    assert len(blocks) >= 4  # several windows
+    motion = [b for b in blocks if len(b.t) > 1]  # not the one-sample event blocks
+    t = np.concatenate([b.t for b in motion])
+    pts = np.concatenate([b.points for b in motion])
+    dt = np.diff(t)
+    assert dt.min() > 0  # no repeated samples at the windows' seams
+    speed = np.linalg.norm(np.diff(pts[:, :3], axis=0), axis=1) / dt
+    inner = speed[len(speed) // 10: -len(speed) // 10]
+    assert inner.min() > 0.5 * inner.max()  # no stop in the middle
+    np.testing.assert_allclose(pts[-1, :2], [200, 0], atol=1e-6)

@@ -20,7 +20,6 @@ def preview(program, config, out_png, *, start=None) -> dict:
     import matplotlib.pyplot as plt
     from matplotlib.collections import LineCollection
 
-    from .gcode import interpret
 
     from .planner import Arc, Line
 
@@ -55,7 +54,7 @@ def preview(program, config, out_png, *, start=None) -> dict:
         norm = plt.Normalize(0, max(float(speed.max()), 1e-9))
         from mpl_toolkits.mplot3d.art3d import Line3DCollection
         ax3.add_collection3d(Line3DCollection(segs, array=speed, cmap="viridis", norm=norm, lw=1.5))
-        lc = LineCollection(segs[:, :, [0, h]], array=speed, cmap="viridis", norm=norm, lw=1.5)
+        lc = LineCollection(list(segs[:, :, [0, h]]), array=speed, cmap="viridis", norm=norm, lw=1.5)
         top.add_collection(lc)
         fig.colorbar(lc, ax=top, label="tool speed, mm/s")
     lo, hi = allg[:, :3].min(axis=0), allg[:, :3].max(axis=0)

@@ -6,8 +6,10 @@ corner between two lines is rounded by a circular blend inside the G64 P toleran
 line), tangent junctions join as they are, and the chain is given one time-optimal
 speed profile (TOPP-RA) that starts and ends at rest.  A chain ends at G61/G61.1 exact
 stops, dwells, immediate outputs, waits, program stops, a corner that cannot be
-blended (a reversal, an arc), and after MAX_CHAIN moves: that bound is the look-ahead
-window, so a program of any length is planned in constant memory.
+blended (a reversal, an arc).  At most MAX_CHAIN moves are planned at once: when the
+window is full its first half is sampled and the speed reached there is carried into
+the next plan (which, like every plan, could still stop at its end), so a program of
+any length is planned in constant memory without slowing at the window's edges.
 
 Samples come out in blocks (:class:`Block`): times, tool points, joint angles and the
 source line of each sample; events (outputs, dwells, waits, stops) with their times.
@@ -139,6 +141,7 @@ class Planner:
         self.spacing = spacing
         self.time = 0.0
         self.tolerance: Optional[float] = 0.0  # G64 by default; None for exact stop
+        self.carry = 0.0  # (ds/dt)^2 handed from one look-ahead window to the next
         self.position: Optional[np.ndarray] = None
 
     # -- chains -----------------------------------------------------------------
@@ -149,7 +152,10 @@ class Planner:
                           else p.feed for p in chain.pieces])
         return speed[idx]
 
-    def _plan_chain(self, pieces: List[Piece]) -> Optional[Block]:
+    def _plan_chain(self, pieces: List[Piece], commit: Optional[int] = None) -> Optional[Block]:
+        """Plan the chain from the carried speed to rest at its end; sample all of it,
+        or with ``commit`` only its first pieces, carrying the speed there on to the
+        next plan (the look-ahead window moving on)."""
         pieces = [p for p in pieces if p.length > 1e-12]
         if not pieces:
             return None
@@ -192,9 +198,19 @@ class Planner:
                               axis=1)
             for rows in (junction, junction + 1):
                 cons.x_max[rows] = np.minimum(cons.x_max[rows], kink)
-        x = topp(s, cons)
+        x = topp(s, cons, x_start=self.carry)
+        if x[0] < self.carry * (1 - 1e-9) - 1e-9:  # never a jump in speed, not silently
+            raise ValueError(f"{pieces[0].source.file}:{pieces[0].source.line}: the look-ahead "
+                             "window could not keep the speed it carried")
+        end = len(s)
+        if commit is not None and commit < len(pieces):
+            end = sum(len(p[0]) for p in parts[:commit])
+        s, x = s[:end], x[:end]
         t = duration(s, x)
         times, pos = sample(s, x, self.period, t)
+        if self.carry > 0.0:  # the previous block ended at this very sample
+            times, pos = times[1:], pos[1:]
+        self.carry = float(x[-1])
         pts = chain.at(pos)
         th = self.robot.inverse(pts)
         owners = chain.locate(pos)
@@ -211,10 +227,11 @@ class Planner:
         pending: List[Piece] = []
         pending_events: List[Event] = []
 
-        def flush() -> Iterator[Block]:
+        def flush(commit: Optional[int] = None) -> Iterator[Block]:
             nonlocal pending, pending_events
-            block = self._plan_chain(pending)
-            pending = []
+            pending = [p for p in pending if p.length > 1e-12]
+            block = self._plan_chain(pending, commit)
+            pending = pending[commit:] if commit is not None else []
             if block is None:
                 if pending_events:
                     p = self.position if self.position is not None else np.zeros(4)
@@ -234,8 +251,8 @@ class Planner:
                     yield from flush()
                 if not pending:
                     pending.append(item)
-                if len(pending) >= MAX_CHAIN:
-                    yield from flush()
+                if len(pending) >= MAX_CHAIN:  # the window is full: move it on, keep speed
+                    yield from flush(MAX_CHAIN // 2)
             elif isinstance(item, PathMode):
                 self.tolerance = None if item.mode != "blend" else item.tolerance
             elif isinstance(item, Output) and item.synchronized:
