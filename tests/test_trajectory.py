@@ -158,3 +158,27 @@ def test_a_long_blended_path_keeps_its_speed_across_the_look_ahead_window(tmp_pa
     inner = speed[len(speed) // 10: -len(speed) // 10]
     assert inner.min() > 0.5 * inner.max()  # no stop in the middle
     np.testing.assert_allclose(pts[-1, :2], [200, 0], atol=1e-6)
+
+
+def test_corners_with_arcs_are_rounded_inside_the_tolerance(tmp_path):
+    """A line running into an arc at an angle, and the arc into a line: blended by
+    tangent cubic curves within G64 P, without stopping at the corners."""
+    from deltakins.gcode import interpret
+    from deltakins.planner import Arc, Line, segments
+    tol = 1.0
+    prog = write(tmp_path, f"G21 G90 G64 P{tol}\nG0 X-200 Y0 Z-1000\nF30000\nG1 X0 Y0\n"
+                           "G3 X100 Y100 I0 J100\nG1 X100 Y250\nM2\n")
+    robot, limits, t, pts, th, events, blocks = run(prog, start=(-200, 0, -1000, 0))
+    check_limits(limits, t, th)
+    programmed = np.concatenate([it.at(np.linspace(0, it.length, 4000))
+                                 for it in segments(interpret(prog), start=[-200, 0, -1000, 0])
+                                 if isinstance(it, (Line, Arc))])[:, :3]
+    step = 200
+    gaps = [np.min(np.linalg.norm(programmed[None, :, :] - pts[i:i + step, None, :3], axis=2), axis=1)
+            for i in range(0, len(pts), step)]
+    assert np.concatenate(gaps).max() <= tol * 1.01
+    motion = [b for b in blocks if len(b.t) > 1]
+    assert len(motion) == 1  # one chain: the corners did not stop it
+    speed = np.linalg.norm(np.diff(motion[0].points[:, :3], axis=0), axis=1) / np.diff(motion[0].t)
+    corner = np.argmin(np.linalg.norm(motion[0].points[:, :2] - [0.0, 0.0], axis=1))
+    assert speed[corner] > 50.0  # it rounds the corner at speed

@@ -3,10 +3,11 @@
 Consecutive moves are planned together as a *chain* where the path lets them be: a
 corner between two lines is rounded by a circular blend inside the G64 P tolerance
 (the arc's deviation from the corner is at most P, and it takes at most half of either
-line), tangent junctions join as they are, and the chain is given one time-optimal
+line), a corner with an arc by a cubic curve tangent to both pieces (shrunk until it is
+within P of the programmed path), tangent junctions join as they are, and the chain is given one time-optimal
 speed profile (TOPP-RA) that starts and ends at rest.  A chain ends at G61/G61.1 exact
 stops, dwells, immediate outputs, waits, program stops, a corner that cannot be
-blended (a reversal, an arc).  At most MAX_CHAIN moves are planned at once: when the
+blended (a reversal).  At most MAX_CHAIN moves are planned at once: when the
 window is full its first half is sampled and the speed reached there is carried into
 the next plan (which, like every plan, could still stop at its end), so a program of
 any length is planned in constant memory without slowing at the window's edges.
@@ -53,7 +54,7 @@ class Block:
     events: List[Event] = field(default_factory=list)
 
 
-Piece = Union[Line, Arc]
+Piece = Union[Line, Arc, "Bezier"]
 
 
 class Chain:
@@ -118,7 +119,103 @@ def _blend(l1: Line, l2: Line, tolerance: float, half1: float, half2: float):
             Line(p2, l2.end, l2.rapid, l2.feed, l2.source))
 
 
-def _tangent(piece: Piece, at_end: bool) -> np.ndarray:
+_GL_X, _GL_W = np.polynomial.legendre.leggauss(16)
+_GL_X, _GL_W = 0.5 * (_GL_X + 1.0), 0.5 * _GL_W  # on [0, 1]
+
+
+class Bezier:
+    """A cubic Bezier corner blend (tangent to both pieces it joins), evaluated by arc
+    length: s -> u by Newton's method on the Gauss-Legendre length, so that the planner
+    sees a smooth path with |dp/ds| = 1."""
+
+    def __init__(self, controls: np.ndarray, feed: float, source: Source):
+        self.c = np.asarray(controls, dtype=float)  # (4, 4): x y z a of P0, C1, C2, P3
+        self.feed, self.source = feed, source
+        self.start, self.end = self.c[0].copy(), self.c[3].copy()
+        self.rapid = False
+        self.length = float(self._length(np.array([1.0]))[0])
+
+    def _point(self, u):
+        u = np.asarray(u)[..., None]
+        w = 1.0 - u
+        c = self.c
+        return w ** 3 * c[0] + 3 * w * w * u * c[1] + 3 * w * u * u * c[2] + u ** 3 * c[3]
+
+    def _speed(self, u):
+        u = np.asarray(u)[..., None]
+        w = 1.0 - u
+        c = self.c[:, :3]
+        d = 3 * w * w * (c[1] - c[0]) + 6 * w * u * (c[2] - c[1]) + 3 * u * u * (c[3] - c[2])
+        return np.linalg.norm(d, axis=-1)
+
+    def _length(self, u):
+        u = np.asarray(u, dtype=float)
+        return u * (self._speed(u[..., None] * _GL_X) @ _GL_W)
+
+    def at(self, s) -> np.ndarray:
+        s = np.asarray(s, dtype=float)
+        u = np.clip(s / self.length, 0.0, 1.0) if self.length > 0 else np.zeros_like(s)
+        for _ in range(8):
+            u = u - (self._length(u) - s) / np.maximum(self._speed(u), 1e-12)
+        return self._point(u)
+
+
+def _trim(piece: Union[Line, Arc], keep_start: bool, cut: float) -> Union[Line, Arc]:
+    """The piece without its last (keep_start) or first ``cut`` millimetres."""
+    if isinstance(piece, Line):
+        point = piece.at(piece.length - cut if keep_start else cut)
+        if keep_start:
+            return Line(piece.start, point, piece.rapid, piece.feed, piece.source)
+        return Line(point, piece.end, piece.rapid, piece.feed, piece.source)
+    f = cut / piece.length
+    if keep_start:
+        k = 1.0 - f
+        return Arc(piece.start, piece.at(piece.length - cut), piece.center, piece.normal,
+                   k * piece.sweep, piece.r0, piece.r0 + k * (piece.r1 - piece.r0),
+                   k * piece.axial, piece.feed, piece.source)
+    return Arc(piece.at(cut), piece.end, piece.center + f * piece.axial * piece.normal,
+               piece.normal, (1 - f) * piece.sweep, piece.r0 + f * (piece.r1 - piece.r0),
+               piece.r1, (1 - f) * piece.axial, piece.feed, piece.source)
+
+
+def _tangent_at(piece, s: float) -> np.ndarray:
+    h = min(1e-3, piece.length / 4)
+    a, b = piece.at(max(s - h, 0.0))[:3], piece.at(min(s + h, piece.length))[:3]
+    d = b - a
+    return d / (np.linalg.norm(d) or 1.0)
+
+
+def _bezier_blend(prev: Union[Line, Arc], item: Union[Line, Arc], tolerance: float):
+    """(trimmed prev, Bezier, trimmed item) rounding a corner that involves an arc, with
+    the blend within ``tolerance`` of the programmed path (0: only half of each piece
+    limits it); None if it cannot be done."""
+    t1, t2 = _tangent(prev, True), _tangent(item, False)
+    turn = math.acos(max(-1.0, min(1.0, float(np.dot(t1, t2)))))
+    if turn > REVERSAL:
+        return None
+    d = 0.45 * min(prev.length, item.length)
+    if tolerance > 0:
+        d = min(d, 4.0 * tolerance / max(math.sin(turn / 2), 1e-3))
+    programmed = np.concatenate([prev.at(np.linspace(max(prev.length - 1.5 * d, 0), prev.length, 150)),
+                                 item.at(np.linspace(0.0, min(1.5 * d, item.length), 150))])[:, :3]
+    for _ in range(30):
+        p1, p2 = prev.at(prev.length - d), item.at(d)
+        a1, a2 = _tangent_at(prev, prev.length - d), _tangent_at(item, d)
+        alpha = float(np.linalg.norm((p2 - p1)[:3])) / 3.0
+        controls = np.array([p1, np.append(p1[:3] + alpha * a1, p1[3] + (p2[3] - p1[3]) / 3),
+                             np.append(p2[:3] - alpha * a2, p1[3] + 2 * (p2[3] - p1[3]) / 3), p2])
+        feed = min(math.inf if getattr(prev, "rapid", False) else prev.feed,
+                   math.inf if getattr(item, "rapid", False) else item.feed)
+        blend = Bezier(controls, feed, item.source)
+        pts = blend.at(np.linspace(0.0, blend.length, 60))[:, :3]
+        gap = np.min(np.linalg.norm(pts[:, None, :] - programmed[None, :, :], axis=2), axis=1).max()
+        if tolerance <= 0 or gap <= tolerance:
+            return _trim(prev, True, d), blend, _trim(item, False, d)
+        d *= 0.7
+    return None
+
+
+def _tangent(piece, at_end: bool) -> np.ndarray:
     s = piece.length
     h = min(1e-3, s / 4) if s > 0 else 0.0
     if h == 0:
