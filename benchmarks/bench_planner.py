@@ -18,11 +18,11 @@ import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
 
 import deltakins as dk
 from deltakins.gcode import interpret
 from deltakins.planner import Limits, Line, Planner, limits_from_ini, plan_program, segments
+from deltakins.planner.reference import toppra_time
 from deltakins.planner.trajectory import Chain
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -56,20 +56,7 @@ def throughput(robot, limits):
 
 
 def toppra_bound(robot, limits, chain_pieces):
-    import toppra
-    import toppra.algorithm as algo
-    import toppra.constraint as constraint
-
-    path = Chain(chain_pieces)
-    ss = np.linspace(0, path.length, 2000)
-    joints = robot.inverse(path.at(ss))[:, :3]
-    spline = toppra.SplineInterpolator(ss / path.length, joints)
-    v = np.array(limits.joint_velocity[:3])
-    a = np.array(limits.joint_acceleration[:3])
-    inst = algo.TOPPRA([constraint.JointVelocityConstraint(np.column_stack([-v, v])),
-                        constraint.JointAccelerationConstraint(np.column_stack([-a, a]))],
-                       spline, gridpoints=np.linspace(0, 1, 2001), parametrizer="ParametrizeConstAccel")
-    return inst.compute_trajectory(0, 0).duration
+    return toppra_time(robot, limits, Chain(chain_pieces))
 
 
 def standard_cycle(robot, machine):

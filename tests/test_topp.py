@@ -69,27 +69,13 @@ def test_limits_hold_at_every_servo_sample(name):
 
 @pytest.mark.parametrize("name", sorted(SEGMENTS))
 def test_time_is_within_a_few_percent_of_toppra(name):
-    toppra = pytest.importorskip("toppra")
-    import toppra.algorithm as algo
-    import toppra.constraint as constraint
+    pytest.importorskip("toppra")
+    from deltakins.planner.reference import toppra_time
     robot = dk.Delta()
     seg = SEGMENTS[name]
     limits = Limits(LIMITS.joint_velocity, LIMITS.joint_acceleration)  # joints only
     ours = plan_segment(robot, seg, limits, traverse=2000.0, spacing=1.0)
-    # toppra on the same joint path (a spline through fine IK samples), same limits
-    ss = np.linspace(0, seg.length, 400)
-    joints = robot.inverse(seg.at(ss))
-    moving = np.ptp(joints, axis=0) > 0  # a joint that stays put constrains nothing
-    # (toppra is happier with the path on [0, 1] than on hundreds of millimetres)
-    path = toppra.SplineInterpolator(ss / seg.length, joints[:, moving])
-    v = np.array(limits.joint_velocity)[moving]
-    a = np.array(limits.joint_acceleration)[moving]
-    pc_vel = constraint.JointVelocityConstraint(np.column_stack([-v, v]))
-    pc_acc = constraint.JointAccelerationConstraint(np.column_stack([-a, a]))
-    instance = algo.TOPPRA([pc_vel, pc_acc], path, gridpoints=np.linspace(0, 1, 1001),
-                           parametrizer="ParametrizeConstAccel")
-    trajectory = instance.compute_trajectory(0, 0)
-    reference = trajectory.duration
+    reference = toppra_time(robot, limits, seg, samples=400, grid=1001)
     assert ours.time == pytest.approx(reference, rel=0.03)
 
 

@@ -104,12 +104,10 @@ def test_the_example_programs_plan(tmp_path):
 def test_the_standard_cycle_is_within_5_percent_of_time_optimal():
     """The blended up-across-down path of the standard cycle, planned with the joint
     limits, against toppra's time-optimal parameterisation of the same joint path."""
-    toppra = pytest.importorskip("toppra")
-    import toppra.algorithm as algo
-    import toppra.constraint as constraint
-
+    pytest.importorskip("toppra")
     from deltakins.gcode import interpret
     from deltakins.planner import Limits, Line, Planner, segments
+    from deltakins.planner.reference import toppra_time
     from deltakins.planner.trajectory import Chain
 
     robot = dk.Delta.from_ini(SIM)
@@ -124,16 +122,7 @@ def test_the_standard_cycle_is_within_5_percent_of_time_optimal():
         assert planner._extend(chain, m)
     ours = planner._plan_chain(list(chain))
     ours_time = ours.t[-1] - ours.t[0]
-    path = Chain(chain)
-    ss = np.linspace(0, path.length, 2000)
-    joints = robot.inverse(path.at(ss))[:, :3]
-    spline = toppra.SplineInterpolator(ss / path.length, joints)
-    v = np.array(limits.joint_velocity[:3])
-    a = np.array(limits.joint_acceleration[:3])
-    inst = algo.TOPPRA([constraint.JointVelocityConstraint(np.column_stack([-v, v])),
-                        constraint.JointAccelerationConstraint(np.column_stack([-a, a]))],
-                       spline, gridpoints=np.linspace(0, 1, 2001), parametrizer="ParametrizeConstAccel")
-    reference = inst.compute_trajectory(0, 0).duration
+    reference = toppra_time(robot, limits, Chain(chain))
     assert ours_time == pytest.approx(reference, rel=0.05)
     assert ours_time >= reference * 0.99  # not faster than optimal: the limits hold
 
