@@ -120,6 +120,19 @@ def cmd_preview(args) -> int:
     return EXIT_OK
 
 
+def cmd_hal(args) -> int:
+    from .config import Ini
+    from .hal import Halcmd, HalFileError
+
+    ini = Ini.read(args.ini) if args.ini else None
+    try:
+        Halcmd(ini=ini).run_file(args.file)
+    except HalFileError as exc:
+        print(str(exc), file=sys.stderr)
+        return EXIT_BAD_INPUT
+    return EXIT_OK
+
+
 def _default_config():
     from pathlib import Path
 
@@ -181,6 +194,13 @@ def build_parser() -> argparse.ArgumentParser:
     prev.add_argument("--png", required=True, metavar="OUT.png")
     prev.add_argument("--config", metavar="INI", help="machine config (default: configs/sim.ini)")
     prev.set_defaults(func=cmd_preview)
+
+    hal = sub.add_parser("hal", help="run a halcmd file, like halrun -f",
+                         description="Run FILE.hal in a simulated HAL (halcmd syntax; "
+                         "loadusr -w sleep N advances N seconds of simulated time).")
+    hal.add_argument("file", metavar="FILE.hal")
+    hal.add_argument("--ini", metavar="INI", help="for [SECTION]KEY substitution")
+    hal.set_defaults(func=cmd_hal)
 
     for p in (ik, fk):
         p.add_argument("--config", metavar="INI", help="machine config ([KINS] geometry); "

@@ -1,0 +1,220 @@
+"""LinuxCNC's common HAL components, with its names, pins and behaviour: and2, or2, not,
+xor2, mux2, sum2, scale, lowpass, ddt, limit1, limit3, siggen, timedelta.
+
+``loadrt NAME count=N`` makes NAME.0 .. NAME.N-1, ``names=a,b`` makes a and b; each
+instance exports one function named like the instance (``addf and2.0 servo-thread``).
+"""
+from __future__ import annotations
+
+import math
+from typing import Callable, Dict
+
+from .core import BIT, FLOAT, IN, OUT, RW, S32, U32, Component, Hal, HalError
+
+
+def _pins(c: Component, spec):
+    for name, kind, direction in spec:
+        c.newpin(name, kind, direction)
+
+
+def _and2(c: Component):
+    _pins(c, [("in0", BIT, IN), ("in1", BIT, IN), ("out", BIT, OUT)])
+    p = c.pins
+    def run(period):
+        p["out"].value = bool(p["in0"].value and p["in1"].value)
+    return run
+
+
+def _or2(c: Component):
+    _pins(c, [("in0", BIT, IN), ("in1", BIT, IN), ("out", BIT, OUT)])
+    p = c.pins
+    def run(period):
+        p["out"].value = bool(p["in0"].value or p["in1"].value)
+    return run
+
+
+def _xor2(c: Component):
+    _pins(c, [("in0", BIT, IN), ("in1", BIT, IN), ("out", BIT, OUT)])
+    p = c.pins
+    def run(period):
+        p["out"].value = bool(p["in0"].value) != bool(p["in1"].value)
+    return run
+
+
+def _not(c: Component):
+    _pins(c, [("in", BIT, IN), ("out", BIT, OUT)])
+    p = c.pins
+    def run(period):
+        p["out"].value = not p["in"].value
+    return run
+
+
+def _mux2(c: Component):
+    _pins(c, [("sel", BIT, IN), ("out", FLOAT, OUT), ("in0", FLOAT, IN), ("in1", FLOAT, IN)])
+    p = c.pins
+    def run(period):
+        p["out"].value = p["in1"].value if p["sel"].value else p["in0"].value
+    return run
+
+
+def _sum2(c: Component):
+    _pins(c, [("in0", FLOAT, IN), ("in1", FLOAT, IN), ("out", FLOAT, OUT)])
+    for name, default in (("gain0", 1.0), ("gain1", 1.0), ("offset", 0.0)):
+        c.newparam(name, FLOAT, RW).value = default
+    p, q = c.pins, c.params
+    def run(period):
+        p["out"].value = (p["in0"].value * q["gain0"].value + p["in1"].value * q["gain1"].value
+                          + q["offset"].value)
+    return run
+
+
+def _scale(c: Component):
+    _pins(c, [("in", FLOAT, IN), ("gain", FLOAT, IN), ("offset", FLOAT, IN), ("out", FLOAT, OUT)])
+    p = c.pins  # (LinuxCNC's gain starts at 0, as halrun shows)
+    def run(period):
+        p["out"].value = p["in"].value * p["gain"].value + p["offset"].value
+    return run
+
+
+def _lowpass(c: Component):
+    _pins(c, [("in", FLOAT, IN), ("out", FLOAT, OUT), ("load", BIT, IN)])
+    gain = c.newparam("gain", FLOAT, RW)
+    p = c.pins
+    def run(period):
+        if p["load"].value:
+            p["out"].value = p["in"].value
+        else:
+            out = p["out"].value
+            p["out"].value = out + (p["in"].value - out) * gain.value
+    return run
+
+
+def _ddt(c: Component):
+    _pins(c, [("in", FLOAT, IN), ("out", FLOAT, OUT)])
+    p = c.pins
+    state = {"old": 0.0}
+    def run(period):
+        x = p["in"].value
+        p["out"].value = (x - state["old"]) / (period * 1e-9)
+        state["old"] = x
+    return run
+
+
+def _limit1(c: Component):
+    _pins(c, [("in", FLOAT, IN), ("out", FLOAT, OUT), ("min", FLOAT, IN), ("max", FLOAT, IN)])
+    c.pins["min"].value, c.pins["max"].value = -1e20, 1e20
+    p = c.pins
+    def run(period):
+        p["out"].value = min(max(p["in"].value, p["min"].value), p["max"].value)
+    return run
+
+
+def _limit3(c: Component):
+    """Position, velocity and acceleration limits: LinuxCNC's limit3 moves out towards
+    in with a trapezoidal velocity profile (the stopping-distance rule)."""
+    _pins(c, [("in", FLOAT, IN), ("out", FLOAT, OUT), ("min", FLOAT, IN), ("max", FLOAT, IN),
+              ("maxv", FLOAT, IN), ("maxa", FLOAT, IN), ("enable", BIT, IN), ("load", BIT, IN),
+              ("smooth-steps", U32, IN)])
+    for name in ("min", "max", "maxv", "maxa"):
+        c.pins[name].value = -1e20 if name == "min" else 1e20
+    c.pins["enable"].value = True
+    c.pins["smooth-steps"].value = 2
+    p = c.pins
+    st = {"v": 0.0, "first": True}
+    def run(period):
+        dt = period * 1e-9
+        if p["load"].value or not p["enable"].value:
+            p["out"].value = p["in"].value if p["load"].value else p["out"].value
+            st["v"] = 0.0
+            return
+        target = min(max(p["in"].value, p["min"].value), p["max"].value)
+        out = p["out"].value
+        if st["first"]:
+            st["first"] = False
+        maxv, maxa = abs(p["maxv"].value), abs(p["maxa"].value)
+        v = st["v"]
+        err = target - out
+        # the speed from which we can still stop at the target
+        stop_v = math.sqrt(2 * maxa * abs(err)) if maxa > 0 else maxv
+        want = math.copysign(min(maxv, stop_v, abs(err) / dt), err)
+        dv = max(-maxa * dt, min(maxa * dt, want - v))
+        v += dv
+        out += v * dt
+        if (err > 0 and out > target) or (err < 0 and out < target):
+            out, v = target, 0.0
+        st["v"] = v
+        p["out"].value = out
+    return run
+
+
+def _siggen(c: Component):
+    _pins(c, [("square", FLOAT, OUT), ("sawtooth", FLOAT, OUT), ("triangle", FLOAT, OUT),
+              ("sine", FLOAT, OUT), ("cosine", FLOAT, OUT), ("clock", BIT, OUT),
+              ("frequency", FLOAT, IN), ("amplitude", FLOAT, IN), ("offset", FLOAT, IN),
+              ("reset", BIT, IN)])
+    c.pins["frequency"].value, c.pins["amplitude"].value = 1.0, 1.0
+    p = c.pins
+    st = {"index": 0.0}
+    def run(period):
+        if p["reset"].value:
+            st["index"] = 0.0
+        else:
+            st["index"] += p["frequency"].value * period * 1e-9
+            st["index"] -= math.floor(st["index"])
+        i = st["index"]
+        a, o = p["amplitude"].value, p["offset"].value
+        p["sawtooth"].value = (2.0 * i - 1.0) * a + o
+        p["square"].value = (1.0 if i < 0.5 else -1.0) * a + o
+        p["clock"].value = i < 0.5
+        tri = 4.0 * i - 1.0 if i < 0.5 else 3.0 - 4.0 * i
+        p["triangle"].value = tri * a + o
+        p["sine"].value = math.sin(2 * math.pi * i) * a + o
+        p["cosine"].value = math.cos(2 * math.pi * i) * a + o
+    return run
+
+
+def _timedelta(c: Component):
+    """Measures the time between calls: here, in simulated time, exactly the period."""
+    _pins(c, [("out", S32, OUT), ("err", S32, OUT), ("min", S32, OUT), ("max", S32, OUT),
+              ("jitter", S32, OUT), ("avg-err", FLOAT, OUT), ("reset", BIT, IN),
+              ("current-error", S32, OUT), ("current-jitter", S32, OUT)])
+    p = c.pins
+    st = {"count": 0, "sum": 0.0, "last": None, "t": 0}
+    def run(period):
+        st["t"] += period
+        if p["reset"].value or st["last"] is None:
+            st.update(count=0, sum=0.0, last=st["t"])
+            p["min"].value, p["max"].value, p["jitter"].value = 0, 0, 0
+            return
+        d = st["t"] - st["last"]
+        st["last"] = st["t"]
+        p["out"].value = d
+        err = d - period
+        p["err"].value = err
+        st["count"] += 1
+        st["sum"] += err
+        p["min"].value = d if st["count"] == 1 else min(p["min"].value, d)
+        p["max"].value = d if st["count"] == 1 else max(p["max"].value, d)
+        p["jitter"].value = max(abs(p["max"].value - period), abs(period - p["min"].value))
+        p["avg-err"].value = st["sum"] / st["count"]
+    return run
+
+
+MAKERS: Dict[str, Callable[[Component], Callable[[int], None]]] = {
+    "and2": _and2, "or2": _or2, "xor2": _xor2, "not": _not, "mux2": _mux2, "sum2": _sum2,
+    "scale": _scale, "lowpass": _lowpass, "ddt": _ddt, "limit1": _limit1, "limit3": _limit3,
+    "siggen": _siggen, "timedelta": _timedelta,
+}
+
+
+def load(hal: Hal, module: str, count: int = 1, names=None) -> None:
+    """``loadrt module count=N`` / ``names=a,b``."""
+    maker = MAKERS.get(module)
+    if maker is None:
+        raise HalError(f"loadrt: module '{module}' not found")
+    instances = list(names) if names else [f"{module}.{i}" for i in range(count)]
+    for name in instances:
+        comp = Component(hal, name)
+        run = maker(comp)
+        comp.export("", run)
+        comp.ready()
