@@ -9,7 +9,8 @@ import sys
 import pytest
 
 from deltakins.config import Ini
-from deltakins.hal import BIT, FLOAT, IN, IO, OUT, RO, S32, U32, Hal, HalError, HalFileError, Halcmd, component
+from deltakins.hal import (BIT, FLOAT, IN, IO, OUT, RO, S32, U32, Hal, HalError, HalFileError,
+                           Halcmd, component)
 
 
 def fresh():
@@ -20,7 +21,8 @@ def fresh():
 def test_signal_rules():
     hal = Hal()
     c = component("c", hal)
-    a, b, o2 = c.newpin("a", BIT, OUT), c.newpin("b", BIT, IN), c.newpin("o2", BIT, OUT)
+    a, b = c.newpin("a", BIT, OUT), c.newpin("b", BIT, IN)
+    c.newpin("o2", BIT, OUT)
     f = c.newpin("f", FLOAT, IN)
     io1, io2 = c.newpin("io1", BIT, IO), c.newpin("io2", BIT, IO)
     hal.net("s", ["c.a", "c.b"])
@@ -266,7 +268,7 @@ def test_components_have_linuxcncs_pins_and_parameters(tmp_path):
         d = {}
         for line in lines:
             m = re.match(r"\s*\d+\s+(bit|float|s32|u32|s64|u64)\s+(IN|OUT|IO|RO|RW)\s+(\S+)\s+(\S+)", line)
-            if m and not m.group(4).endswith((".time", ".tmax")):
+            if m and not m.group(4).endswith((".time", ".tmax", ".tmax-increased")):
                 d[m.group(4)] = (m.group(1), m.group(2), m.group(3))
         return d
     theirs = parse(proc.stdout.splitlines())
