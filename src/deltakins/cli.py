@@ -133,6 +133,39 @@ def cmd_hal(args) -> int:
     return EXIT_OK
 
 
+def cmd_run(args) -> int:
+    from .gcode import GCodeError
+    from .hal import HalFileError
+    from .kinematics import WorkspaceError
+    from .run import Refused, run_program
+
+    config = args.config or str(_default_config())
+    try:
+        s = run_program(args.program, config, trace=args.trace)
+    except (GCodeError, HalFileError) as exc:
+        print(str(exc), file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except Refused as exc:
+        for v in exc.violations:
+            print(v, file=sys.stderr)
+        print(f"{args.program}: refused, nothing was sent: {exc}", file=sys.stderr)
+        return EXIT_REFUSED
+    except (WorkspaceError, ValueError) as exc:
+        print(f"{args.program}: refused: {exc} (deltakins check lists every problem)",
+              file=sys.stderr)
+        return EXIT_REFUSED
+    speeds = ", ".join(f"{v:.1f}" for v in s.peak_joint_speed)
+    ferr = ", ".join(f"{v:.2g}" for v in s.max_following_error)
+    print(f"{args.program}: {s.duration:.3f} s of motion, {s.samples} servo periods, "
+          f"{s.lines} lines")
+    print(f"  peak joint speeds: {speeds} deg/s")
+    print(f"  max following error: {ferr} deg; max path error {s.max_path_error:.2e} mm")
+    print(f"  outputs switched: {len(s.outputs)}")
+    if args.trace:
+        print(f"  trace: {args.trace}")
+    return EXIT_OK
+
+
 def _default_config():
     from pathlib import Path
 
@@ -201,6 +234,15 @@ def build_parser() -> argparse.ArgumentParser:
     hal.add_argument("file", metavar="FILE.hal")
     hal.add_argument("--ini", metavar="INI", help="for [SECTION]KEY substitution")
     hal.set_defaults(func=cmd_hal)
+
+    run = sub.add_parser("run", help="run a program on the machine the config wires up",
+                         description="Interpret, plan and run FILE.ngc through the HAL of the "
+                         "config's [HAL]HALFILE files (the virtual robot by default), in "
+                         "simulated time, and print a summary.")
+    run.add_argument("program", metavar="FILE.ngc")
+    run.add_argument("--config", metavar="INI", help="machine config (default: configs/sim.ini)")
+    run.add_argument("--trace", metavar="OUT.csv", help="write the servo-period trace")
+    run.set_defaults(func=cmd_run)
 
     for p in (ik, fk):
         p.add_argument("--config", metavar="INI", help="machine config ([KINS] geometry); "

@@ -207,8 +207,12 @@ MAKERS: Dict[str, Callable[[Component], Callable[[int], None]]] = {
 }
 
 
-def load(hal: Hal, module: str, count: int = 1, names=None) -> None:
-    """``loadrt module count=N`` / ``names=a,b``."""
+def load(hal: Hal, module: str, count: int = 1, names=None, extra=None) -> None:
+    """``loadrt module count=N`` / ``names=a,b``; ``extra``: modules the runner
+    provides (motmod), name -> factory(hal)."""
+    if extra and module in extra:
+        extra[module](hal)
+        return
     maker = MAKERS.get(module)
     if maker is None:
         raise HalError(f"loadrt: module '{module}' not found")

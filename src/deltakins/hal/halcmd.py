@@ -30,10 +30,12 @@ class HalFileError(ValueError):
 class Halcmd:
     """Runs halcmd commands against a Hal; ``out`` receives what halcmd prints."""
 
-    def __init__(self, hal: Optional[Hal] = None, ini=None, out: Callable[[str], None] = print):
+    def __init__(self, hal: Optional[Hal] = None, ini=None, out: Callable[[str], None] = print,
+                 modules: Optional[dict] = None):
         self.hal = hal or Hal()
         self.ini = ini
         self.out = out
+        self.modules = modules or {}  # loadrt modules the runner provides (motmod)
         self.depth = 0
 
     # -- files ---------------------------------------------------------------------
@@ -112,7 +114,7 @@ class Halcmd:
         names = options.get("names")
         count = int(options.get("count", "1"), 0)
         components.load(self.hal, module, count=count,
-                        names=names.split(",") if names else None)
+                        names=names.split(",") if names else None, extra=self.modules)
 
     def cmd_loadusr(self, args: List[str]) -> None:
         words = [a for a in args if a not in ("-w", "-W", "-i")]

@@ -117,11 +117,17 @@ def sample(s: np.ndarray, x: np.ndarray, period: float, t: Optional[np.ndarray] 
     total = t[-1]
     times = np.arange(0.0, total, period)
     times = np.append(times, total) if (len(times) == 0 or times[-1] < total) else times
+    pos = position_at(s, x, t, times)
+    pos[-1] = s[-1]
+    return times, pos
+
+
+def position_at(s: np.ndarray, x: np.ndarray, t: np.ndarray, times: np.ndarray) -> np.ndarray:
+    """s at the given times of a profile whose knots s are reached at times t (constant
+    acceleration between knots), clamped to the profile's ends."""
     k = np.clip(np.searchsorted(t, times, side="right") - 1, 0, len(s) - 2)
     v0 = np.sqrt(np.maximum(x[k], 0.0))
     ds = s[k + 1] - s[k]
     u = np.where(ds > 0, (x[k + 1] - x[k]) / (2 * np.where(ds > 0, ds, 1.0)), 0.0)
-    tau = times - t[k]
-    pos = np.minimum(s[k] + v0 * tau + 0.5 * u * tau * tau, s[k + 1])
-    pos[-1] = s[-1]
-    return times, pos
+    tau = np.maximum(times - t[k], 0.0)
+    return np.minimum(s[k] + v0 * tau + 0.5 * u * tau * tau, s[k + 1])

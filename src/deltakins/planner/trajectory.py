@@ -26,7 +26,7 @@ import numpy as np
 from ..kinematics import Delta
 from .plan import joint_path
 from .segments import Arc, Dwell, Line, Output, PathMode, Source, Stop, Wait
-from .topp import Limits, duration, path_constraints, sample, topp
+from .topp import Limits, duration, path_constraints, position_at, topp
 
 MAX_CHAIN = 64          # moves planned together at most (the look-ahead window)
 TANGENT = 1e-3          # rad: junctions turning less than this need no blend
@@ -304,19 +304,36 @@ class Planner:
             end = sum(len(p[0]) for p in parts[:commit])
         s, x = s[:end], x[:end]
         t = duration(s, x)
-        times, pos = sample(s, x, self.period, t)
-        if self.carry > 0.0:  # the previous block ended at this very sample
-            times, pos = times[1:], pos[1:]
+        rests = commit is None or commit >= len(pieces)
+        times, pos = self._grid(s, x, t, rests)
         self.carry = float(x[-1])
         pts = chain.at(pos)
         th = self.robot.inverse(pts)
         owners = chain.locate(pos)
-        lines = np.array([pieces[k].source.line for k in owners])
+        lines = np.array([pieces[k].source.line for k in owners], dtype=np.int64)
         files = [pieces[k].source.file for k in owners]
-        block = Block(self.time + times, pts, th, lines, files)
-        self.time += float(t[-1])
-        self.position = pts[-1]
+        block = Block(times, pts, th, lines, files)
+        # at rest the machine holds its end point to the servo sample after it; a
+        # window handed on mid-motion keeps its exact end time for the next one
+        self.time = float(times[-1]) if rests and len(times) else self.time + float(t[-1])
+        self.position = chain.at(np.array([s[-1]]))[0]
         return block
+
+    def _grid(self, s, x, t, rests: bool):
+        """(times, s) of the profile at the servo clock's samples k*period that fall in
+        (self.time, end], plus, where the motion ends at rest between two samples, the
+        next sample holding the end point: every block on one global grid."""
+        T, eps = self.period, 1e-9
+        first = math.floor(self.time / T + eps) + 1
+        last = math.floor((self.time + t[-1]) / T + eps)
+        if rests:
+            last = max(last, math.ceil((self.time + t[-1]) / T - eps))
+        ticks = np.arange(first, last + 1, dtype=np.int64)
+        times = ticks * T
+        pos = position_at(s, x, t, times - self.time)
+        if rests and len(pos):
+            pos[-1] = s[-1]
+        return times, pos
 
     # -- the stream -------------------------------------------------------------
 
@@ -327,17 +344,15 @@ class Planner:
         def flush(commit: Optional[int] = None) -> Iterator[Block]:
             nonlocal pending, pending_events
             pending = [p for p in pending if p.length > 1e-12]
+            start = self.time
             block = self._plan_chain(pending, commit)
             pending = pending[commit:] if commit is not None else []
             if block is None:
-                if pending_events:
-                    p = self.position if self.position is not None else np.zeros(4)
-                    block = Block(np.array([self.time]), p[None, :].copy(),
-                                  self.robot.inverse(p[None, :]), np.array([0]), [""])
-                else:
+                if not pending_events:
                     return
+                block = self._still([])
             for e in pending_events:
-                e.time = block.t[0]
+                e.time = start  # as the move starts
             block.events.extend(pending_events)
             pending_events = []
             yield block
@@ -388,16 +403,22 @@ class Planner:
             return True
         return False
 
-    def _event_block(self, item) -> Iterator[Block]:
+    def _still(self, events: List[Event], n: int = 0, line: int = 0, file: str = "") -> Block:
+        """n servo samples holding the current point (none: a block of events only)."""
         p = self.position if self.position is not None else np.zeros(4)
+        first = math.floor(self.time / self.period + 1e-9) + 1
+        t = (first + np.arange(n, dtype=np.int64)) * self.period
+        th = self.robot.inverse(p[None, :])
+        return Block(t, np.repeat(p[None, :], n, axis=0), np.repeat(th, n, axis=0),
+                     np.full(n, line, dtype=np.int64), [file] * n, events)
+
+    def _event_block(self, item) -> Iterator[Block]:
         if isinstance(item, Dwell):
+            # whole servo periods, as the servo clock counts them
             n = max(1, int(round(item.seconds / self.period)))
-            t = self.time + self.period * np.arange(1, n + 1)
-            block = Block(t, np.repeat(p[None, :], n, axis=0),
-                          np.repeat(self.robot.inverse(p[None, :]), n, axis=0),
-                          np.full(n, item.source.line), [item.source.file] * n,
-                          [Event(self.time, "dwell", item.source, (item.seconds,))])
-            self.time += item.seconds
+            block = self._still([Event(self.time, "dwell", item.source, (item.seconds,))],
+                                n, item.source.line, item.source.file)
+            self.time = float(block.t[-1])
             yield block
             return
         kind = ("output" if isinstance(item, Output) else "wait" if isinstance(item, Wait)
@@ -409,6 +430,4 @@ class Planner:
             detail = (item.index, item.analog, item.mode, item.timeout)
         elif isinstance(item, Stop):
             detail = (item.kind,)
-        yield Block(np.array([self.time]), p[None, :].copy(), self.robot.inverse(p[None, :]),
-                    np.array([item.source.line]), [item.source.file],
-                    [Event(self.time, kind, item.source, detail)])
+        yield self._still([Event(self.time, kind, item.source, detail)])

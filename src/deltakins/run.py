@@ -1,0 +1,122 @@
+"""``deltakins run``: a program through the HAL to the target its config wires up.
+
+Interpret -> plan (at the servo period) -> the HAL of the config's [HAL]HALFILE files,
+with motion feeding the trajectory to the joints' pins, run in simulated time -> a trace
+of what was commanded and what came back, and a summary.
+"""
+from __future__ import annotations
+
+import csv
+import math
+import os
+from dataclasses import dataclass, field
+from typing import List, Optional
+
+import numpy as np
+
+from .check import check_program
+from .config import ConfigError, Ini
+from .gcode import interpret
+from .hal import Hal, Halcmd
+from .hal.motion import Motion
+from .kinematics import Delta
+from .planner import Planner, limits_from_ini, segments
+
+
+@dataclass
+class RunSummary:
+    duration: float                 # s of motion
+    samples: int
+    peak_joint_speed: np.ndarray    # deg/s, per joint
+    max_following_error: np.ndarray  # deg, per joint
+    max_path_error: float           # mm: the fed-back tool point against the commanded
+    lines: int                      # program lines that moved
+    outputs: List[tuple] = field(default_factory=list)
+
+
+class Refused(Exception):
+    """The program failed its off-line check: nothing was sent to the target."""
+
+    def __init__(self, violations):
+        self.violations = list(violations)
+        n = len(self.violations)
+        super().__init__(f"{n} violation{'s' if n > 1 else ''}")
+
+
+def _halfile(ini: Ini, name: str) -> str:
+    if os.path.isabs(name):
+        return name
+    here = os.path.dirname(os.path.abspath(ini.path))
+    for folder in (here, os.path.join(here, "..", "hal")):
+        candidate = os.path.normpath(os.path.join(folder, name))
+        if os.path.exists(candidate):
+            return candidate
+    raise ConfigError(ini.path, ini.line_of("HAL", "HALFILE"), f"[HAL]HALFILE {name} not found")
+
+
+def run_program(program, config, trace: Optional[str] = None) -> RunSummary:
+    ini = Ini.read(config)
+    robot = Delta.from_ini(ini)
+    limits = limits_from_ini(ini)
+    servo_ns = int(ini.number("EMCMOT", "SERVO_PERIOD"))
+    period = servo_ns * 1e-9
+    home = [ini.number(f"JOINT_{j}", "HOME", 0.0) for j in range(3)]
+    start = np.append(robot.forward(home), ini.number("JOINT_3", "HOME", 0.0))
+    # the whole path is verified before the first servo period: a program that would
+    # leave the workspace, hit a passive-joint limit or an obstacle never starts
+    violations = check_program(program, config, start=tuple(start), period=period, timing=False)
+    if violations:
+        raise Refused(violations)
+    blocks = Planner(robot, limits, period).run(segments(interpret(program), start=start))
+    hal = Hal()
+    holder = {}
+    def motmod(h):
+        holder["motion"] = Motion(h, blocks)
+    cmd = Halcmd(hal, ini=ini, out=lambda s: None, modules={"motmod": motmod})
+    files = ini.getall("HAL", "HALFILE")
+    if not files:
+        raise ConfigError(ini.path, ini.line_of("HAL"), "no [HAL]HALFILE to wire the machine")
+    for f in files:
+        cmd.run_file(_halfile(ini, f))
+    motion = holder.get("motion")
+    if motion is None:
+        raise ConfigError(ini.path, ini.line_of("EMCMOT", "EMCMOT"), "the HAL files load no motion module")
+    rec_t, rec_cmd, rec_pt, rec_fb, rec_line = [], [], [], [], []
+    p = motion.pins
+
+    def record(period_ns):
+        if motion.done or motion.last is None:
+            return
+        rec_t.append(motion.time)
+        rec_cmd.append([p[f"joint.{n}.pos-cmd"].value for n in range(4)])
+        rec_fb.append([p[f"joint.{n}.motor-pos-fb"].value for n in range(4)])
+        rec_pt.append([p[f"axis.{a}.pos-cmd"].value for a in "xyza"])
+        rec_line.append(p["motion.program-line"].value)
+    recorder = hal.components["motmod"].export("trace-recorder", record)
+    thread = next(iter(hal.threads.values()))
+    thread.functions.append(recorder)
+    hal.start()
+    while not motion.done:
+        hal.advance(1000 * period)
+    t = np.array(rec_t)
+    cmd_j = np.array(rec_cmd).reshape(-1, 4)
+    fb_j = np.array(rec_fb).reshape(-1, 4)
+    pts = np.array(rec_pt).reshape(-1, 4)
+    fb_xyz = robot.forward(fb_j[:, :3]) if len(fb_j) else np.zeros((0, 3))
+    if trace:
+        with open(trace, "w", newline="") as fh:
+            w = csv.writer(fh)
+            w.writerow(["t", "x", "y", "z", "j0", "j1", "j2", "fb_j0", "fb_j1", "fb_j2",
+                        "fb_x", "fb_y", "fb_z", "a", "line"])
+            for k in range(len(t)):
+                w.writerow([f"{t[k]:.6f}", *(f"{v:.6f}" for v in pts[k, :3]),
+                            *(f"{v:.6f}" for v in cmd_j[k, :3]), *(f"{v:.6f}" for v in fb_j[k, :3]),
+                            *(f"{v:.6f}" for v in fb_xyz[k]), f"{pts[k, 3]:.6f}", rec_line[k]])
+    keep = np.diff(t) > 1e-12 if len(t) > 1 else np.zeros(0, bool)
+    speed = (np.abs(np.diff(cmd_j, axis=0)[keep]) / np.diff(t)[keep][:, None]).max(axis=0) \
+        if keep.any() else np.zeros(4)
+    path_error = float(np.max(np.linalg.norm(fb_xyz - pts[:, :3], axis=1))) if len(t) else 0.0
+    outputs = [(e.time, e.detail[0], e.detail[1]) for e in motion.events if e.kind == "output"]
+    return RunSummary(float(t[-1]) if len(t) else 0.0, len(t), speed, motion.max_ferror.copy(),
+                      path_error if math.isfinite(path_error) else float("nan"),
+                      len(set(rec_line)), outputs)

@@ -1,0 +1,67 @@
+"""deltakins run: a program through the HAL of configs/sim.ini (the virtual robot)."""
+import csv
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from conftest import ROOT
+
+import deltakins as dk
+from deltakins.run import run_program
+
+SIM = ROOT / "configs" / "sim.ini"
+
+
+def test_run_writes_the_trace_the_architecture_names(tmp_path):
+    trace = tmp_path / "t.csv"
+    s = run_program(ROOT / "gcode" / "standard_cycle.ngc", SIM, trace=str(trace))
+    with open(trace) as fh:
+        rows = list(csv.DictReader(fh))
+    assert list(rows[0])[:13] == ["t", "x", "y", "z", "j0", "j1", "j2", "fb_j0", "fb_j1", "fb_j2",
+                                  "fb_x", "fb_y", "fb_z"]
+    data = np.array([[float(r[k]) for k in ("t", "x", "y", "z", "j0", "j1", "j2", "fb_j0", "fb_j1",
+                                            "fb_j2", "fb_x", "fb_y", "fb_z")] for r in rows])
+    t = data[:, 0]
+    np.testing.assert_allclose(np.diff(t), 0.001, atol=1e-9)  # one row per servo period
+    robot = dk.Delta.from_ini(SIM)
+    # the commanded joints are the inverse kinematics of the commanded tool points
+    np.testing.assert_allclose(data[:, 4:7], robot.inverse(data[:, 1:4]), atol=1e-5)
+    # the virtual robot follows exactly: the fed-back pose is the commanded one
+    np.testing.assert_allclose(data[:, 7:10], data[:, 4:7], atol=1e-12)
+    np.testing.assert_allclose(data[:, 10:13], data[:, 1:4], atol=1e-5)
+    assert s.duration == pytest.approx(t[-1]) and s.max_path_error < 1e-9
+    assert (s.peak_joint_speed[:3] <= 250.0 * 1.01).all()
+    # the vacuum: on at the pick, off at the place, three times
+    assert [(k, on) for _, k, on in s.outputs] == [(0, True), (0, False)] * 3
+
+
+def test_run_command_line(tmp_path):
+    def run(*args):
+        return subprocess.run([sys.executable, "-m", "deltakins", "run", *args],
+                              capture_output=True, text=True, cwd=ROOT)
+    ok = run("gcode/adept_cycle.ngc")
+    assert ok.returncode == 0 and "s of motion" in ok.stdout and "peak joint speeds" in ok.stdout
+    out = tmp_path / "p.ngc"
+    out.write_text("G21\nG0 X0 Y0 Z-1000\nG1 Z-2500 F600\nM2\n")
+    proc = run(str(out))
+    assert proc.returncode == 1, proc.stderr
+    assert f"{out}:3: " in proc.stderr and "refused, nothing was sent" in proc.stderr
+    bad = tmp_path / "b.ngc"
+    bad.write_text("G21\nG1 X1 X2\nM2\n")
+    proc = run(str(bad))
+    assert proc.returncode == 2 and proc.stderr.startswith(f"{bad}:2: ")
+
+
+def test_a_program_that_fails_its_check_never_reaches_the_hal(tmp_path, monkeypatch):
+    from deltakins import run as run_module
+    from deltakins.run import Refused
+
+    prog = tmp_path / "table.ngc"  # the move goes down into the table of configs/sim.ini
+    prog.write_text("G21 G90\nG0 X0 Y0 Z-1000\nG1 X100 Y0 Z-1260 F6000\nM2\n")
+    built = []
+    monkeypatch.setattr(run_module, "Hal", lambda: built.append(1) or pytest.fail("HAL built"))
+    with pytest.raises(Refused) as exc:
+        run_program(prog, SIM)
+    assert exc.value.violations and all(v.line == 3 for v in exc.value.violations)
+    assert not built
