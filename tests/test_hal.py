@@ -82,7 +82,7 @@ loadrt scale names=sc
 loadrt siggen
 addf and2.0 slow
 addf sc slow
-addf siggen.0 fast
+addf siggen.0.update fast
 setp and2.0.in0 1
 setp and2.0.in1 TRUE
 setp sc.gain 2.5
@@ -255,7 +255,7 @@ def test_components_have_linuxcncs_pins_and_parameters(tmp_path):
     """Every component: the same pin and parameter names, types, directions and
     initial values as LinuxCNC's (functions' .time/.tmax left out)."""
     from deltakins.hal.components import MAKERS
-    text = "".join(f"loadrt {name}\n" for name in sorted(MAKERS)) + "show pin\nshow param\n"
+    text = "".join(f"loadrt {name}\n" for name in sorted(MAKERS)) + "show pin\nshow param\nshow funct\n"
     path = tmp_path / "all.hal"
     path.write_text(text)
     import tempfile
@@ -273,5 +273,10 @@ def test_components_have_linuxcncs_pins_and_parameters(tmp_path):
         return d
     theirs = parse(proc.stdout.splitlines())
     out = []
-    Halcmd(out=out.append).run_file(str(path))
+    cmd = Halcmd(out=out.append)
+    cmd.run_file(str(path))
     assert len(theirs) > 60 and parse(out) == theirs
+    # and the same functions, by the names addf takes
+    their_functions = sorted(m.group(1) for m in re.finditer(
+        r"^\s*\d+\s+[0-9a-f]+\s+[0-9a-f]+\s+(?:YES|NO)\s+\d+\s+(\S+)\s*$", proc.stdout, re.M))
+    assert len(their_functions) == len(MAKERS) and sorted(cmd.hal.functions) == their_functions

@@ -207,6 +207,10 @@ MAKERS: Dict[str, Callable[[Component], Callable[[int], None]]] = {
 }
 
 
+# the function's name after the instance's, where it is not the instance's own name
+FUNCTION = {"siggen": "update"}
+
+
 def load(hal: Hal, module: str, count: int = 1, names=None, extra=None) -> None:
     """``loadrt module count=N`` / ``names=a,b``; ``extra``: modules the runner
     provides (motmod), name -> factory(hal)."""
@@ -220,5 +224,5 @@ def load(hal: Hal, module: str, count: int = 1, names=None, extra=None) -> None:
     for name in instances:
         comp = Component(hal, name)
         run = maker(comp)
-        comp.export("", run)
+        comp.export(FUNCTION.get(module, ""), run)
         comp.ready()
