@@ -280,3 +280,31 @@ def test_components_have_linuxcncs_pins_and_parameters(tmp_path):
     their_functions = sorted(m.group(1) for m in re.finditer(
         r"^\s*\d+\s+[0-9a-f]+\s+[0-9a-f]+\s+(?:YES|NO)\s+\d+\s+(\S+)\s*$", proc.stdout, re.M))
     assert len(their_functions) == len(MAKERS) and sorted(cmd.hal.functions) == their_functions
+
+
+def test_the_module_api_reads_like_linuxcncs_hal_module():
+    import deltakins.hal as hal
+    h = Hal()
+    c = hal.component("passthrough", hal=h)
+    c.newpin("in", hal.HAL_FLOAT, hal.HAL_IN)
+    c.newpin("out", hal.HAL_FLOAT, hal.HAL_OUT)
+    c.newparam("gain", hal.HAL_FLOAT, hal.HAL_RW)
+    c.ready()
+    assert hal.component_exists("passthrough", hal=h) and not hal.component_exists("x", hal=h)
+    hal.new_sig("sig-in", hal.HAL_FLOAT, hal=h)
+    hal.connect("passthrough.in", "sig-in", hal=h)
+    assert not hal.pin_has_writer("passthrough.in", hal=h)
+    hal.set_s("sig-in", 2.5, hal=h)
+    hal.set_p("passthrough.gain", 3, hal=h)
+    c["out"] = c["in"] * c["gain"]  # the body of a user component's loop
+    assert hal.get_value("passthrough.out", hal=h) == 7.5 and hal.get_value("sig-in", hal=h) == 2.5
+    hal.new_sig("sig-out", hal.HAL_FLOAT, hal=h)
+    hal.connect("passthrough.out", "sig-out", hal=h)
+    assert h.signals["sig-out"].value == 7.5
+    with pytest.raises(HalError, match="connected to a signal"):
+        hal.set_p("passthrough.in", 1.0, hal=h)  # halcmd's rule: not on a linked pin
+    with pytest.raises(HalError):
+        hal.get_value("nothing", hal=h)
+    hal.disconnect("passthrough.in", hal=h)
+    hal.set_p("passthrough.in", 1.0, hal=h)
+    assert c["in"] == 1.0
