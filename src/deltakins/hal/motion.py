@@ -51,6 +51,7 @@ class Motion:
         self.last: Optional[np.ndarray] = None
         self.max_ferror = np.zeros(joints)
         self.events: List = []
+        self.aborted: Optional[str] = None  # why the program stopped early
 
     def _next_sample(self):
         while self._block is None or self._k >= len(self._block.t):
@@ -76,7 +77,14 @@ class Motion:
             fe = p[f"joint.{n}.motor-pos-cmd"].value - p[f"joint.{n}.motor-pos-fb"].value
             p[f"joint.{n}.f-error"].value = fe
             self.max_ferror[n] = max(self.max_ferror[n], abs(fe))
-        if self.done or not enabled:
+        if self.done:
+            return
+        if not enabled:
+            # as LinuxCNC's motion when the machine goes off or e-stop opens: the
+            # program is aborted, the joints hold where they are
+            self.aborted = f"motion.enable went false at t = {self.time:.3f} s"
+            self.done = True
+            p["motion.current-vel"].value = 0.0
             return
         sample = self._next_sample()
         if sample is None:
