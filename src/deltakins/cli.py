@@ -141,7 +141,7 @@ def cmd_run(args) -> int:
 
     config = args.config or str(_default_config())
     try:
-        s = run_program(args.program, config, trace=args.trace)
+        s = run_program(args.program, config, trace=args.trace, realtime=args.realtime)
     except (GCodeError, HalFileError) as exc:
         print(str(exc), file=sys.stderr)
         return EXIT_BAD_INPUT
@@ -161,8 +161,74 @@ def cmd_run(args) -> int:
     print(f"  peak joint speeds: {speeds} deg/s")
     print(f"  max following error: {ferr} deg; max path error {s.max_path_error:.2e} mm")
     print(f"  outputs switched: {len(s.outputs)}")
+    if args.realtime:
+        print(f"  timing: {s.overruns} overruns, servo jitter p99 {s.servo_jitter_p99:.1f} µs, "
+              f"max {s.servo_jitter_max:.1f} µs")
     if args.trace:
         print(f"  trace: {args.trace}")
+    if s.aborted:
+        print(f"{args.program}: aborted: {s.aborted}", file=sys.stderr)
+        return EXIT_REFUSED
+    return EXIT_OK
+
+
+# LinuxCNC's Integrator Manual (latency-test): max jitter under ~20 us is very good,
+# 20-50 us still usable for software step generation, more is poor (use servo-only
+# control or hardware step generation)
+JITTER_GOOD_US, JITTER_USABLE_US = 20.0, 50.0
+
+
+def _jitter_histogram(jitter_us, width: int = 40) -> List[str]:
+    import numpy as np
+
+    edges = [0, 1, 2, 5, 10, 20, 50, 100, 200, 500, 1000, math.inf]
+    counts = np.histogram(np.clip(jitter_us, 0, None), bins=edges[:-1] + [1e300])[0]
+    top = max(int(counts.max()), 1)
+    lines = []
+    for lo, hi, n in zip(edges, edges[1:], counts):
+        label = f"{lo:>5g}-{hi:<5g} µs" if hi != math.inf else f"{lo:>5g}+      µs"
+        bar = "#" * (math.ceil(width * n / top) if n else 0)
+        lines.append(f"    {label} {int(n):>7} {bar}".rstrip())
+    return lines
+
+
+def cmd_latency_test(args) -> int:
+    from .config import Ini
+    from .hal import Hal
+    from .hal.realtime import run_realtime
+
+    ini = Ini.read(args.config or str(_default_config()))
+    base = int(args.base_period or ini.number("EMCMOT", "BASE_PERIOD", 25000))
+    servo = int(args.servo_period or ini.number("EMCMOT", "SERVO_PERIOD", 1000000))
+    if base <= 0 or servo <= 0 or args.seconds <= 0:
+        print("deltakins latency-test: periods and --seconds must be positive", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    hal = Hal()  # as LinuxCNC's latency-test: two threads with nothing in them
+    hal.newthread("base-thread", base)
+    hal.newthread("servo-thread", servo)
+    hal.start()
+    st = run_realtime(hal, args.seconds)
+    print(f"latency-test: {args.seconds:g} s, SCHED_FIFO {'yes' if st.fifo else 'no'}, "
+          f"pinned to one CPU {'yes' if st.affinity else 'no'}")
+    for name in ("base-thread", "servo-thread"):
+        t = st.threads[name]
+        print(f"  {name:<12} period {t.period:>8} ns: {t.ticks} ticks, {t.overruns} overruns, "
+              f"jitter p50 {t.p50_us:.1f} µs, p99 {t.p99_us:.1f} µs, max {t.max_us:.1f} µs")
+    jmax = max(t.max_us for t in st.threads.values())
+    print(f"  max jitter: {jmax:.1f} µs")
+    print("  servo-thread jitter histogram:")
+    for line in _jitter_histogram(st.threads["servo-thread"].jitter / 1e3):
+        print(line)
+    verdict = ("very good" if jmax < JITTER_GOOD_US else
+               "usable for software step generation" if jmax < JITTER_USABLE_US else
+               "poor: use servo-thread-only control or hardware step generation")
+    # software stepgen makes at most one step edge per base period and a step needs a
+    # high and a low, each of which may come late by the jitter J: so at best one step
+    # per 2 * (base_period + J), i.e. max step rate = 1 / (2 * (base_period + J))
+    rate = 1.0 / (2.0 * (base * 1e-9 + jmax * 1e-6))
+    print(f"  {verdict} (LinuxCNC: under {JITTER_GOOD_US:g} µs very good, "
+          f"{JITTER_GOOD_US:g}-{JITTER_USABLE_US:g} µs usable for software stepping)")
+    print(f"  software stepgen max step rate ~ 1/(2*(base_period + max jitter)) = {rate:,.0f} steps/s")
     return EXIT_OK
 
 
@@ -242,7 +308,21 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("program", metavar="FILE.ngc")
     run.add_argument("--config", metavar="INI", help="machine config (default: configs/sim.ini)")
     run.add_argument("--trace", metavar="OUT.csv", help="write the servo-period trace")
+    run.add_argument("--realtime", action="store_true",
+                     help="pace the HAL threads to the wall clock and report their timing")
     run.set_defaults(func=cmd_run)
+
+    lat = sub.add_parser("latency-test", help="measure the thread timing jitter, as LinuxCNC's",
+                         description="Run an empty base thread and servo thread paced to the "
+                         "wall clock and print their jitter (actual start - deadline), a "
+                         "histogram, and what it means for software step generation.")
+    lat.add_argument("--seconds", type=_number, default=5.0, help="how long (default: 5)")
+    lat.add_argument("--base-period", type=int, metavar="NS",
+                     help="base thread period, ns (default: the config's [EMCMOT]BASE_PERIOD)")
+    lat.add_argument("--servo-period", type=int, metavar="NS",
+                     help="servo thread period, ns (default: the config's [EMCMOT]SERVO_PERIOD)")
+    lat.add_argument("--config", metavar="INI", help="machine config (default: configs/sim.ini)")
+    lat.set_defaults(func=cmd_latency_test)
 
     for p in (ik, fk):
         p.add_argument("--config", metavar="INI", help="machine config ([KINS] geometry); "

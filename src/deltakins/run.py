@@ -32,6 +32,11 @@ class RunSummary:
     max_path_error: float           # mm: the fed-back tool point against the commanded
     lines: int                      # program lines that moved
     outputs: List[tuple] = field(default_factory=list)
+    # wall-clock timing of a --realtime run (all 0 in simulated time, which cannot be late)
+    overruns: int = 0
+    servo_jitter_p99: float = 0.0   # us
+    servo_jitter_max: float = 0.0   # us
+    aborted: Optional[str] = None   # why the program stopped before its end
 
 
 class Refused(Exception):
@@ -54,7 +59,9 @@ def _halfile(ini: Ini, name: str) -> str:
     raise ConfigError(ini.path, ini.line_of("HAL", "HALFILE"), f"[HAL]HALFILE {name} not found")
 
 
-def run_program(program, config, trace: Optional[str] = None) -> RunSummary:
+def run_program(program, config, trace: Optional[str] = None, realtime: bool = False) -> RunSummary:
+    """``realtime``: pace the HAL threads to the wall clock (hal.realtime) instead of
+    running simulated time as fast as it computes; the summary then has the timing."""
     ini = Ini.read(config)
     robot = Delta.from_ini(ini)
     limits = limits_from_ini(ini)
@@ -68,6 +75,10 @@ def run_program(program, config, trace: Optional[str] = None) -> RunSummary:
     if violations:
         raise Refused(violations)
     blocks = Planner(robot, limits, period).run(segments(interpret(program), start=start))
+    if realtime:
+        # the planner is lazy: planning a block inside a servo tick takes ms (overruns);
+        # LinuxCNC plans outside the RT thread, here it is all done before the first tick
+        blocks = iter(list(blocks))
     hal = Hal()
     holder = {}
     def motmod(h):
@@ -96,8 +107,13 @@ def run_program(program, config, trace: Optional[str] = None) -> RunSummary:
     thread = next(iter(hal.threads.values()))
     thread.functions.append(recorder)
     hal.start()
-    while not motion.done:
-        hal.advance(1000 * period)
+    timing = None
+    if realtime:
+        from .hal.realtime import run_realtime
+        timing = run_realtime(hal, None, until=lambda: motion.done)
+    else:
+        while not motion.done:
+            hal.advance(1000 * period)
     t = np.array(rec_t)
     cmd_j = np.array(rec_cmd).reshape(-1, 4)
     fb_j = np.array(rec_fb).reshape(-1, 4)
@@ -117,6 +133,11 @@ def run_program(program, config, trace: Optional[str] = None) -> RunSummary:
         if keep.any() else np.zeros(4)
     path_error = float(np.max(np.linalg.norm(fb_xyz - pts[:, :3], axis=1))) if len(t) else 0.0
     outputs = [(e.time, e.detail[0], e.detail[1]) for e in motion.events if e.kind == "output"]
-    return RunSummary(float(t[-1]) if len(t) else 0.0, len(t), speed, motion.max_ferror.copy(),
-                      path_error if math.isfinite(path_error) else float("nan"),
-                      len(set(rec_line)), outputs)
+    summary = RunSummary(float(t[-1]) if len(t) else 0.0, len(t), speed, motion.max_ferror.copy(),
+                         path_error if math.isfinite(path_error) else float("nan"),
+                         len(set(rec_line)), outputs, aborted=motion.aborted)
+    if timing is not None:
+        servo = timing.threads[thread.name]
+        summary.overruns = timing.overruns
+        summary.servo_jitter_p99, summary.servo_jitter_max = servo.p99_us, servo.max_us
+    return summary

@@ -1,0 +1,112 @@
+"""HAL runtime speed in simulated time, and wall-clock timing of the real-time pacer.
+
+    python benchmarks/bench_hal.py [--seconds S]
+
+(a) simulated seconds per wall second (the real-time factor; 1.0 is what --realtime
+    runs at, so anything above it is headroom):
+    * ``run_program`` of gcode/pick_and_place.ngc on configs/sim.ini, end to end (check,
+      plan, HAL, summary);
+    * the HAL of hal/sim.hal alone, its motion fed the same trajectory planned beforehand,
+      driven by ``Hal.advance``;
+    * reference: the same motion-controller calls as a plain Python loop, no HAL threads;
+(b) latency-test figures (an empty base and servo thread paced by hal.realtime) beside
+    LinuxCNC's thresholds.
+"""
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+import numpy as np
+
+from deltakins.config import Ini
+from deltakins.gcode import interpret
+from deltakins.hal import Hal, Halcmd
+from deltakins.hal.motion import Motion
+from deltakins.hal.realtime import run_realtime
+from deltakins.kinematics import Delta
+from deltakins.planner import Planner, limits_from_ini, segments
+from deltakins.run import _halfile, run_program
+
+ROOT = Path(__file__).resolve().parents[1]
+SIM = ROOT / "configs" / "sim.ini"
+PROGRAM = ROOT / "gcode" / "pick_and_place.ngc"
+
+
+def planned_blocks(ini: Ini, period: float):
+    robot = Delta.from_ini(ini)
+    home = [ini.number(f"JOINT_{j}", "HOME", 0.0) for j in range(3)]
+    start = np.append(robot.forward(home), ini.number("JOINT_3", "HOME", 0.0))
+    return list(Planner(robot, limits_from_ini(ini), period).run(segments(interpret(PROGRAM), start=start)))
+
+
+def sim_hal(ini: Ini, blocks):
+    """hal/sim.hal as run_program wires it, motion fed ``blocks``."""
+    hal, holder = Hal(), {}
+
+    def motmod(h):
+        holder["motion"] = Motion(h, iter(blocks))
+    cmd = Halcmd(hal, ini=ini, out=lambda s: None, modules={"motmod": motmod})
+    for f in ini.getall("HAL", "HALFILE"):
+        cmd.run_file(_halfile(ini, f))
+    hal.start()
+    return hal, holder["motion"]
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--seconds", type=float, default=3.0, help="latency-test length")
+    args = ap.parse_args()
+    ini = Ini.read(SIM)
+    servo_ns = int(ini.number("EMCMOT", "SERVO_PERIOD"))
+    base_ns = int(ini.number("EMCMOT", "BASE_PERIOD"))
+    period = servo_ns * 1e-9
+
+    t0 = time.perf_counter()
+    s = run_program(PROGRAM, SIM)
+    w_run = time.perf_counter() - t0
+
+    blocks = planned_blocks(ini, period)
+    hal, motion = sim_hal(ini, blocks)
+    t0 = time.perf_counter()
+    while not motion.done:
+        hal.advance(1000 * period)
+    w_hal = time.perf_counter() - t0
+    ticks = hal.threads["servo-thread"].ticks
+
+    # the reference: the same function, the same number of times, without the HAL
+    hal2, motion2 = sim_hal(ini, blocks)
+    tick = motion2.tick
+    t0 = time.perf_counter()
+    for _ in range(ticks):
+        tick(servo_ns)
+    w_loop = time.perf_counter() - t0
+
+    print(f"(a) simulated s per wall s, {PROGRAM.name} ({s.duration:.3f} s of motion, "
+          f"{ticks} servo periods of {servo_ns} ns)")
+    rows = [("run_program end to end (check+plan+HAL)", s.duration / w_run, w_run),
+            ("HAL of sim.hal, Hal.advance, pre-planned", ticks * period / w_hal, w_hal),
+            ("reference: plain loop of motion.tick", ticks * period / w_loop, w_loop),
+            ("reference: real time (--realtime)", 1.0, ticks * period)]
+    for name, factor, wall in rows:
+        print(f"    {name:<42} {factor:8.1f} x real time   ({wall:.3f} s wall, "
+              f"{wall / ticks * 1e6:6.1f} us per servo period)")
+
+    lat = Hal()
+    lat.newthread("base-thread", base_ns)
+    lat.newthread("servo-thread", servo_ns)
+    lat.start()
+    st = run_realtime(lat, args.seconds)
+    print(f"(b) latency-test, {args.seconds:g} s, SCHED_FIFO {'yes' if st.fifo else 'no'}, "
+          f"one CPU {'yes' if st.affinity else 'no'}; LinuxCNC: max jitter under 20 us very "
+          "good, 20-50 us usable for software stepping, more poor")
+    for t in st.threads.values():
+        verdict = "very good" if t.max_us < 20 else "usable" if t.max_us < 50 else "poor"
+        print(f"    {t.name:<12} {t.period:>8} ns  {t.ticks:>7} ticks  {t.overruns:>4} overruns  "
+              f"jitter p50 {t.p50_us:6.1f} us  p99 {t.p99_us:6.1f} us  max {t.max_us:8.1f} us"
+              f"  -> {verdict}")
+
+
+if __name__ == "__main__":
+    main()
