@@ -70,7 +70,8 @@ def test_a_program_that_fails_its_check_never_reaches_the_hal(tmp_path, monkeypa
 def test_a_hal_file_that_drops_enable_aborts_the_run(tmp_path):
     # a machine whose enable is wired to a signal held off: the run stops at once
     hal = tmp_path / "off.hal"
-    hal.write_text((ROOT / "hal" / "sim.hal").read_text() + "net machine-on motion.enable\nsets machine-on 0\n")
+    wiring = (ROOT / "hal" / "sim.hal").read_text()
+    hal.write_text(wiring + "net machine-on motion.enable\nsets machine-on 0\n")
     ini = tmp_path / "off.ini"
     ini.write_text(SIM.read_text().replace("HALFILE = sim.hal", f"HALFILE = {hal}"))
     s = run_program(ROOT / "gcode" / "standard_cycle.ngc", ini)
