@@ -226,6 +226,74 @@ ptrdiff_t dk_topp(ptrdiff_t n, const double *s, const double *a, const double *b
 /* A short English description of a status code. */
 const char *dk_status_message(int32_t status);
 
+/* Software step generator: LinuxCNC's stepgen, step type 0 (step/dir), position mode.
+   The position is a DDS accumulator: 'accum' holds counts in fixed point with
+   DK_STEPGEN_PICKOFF fraction bits and a half-count offset, so steps fall half-way
+   between integer counts; every base period 'addval' is added and a step is made
+   when bit DK_STEPGEN_PICKOFF toggles.  Timing parameters are in ns as the user sets
+   them (rounded up to whole base periods by dk_stepgen_update_freq, which writes the
+   rounded values back); the timers count base periods.  One deliberate difference
+   from LinuxCNC: after the dir pin changes, the accumulator waits dirsetup before it
+   may step (LinuxCNC can step in the period of the change when a reversal starts long
+   after the last step, or soon after it when the reversal starts late in the
+   dirhold+dirsetup window); otherwise the counts are LinuxCNC's. */
+#define DK_STEPGEN_PICKOFF 28
+
+typedef struct dk_stepgen_params {  /* the HAL parameters; in/out: clamped as LinuxCNC */
+    double position_scale;   /* steps per unit; |scale| < 1e-20 is replaced by 1 */
+    double maxvel;           /* units/s; 0 = only the step-rate ceiling; clamped to it */
+    double maxaccel;         /* units/s^2; 0 = one servo period to full speed */
+    uint32_t steplen;        /* ns, step high; 0 becomes one base period */
+    uint32_t stepspace;      /* ns, step low between steps */
+    uint32_t dirsetup;       /* ns, dir change to step rising edge */
+    uint32_t dirhold;        /* ns, step falling edge to dir change */
+} dk_stepgen_params;
+
+typedef struct dk_stepgen {
+    int64_t accum;           /* position in counts, fixed point (the 'rawcount') */
+    int64_t addval;          /* accum increment per base period: the frequency */
+    int64_t target_addval;   /* addval update_freq asks for */
+    int64_t deltalim;        /* largest change of addval per base period (0: none) */
+    double freq;             /* steps/s commanded (the 'frequency' parameter) */
+    double old_pos_cmd;      /* previous position command, counts */
+    int64_t base_period_ns;  /* make_pulses' period, as last seen */
+    int64_t rounded_for_ns;  /* the base period the timing below was rounded for */
+    uint32_t old_steplen, old_stepspace, old_dirsetup, old_dirhold; /* ns, last seen */
+    int32_t step_len, step_space, dir_setup, dir_hold;              /* base periods */
+    int32_t timer_step;      /* base periods until the step pin falls */
+    int32_t timer_dir;       /* base periods until the dir pin may change */
+    int32_t timer_reverse;   /* base periods until a step the other way is allowed */
+    int32_t timer_setup;     /* base periods until a step after a dir change is allowed */
+    int32_t hold_dds;        /* 1: accumulator frozen until timer_reverse runs out */
+    int32_t curr_dir;        /* +1, -1, or 0 before the first move */
+    int32_t enable;          /* the enable pin, copied in by the caller */
+    int32_t rawcount;        /* accum >> PICKOFF, as s32 */
+    uint8_t step, dir;       /* the output pins */
+} dk_stepgen;
+
+/* A channel at rest at count 0, with LinuxCNC's initial values in *params (which
+   may be NULL).  Returns DK_OK or -DK_BAD_ARGUMENT. */
+int dk_stepgen_init(dk_stepgen *sg, dk_stepgen_params *params);
+
+/* Servo rate: round the timing parameters, clamp maxvel/maxaccel, and choose the
+   frequency that follows position_cmd (units) with the limits.  servo_period_ns > 0.
+   Returns DK_OK or -DK_BAD_ARGUMENT (NULL, bad period, NaN command). */
+int dk_stepgen_update_freq(dk_stepgen *sg, dk_stepgen_params *params, double position_cmd,
+                           int enable, int64_t servo_period_ns);
+
+/* Base rate: n_base_periods periods of base_period_ns for n_channels channels; the
+   step and dir pins of period k, channel c go to out_step/out_dir[k * n_channels + c]
+   (either may be NULL).  Returns DK_OK or -DK_BAD_ARGUMENT. */
+int dk_stepgen_make_pulses(dk_stepgen *channels, ptrdiff_t n_channels,
+                           ptrdiff_t n_base_periods, int64_t base_period_ns,
+                           uint8_t *out_step, uint8_t *out_dir);
+
+/* The position now: counts (s32) and position_fb = counts / scale (without the
+   half-count offset).  *params' scale is validated as update_freq does.  Outputs may
+   be NULL.  Returns DK_OK or -DK_BAD_ARGUMENT. */
+int dk_stepgen_capture_position(const dk_stepgen *sg, dk_stepgen_params *params,
+                                int32_t *counts, double *position_fb);
+
 /* cdef-end */
 
 #ifdef __cplusplus

@@ -1,16 +1,27 @@
 """The HAL core: LinuxCNC's pin and signal rules, halcmd commands and files, simulated
 time, and the same final pin values as LinuxCNC's halrun for the same files."""
-import os
-import re
-import shutil
 import subprocess
 import sys
 
 import pytest
+from halrun import HALRUN, functions, halrun, table
 
 from deltakins.config import Ini
-from deltakins.hal import (BIT, FLOAT, IN, IO, OUT, RO, S32, U32, Hal, HalError, HalFileError,
-                           Halcmd, component)
+from deltakins.hal import (
+    BIT,
+    FLOAT,
+    IN,
+    IO,
+    OUT,
+    RO,
+    S32,
+    U32,
+    Hal,
+    Halcmd,
+    HalError,
+    HalFileError,
+    component,
+)
 
 
 def fresh():
@@ -169,7 +180,6 @@ def test_deltakins_hal_command(tmp_path):
 
 # -- conformance with LinuxCNC's halrun ------------------------------------------------
 
-HALRUN = shutil.which("halrun")
 
 CONFORMANCE = {
     "logic": """loadrt threads name1=t period1=1000000
@@ -221,13 +231,8 @@ show pin
 
 
 def show_values(text):
-    """name -> value of every pin line of halcmd's 'show pin' output."""
-    values = {}
-    for line in text.splitlines():
-        m = re.match(r"\s*\d+\s+(bit|float|s32|u32|s64|u64)\s+(IN|OUT|IO)\s+(\S+)\s+(\S+)", line)
-        if m and not m.group(4).endswith((".time", ".tmax")):
-            values[m.group(4)] = m.group(3)
-    return values
+    """name -> value of every pin and parameter of halcmd's show output."""
+    return {name: row[2] for name, row in table(text).items()}
 
 
 @pytest.mark.skipif(HALRUN is None, reason="LinuxCNC's halrun is not installed")
@@ -235,51 +240,30 @@ def show_values(text):
 def test_same_final_pin_values_as_halrun(tmp_path, name):
     path = tmp_path / f"{name}.hal"
     path.write_text(CONFORMANCE[name])
-    import tempfile
-    # rtapi_app runs as the unprivileged uid: its socket goes where that uid may go
-    fifo = tempfile.mkdtemp(prefix="deltakins-rtapi-", dir="/tmp")
-    os.chmod(fifo, 0o777)
-    env = dict(os.environ, RTAPI_UID="65534", RTAPI_FIFO_PATH=os.path.join(fifo, "fifo"))
-    proc = subprocess.run([HALRUN, "-f", str(path)], capture_output=True, text=True, env=env,
-                          timeout=120)
+    proc = halrun(path)
     theirs = show_values(proc.stdout)
     assert theirs, proc.stdout + proc.stderr
     out = []
     Halcmd(out=out.append).run_file(str(path))
-    ours = show_values("\n".join(out))
-    assert ours == theirs
+    assert show_values("\n".join(out)) == theirs
 
 
 @pytest.mark.skipif(HALRUN is None, reason="LinuxCNC's halrun is not installed")
 def test_components_have_linuxcncs_pins_and_parameters(tmp_path):
     """Every component: the same pin and parameter names, types, directions and
-    initial values as LinuxCNC's (functions' .time/.tmax left out)."""
+    initial values as LinuxCNC's, and the same function names."""
     from deltakins.hal.components import MAKERS
     text = "".join(f"loadrt {name}\n" for name in sorted(MAKERS)) + "show pin\nshow param\nshow funct\n"
     path = tmp_path / "all.hal"
     path.write_text(text)
-    import tempfile
-    fifo = tempfile.mkdtemp(prefix="deltakins-rtapi-", dir="/tmp")
-    os.chmod(fifo, 0o777)
-    env = dict(os.environ, RTAPI_UID="65534", RTAPI_FIFO_PATH=os.path.join(fifo, "fifo"))
-    proc = subprocess.run([HALRUN, "-f", str(path)], capture_output=True, text=True, env=env, timeout=120)
-
-    def parse(lines):
-        d = {}
-        for line in lines:
-            m = re.match(r"\s*\d+\s+(bit|float|s32|u32|s64|u64)\s+(IN|OUT|IO|RO|RW)\s+(\S+)\s+(\S+)", line)
-            if m and not m.group(4).endswith((".time", ".tmax", ".tmax-increased")):
-                d[m.group(4)] = (m.group(1), m.group(2), m.group(3))
-        return d
-    theirs = parse(proc.stdout.splitlines())
+    proc = halrun(path)
     out = []
     cmd = Halcmd(out=out.append)
     cmd.run_file(str(path))
-    assert len(theirs) > 60 and parse(out) == theirs
-    # and the same functions, by the names addf takes
-    their_functions = sorted(m.group(1) for m in re.finditer(
-        r"^\s*\d+\s+[0-9a-f]+\s+[0-9a-f]+\s+(?:YES|NO)\s+\d+\s+(\S+)\s*$", proc.stdout, re.M))
-    assert len(their_functions) == len(MAKERS) and sorted(cmd.hal.functions) == their_functions
+    theirs = table(proc.stdout)
+    assert len(theirs) > 60 and table("\n".join(out)) == theirs
+    assert len(functions(proc.stdout)) == len(MAKERS)
+    assert sorted(cmd.hal.functions) == functions(proc.stdout) == functions("\n".join(out))
 
 
 def test_the_module_api_reads_like_linuxcncs_hal_module():

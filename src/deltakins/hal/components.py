@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 from typing import Callable, Dict
 
+from . import parport, stepgen
 from .core import BIT, FLOAT, IN, OUT, RW, S32, U32, Component, Hal, HalError
 
 
@@ -211,11 +212,22 @@ MAKERS: Dict[str, Callable[[Component], Callable[[int], None]]] = {
 FUNCTION = {"siggen": "update"}
 
 
-def load(hal: Hal, module: str, count: int = 1, names=None, extra=None) -> None:
+# modules made from their own arguments, not count=/names=: name -> load(hal, options)
+OPTION_MODULES: Dict[str, Callable[[Hal, Dict[str, str]], object]] = {
+    "stepgen": stepgen.load,
+    "hal_parport": lambda hal, options: parport.load_parport(hal, options.get("cfg", "")),
+}
+
+
+def load(hal: Hal, module: str, count: int = 1, names=None, extra=None, options=None) -> None:
     """``loadrt module count=N`` / ``names=a,b``; ``extra``: modules the runner
-    provides (motmod), name -> factory(hal)."""
+    provides (motmod), name -> factory(hal); ``options``: the other module arguments,
+    for modules that take their own (stepgen's step_type)."""
     if extra and module in extra:
         extra[module](hal)
+        return
+    if module in OPTION_MODULES:
+        OPTION_MODULES[module](hal, dict(options or {}))
         return
     maker = MAKERS.get(module)
     if maker is None:

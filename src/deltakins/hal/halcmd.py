@@ -111,6 +111,9 @@ class Halcmd:
                     raise HalError(f"threads: name{k} and period{k} go together")
                 self.hal.newthread(name, int(period, 0))
             return
+        if module in components.OPTION_MODULES:
+            components.load(self.hal, module, options=options)
+            return
         names = options.get("names")
         count = int(options.get("count", "1"), 0)
         components.load(self.hal, module, count=count,
@@ -243,6 +246,18 @@ class Halcmd:
                     self.out(f"                         <=> {p.name}")
                 for p in s.readers:
                     self.out(f"                         ==> {p.name}")
+            self.out("")
+        if what in ("funct", "function", "all"):
+            self.out("Exported Functions:")
+            self.out("Owner   CodeAddr  Arg       FP   Users  Name")
+            for name in sorted(self.hal.functions):
+                if not name.startswith(pattern):
+                    continue
+                f = self.hal.functions[name]
+                users = sum(f in t.functions for t in self.hal.threads.values())
+                # no code addresses here: the function's and its owner's ids stand in
+                self.out(f" {int(_owner(self.hal, f.owner)):05d}  {id(f.run) & 0xFFFFFFFFFFFF:012x}  "
+                         f"{id(f.owner) & 0xFFFFFFFFFFFF:012x}  YES  {users:>5}   {name}")
             self.out("")
         if what in ("thread", "all"):
             self.out("Realtime Threads:")

@@ -1,0 +1,299 @@
+/*
+ * dk_stepgen.c - software step generation: LinuxCNC's stepgen, step type 0 (step/dir)
+ * in position mode, with its arithmetic (so counts match LinuxCNC's exactly).
+ *
+ * Two rates, as in LinuxCNC: dk_stepgen_update_freq runs once per servo period and
+ * turns the position command into a target accumulator increment; make_pulses runs
+ * every base period, ramps the increment, advances the accumulator and shapes the
+ * step/dir pins with three timers (pulse end, dir hold, reversal).  Timers count base
+ * periods: the timing parameters are rounded up to whole base periods first, as
+ * LinuxCNC's ns timers effectively are.
+ *
+ * The results depend on each double operation being rounded as LinuxCNC's are, so
+ * nothing here may be fused into an FMA (the build targets baseline x86-64, which has
+ * none).
+ */
+#include <math.h>
+
+#include "deltakins.h"
+
+#define HALF_COUNT ((int64_t)1 << (DK_STEPGEN_PICKOFF - 1))
+#define ONE_COUNT ((int64_t)1 << DK_STEPGEN_PICKOFF)
+#define INITIAL_BASE_NS 50000   /* LinuxCNC's guess until make_pulses has run */
+#define UNSEEN 0xFFFFFFFFu      /* an 'old' value that forces the timing to be re-rounded */
+
+/* floor(accum / 2^PICKOFF) without relying on >> of a negative number. */
+static int64_t whole_counts(int64_t accum)
+{
+    if (accum >= 0)
+        return accum >> DK_STEPGEN_PICKOFF;
+    return ~(~accum >> DK_STEPGEN_PICKOFF);
+}
+
+/* The low 32 bits as a signed value: HAL's s32 counts wrap, like LinuxCNC's. */
+static int32_t wrap_s32(int64_t v)
+{
+    uint32_t u = (uint32_t)v;
+    if (u <= 0x7FFFFFFFu)
+        return (int32_t)u;
+    return (int32_t)(u - 0x80000000u) - 0x7FFFFFFF - 1;
+}
+
+int dk_stepgen_init(dk_stepgen *sg, dk_stepgen_params *params)
+{
+    if (sg == NULL)
+        return -DK_BAD_ARGUMENT;
+    *sg = (dk_stepgen){0};
+    /* the half-count offset puts the steps half-way between integer counts */
+    sg->accum = HALF_COUNT;
+    sg->base_period_ns = INITIAL_BASE_NS;
+    sg->rounded_for_ns = INITIAL_BASE_NS;
+    sg->old_steplen = sg->old_stepspace = sg->old_dirsetup = sg->old_dirhold = UNSEEN;
+    sg->step_len = sg->step_space = sg->dir_setup = sg->dir_hold = 1;
+    if (params != NULL)
+        *params = (dk_stepgen_params){1.0, 0.0, 0.0, 1, 1, 1, 1};
+    return DK_OK;
+}
+
+/* The smallest multiple of period_ns >= ns, truncated to u32 as LinuxCNC's HAL
+   parameter is. */
+static uint32_t round_up(uint32_t ns, int64_t period_ns)
+{
+    if (ns == 0)
+        return 0;
+    return (uint32_t)(((int64_t)(ns - 1) / period_ns + 1) * period_ns);
+}
+
+/* Round a timing parameter that changed since last time; *periods gets its length in
+   base periods. */
+static void take_timing(uint32_t *param, uint32_t *old, int32_t *periods, int64_t period_ns)
+{
+    if (*param == *old)
+        return;
+    *old = *param = round_up(*param, period_ns);
+    *periods = (int32_t)(*param / period_ns);
+}
+
+static void round_timing(dk_stepgen *sg, dk_stepgen_params *p)
+{
+    int64_t period = sg->base_period_ns;
+    if (period != sg->rounded_for_ns) {  /* new base period: re-round everything */
+        sg->rounded_for_ns = period;
+        sg->old_steplen = sg->old_stepspace = sg->old_dirsetup = sg->old_dirhold = UNSEEN;
+    }
+    if (p->steplen != sg->old_steplen && p->steplen == 0)
+        p->steplen = 1;  /* a step must be high for at least one period */
+    take_timing(&p->steplen, &sg->old_steplen, &sg->step_len, period);
+    take_timing(&p->stepspace, &sg->old_stepspace, &sg->step_space, period);
+    take_timing(&p->dirsetup, &sg->old_dirsetup, &sg->dir_setup, period);
+    /* a reversal needs a gap: dirhold + dirsetup may not both be zero */
+    if (p->dirhold != sg->old_dirhold && (uint32_t)(p->dirhold + p->dirsetup) == 0)
+        p->dirhold = 1;
+    take_timing(&p->dirhold, &sg->old_dirhold, &sg->dir_hold, period);
+}
+
+static void check_scale(dk_stepgen_params *p)
+{
+    /* a (near) zero scale would divide by zero: LinuxCNC puts 1 instead */
+    if (p->position_scale < 1e-20 && p->position_scale > -1e-20)
+        p->position_scale = 1.0;
+}
+
+/* The step-rate ceiling lowered to maxvel, with maxvel clamped to the ceiling (not
+   refused: LinuxCNC prints a warning and clamps).  Steps per second. */
+static double frequency_limit(dk_stepgen_params *p)
+{
+    double max_freq = 1.0 / ((double)((int64_t)p->steplen + p->stepspace) * 0.000000001);
+    double scale = fabs(p->position_scale);
+    if (p->maxvel <= 0.0) {
+        p->maxvel = 0.0;
+    } else if (p->maxvel * scale > max_freq) {
+        p->maxvel = max_freq / scale;
+    } else {
+        max_freq = p->maxvel * scale;
+    }
+    return max_freq;
+}
+
+/* Likewise maxaccel against full speed in one servo period.  Steps per second^2. */
+static double accel_limit(dk_stepgen_params *p, double max_freq, double recip_dt)
+{
+    double max_ac = max_freq * recip_dt;
+    double scale = fabs(p->position_scale);
+    if (p->maxaccel <= 0.0) {
+        p->maxaccel = 0.0;
+    } else if (p->maxaccel * scale > max_ac) {
+        p->maxaccel = max_ac / scale;
+    } else {
+        max_ac = p->maxaccel * scale;
+    }
+    return max_ac;
+}
+
+/* Position mode: the velocity (steps/s) for the next servo period.  Ramp at max_ac
+   towards the command's velocity, choosing the ramp's direction by the position error
+   expected when the velocities match; once they can match within the period, add a
+   correction of half the remaining error per period. */
+static double follow(const dk_stepgen *sg, double pos_cmd, double vel_cmd, double max_freq,
+                     double max_ac, double dt, double recip_dt)
+{
+    double curr_pos = (double)(sg->accum - HALF_COUNT) * (1.0 / (double)ONE_COUNT);
+    double curr_vel = sg->freq;
+    double match_ac = vel_cmd > curr_vel ? max_ac : -max_ac;
+    double match_time = (vel_cmd - curr_vel) / match_ac;
+    double est_out = curr_pos + (vel_cmd + curr_vel) * 0.5 * match_time;
+    /* the command lags the output by one and a half servo periods */
+    double est_err = est_out - (pos_cmd + vel_cmd * (match_time - 1.5 * dt));
+    double new_vel;
+    if (match_time < dt) {
+        if (fabs(est_err) < 0.0001) {
+            new_vel = vel_cmd;
+        } else {
+            new_vel = vel_cmd - 0.5 * est_err * recip_dt;
+            if (new_vel > curr_vel + max_ac * dt)
+                new_vel = curr_vel + max_ac * dt;
+            else if (new_vel < curr_vel - max_ac * dt)
+                new_vel = curr_vel - max_ac * dt;
+        }
+    } else {
+        /* ramping the other way for one period moves the final position by dp */
+        double dp = -2.0 * match_ac * dt * match_time;
+        if (fabs(est_err + dp * 2.0) < fabs(est_err))
+            match_ac = -match_ac;
+        new_vel = curr_vel + match_ac * dt;
+    }
+    if (new_vel > max_freq)
+        new_vel = max_freq;
+    else if (new_vel < -max_freq)
+        new_vel = -max_freq;
+    return new_vel;
+}
+
+int dk_stepgen_update_freq(dk_stepgen *sg, dk_stepgen_params *params, double position_cmd,
+                           int enable, int64_t servo_period_ns)
+{
+    if (sg == NULL || params == NULL || servo_period_ns <= 0 || !isfinite(position_cmd)
+        || sg->base_period_ns <= 0)
+        return -DK_BAD_ARGUMENT;
+    double dt = (double)servo_period_ns * 0.000000001;
+    double recip_dt = 1.0 / dt;
+    double periodfp = (double)sg->base_period_ns * 0.000000001;
+    double freqscale = (double)ONE_COUNT * periodfp;  /* Hz -> accum units per period */
+    check_scale(params);
+    round_timing(sg, params);
+    double pos_cmd = position_cmd * params->position_scale;
+    if (!enable) {
+        /* stand still, and track the command so enabling does not jump */
+        sg->old_pos_cmd = pos_cmd;
+        sg->freq = 0.0;
+        sg->addval = sg->target_addval = 0;
+        return DK_OK;
+    }
+    double max_freq = frequency_limit(params);
+    double max_ac = accel_limit(params, max_freq, recip_dt);
+    double vel_cmd = (pos_cmd - sg->old_pos_cmd) * recip_dt;
+    sg->old_pos_cmd = pos_cmd;
+    sg->freq = follow(sg, pos_cmd, vel_cmd, max_freq, max_ac, dt, recip_dt);
+    sg->target_addval = (int64_t)(sg->freq * freqscale);
+    sg->deltalim = (int64_t)(max_ac * (freqscale * periodfp));
+    return DK_OK;
+}
+
+/* addval one base period nearer its target, by at most deltalim; a reversal while
+   the last step's timers run freezes the accumulator until they have run out. */
+static void ramp(dk_stepgen *sg)
+{
+    int64_t old = sg->addval, target = sg->target_addval, lim = sg->deltalim;
+    int64_t next = target;
+    if (lim != 0 && target > old + lim)
+        next = old + lim;
+    else if (lim != 0 && target < old - lim)
+        next = old - lim;
+    sg->addval = next;
+    if ((next >= 0) != (old >= 0) && sg->timer_reverse != 0)
+        sg->hold_dds = 1;
+}
+
+/* Once dirhold has passed, dir follows addval's sign (0 keeps it).  A change of the
+   dir pin starts the dirsetup wait: done here, before the accumulator moves, so that
+   no step can come in the same period (this is where we are stricter than LinuxCNC,
+   which updates dir after the accumulator and relies on its reversal timer alone). */
+static void follow_direction(dk_stepgen *sg)
+{
+    int32_t dir = sg->curr_dir;
+    if (sg->timer_dir != 0)
+        return;
+    if (sg->addval > 0)
+        dir = 1;
+    else if (sg->addval < 0)
+        dir = -1;
+    if ((dir < 0) != (sg->curr_dir < 0))
+        sg->timer_setup = sg->dir_setup;
+    sg->curr_dir = dir;
+}
+
+/* One base period of one channel. */
+static void pulse_period(dk_stepgen *sg)
+{
+    int stepped = 0;
+    if (sg->timer_step > 0)
+        sg->timer_step--;
+    if (sg->timer_dir > 0)
+        sg->timer_dir--;
+    if (sg->timer_reverse > 0 && --sg->timer_reverse == 0)
+        sg->hold_dds = 0;
+    if (sg->timer_setup > 0)
+        sg->timer_setup--;
+    if (!sg->hold_dds && sg->enable)
+        ramp(sg);
+    follow_direction(sg);
+    if (!sg->hold_dds && sg->timer_setup == 0 && sg->enable) {
+        int64_t before = sg->accum;
+        sg->accum += sg->addval;
+        stepped = ((before ^ sg->accum) & ONE_COUNT) != 0;  /* the pickoff bit toggled */
+        sg->rawcount = wrap_s32(whole_counts(sg->accum));
+    }
+    if (stepped) {
+        sg->timer_step = sg->step_len;
+        sg->timer_dir = sg->step_len + sg->dir_hold;
+        sg->timer_reverse = sg->timer_dir + sg->dir_setup;
+    }
+    sg->step = sg->timer_step != 0;
+    sg->dir = sg->curr_dir < 0;
+}
+
+int dk_stepgen_make_pulses(dk_stepgen *channels, ptrdiff_t n_channels,
+                           ptrdiff_t n_base_periods, int64_t base_period_ns,
+                           uint8_t *out_step, uint8_t *out_dir)
+{
+    if (channels == NULL || n_channels < 0 || n_base_periods < 0 || base_period_ns <= 0)
+        return -DK_BAD_ARGUMENT;
+    for (ptrdiff_t c = 0; c < n_channels; c++)
+        channels[c].base_period_ns = base_period_ns;  /* update_freq scales by it */
+    for (ptrdiff_t k = 0; k < n_base_periods; k++) {
+        for (ptrdiff_t c = 0; c < n_channels; c++) {
+            pulse_period(&channels[c]);
+            if (out_step != NULL)
+                out_step[k * n_channels + c] = channels[c].step;
+            if (out_dir != NULL)
+                out_dir[k * n_channels + c] = channels[c].dir;
+        }
+    }
+    return DK_OK;
+}
+
+int dk_stepgen_capture_position(const dk_stepgen *sg, dk_stepgen_params *params,
+                                int32_t *counts, double *position_fb)
+{
+    if (sg == NULL || params == NULL)
+        return -DK_BAD_ARGUMENT;
+    check_scale(params);
+    if (counts != NULL)
+        *counts = wrap_s32(whole_counts(sg->accum));
+    if (position_fb != NULL) {
+        /* as LinuxCNC: one reciprocal, then a product (not a quotient) */
+        double scale_recip = (1.0 / (double)ONE_COUNT) / params->position_scale;
+        *position_fb = (double)(sg->accum - HALF_COUNT) * scale_recip;
+    }
+    return DK_OK;
+}

@@ -1,0 +1,148 @@
+"""LinuxCNC's ``stepgen`` HAL component: software step/dir generation (step type 0) in
+position mode, on the C core of csrc/dk_stepgen.c.
+
+``loadrt stepgen step_type=0,0,0`` makes channels stepgen.0 .. stepgen.2 in one
+component, with LinuxCNC 2.9's pins and parameters (names, types, directions,
+defaults) and its three functions for all channels: ``stepgen.make-pulses`` (base
+thread), ``stepgen.update-freq`` and ``stepgen.capture-position`` (servo thread).
+Timing parameters are in ns and are rounded up to whole base periods by update-freq;
+a maxvel above the step-rate ceiling 1/(steplen+stepspace) is clamped, not refused,
+as LinuxCNC does.
+"""
+from __future__ import annotations
+
+from typing import Dict, List
+
+from .._kinematics import ffi, lib
+from .core import BIT, FLOAT, IN, OUT, RO, RW, S32, U32, Component, Hal, HalError
+
+_PINS = (("counts", S32, OUT), ("dir", BIT, OUT), ("enable", BIT, IN),
+         ("position-cmd", FLOAT, IN), ("position-fb", FLOAT, OUT), ("step", BIT, OUT))
+# HAL parameter -> field of dk_stepgen_params (the ones update-freq may rewrite)
+_TUNABLE = {"position-scale": "position_scale", "maxvel": "maxvel", "maxaccel": "maxaccel",
+            "steplen": "steplen", "stepspace": "stepspace", "dirsetup": "dirsetup",
+            "dirhold": "dirhold"}
+_PARAM_TYPES = {"position-scale": FLOAT, "maxvel": FLOAT, "maxaccel": FLOAT, "steplen": U32,
+                "stepspace": U32, "dirsetup": U32, "dirhold": U32}
+MAX_CHANNELS = 16  # LinuxCNC's MAX_CHAN
+
+
+def parse_options(options: Dict[str, str]) -> List[int]:
+    """The step type of each channel from ``step_type=0,0`` (and ``ctrl_type``)."""
+    unknown = set(options) - {"step_type", "ctrl_type"}
+    if unknown:
+        raise HalError(f"stepgen: unknown module argument '{sorted(unknown)[0]}'")
+    text = options.get("step_type", "")
+    if not text:
+        raise HalError("STEPGEN: ERROR: no channels configured")
+    try:
+        types = [int(t, 0) for t in text.split(",")]
+    except ValueError:
+        raise HalError(f"STEPGEN: ERROR: bad step_type '{text}'") from None
+    if len(types) > MAX_CHANNELS:
+        raise HalError(f"STEPGEN: ERROR: at most {MAX_CHANNELS} channels")
+    for n, t in enumerate(types):
+        if t != 0:
+            raise HalError(f"stepgen: step type {t} for channel {n} is not supported "
+                           "(only step_type=0, step/dir)")
+    ctrl = options.get("ctrl_type", "")
+    for n, c in enumerate(ctrl.split(",") if ctrl else []):
+        if c not in ("", "p", "P"):
+            raise HalError(f"stepgen: ctrl_type '{c}' for channel {n} is not supported "
+                           "(only position mode, 'p')")
+    return types
+
+
+def _check(rc: int, what: str) -> None:
+    if rc < 0:
+        raise HalError(f"{what}: bad argument ({rc})")
+
+
+class Stepgen:
+    """All channels of one ``loadrt stepgen``: the C state and the HAL objects."""
+
+    def __init__(self, hal: Hal, n: int):
+        self.comp = Component(hal, "stepgen")
+        self.n = n
+        self.chans = ffi.new("dk_stepgen[]", n)
+        self.cparams = ffi.new("dk_stepgen_params[]", n)
+        self.step_out = ffi.new("uint8_t[]", n)
+        self.dir_out = ffi.new("uint8_t[]", n)
+        self.counts_out = ffi.new("int32_t *")
+        self.fb_out = ffi.new("double *")
+        for i in range(n):
+            _check(lib.dk_stepgen_init(self.chans + i, self.cparams + i), "stepgen init")
+        self.pins = [self._pins(i) for i in range(n)]
+        self.params = [self._params(i) for i in range(n)]
+        self.comp.export("make-pulses", self.make_pulses)
+        self.comp.export("update-freq", self.update_freq)
+        self.comp.export("capture-position", self.capture_position)
+        self.comp.ready()
+
+    def _pins(self, i: int) -> dict:
+        return {name: self.comp.newpin(f"{i}.{name}", kind, d) for name, kind, d in _PINS}
+
+    def _params(self, i: int) -> dict:
+        out = {"frequency": self.comp.newparam(f"{i}.frequency", FLOAT, RO),
+               "rawcounts": self.comp.newparam(f"{i}.rawcounts", S32, RO)}
+        for name, field in _TUNABLE.items():
+            q = self.comp.newparam(f"{i}.{name}", _PARAM_TYPES[name], RW)
+            q.value = getattr(self.cparams[i], field)  # the C defaults are LinuxCNC's
+            out[name] = q
+        return out
+
+    # -- the HAL's values in and out of the C structs --------------------------------
+
+    def _load(self, i: int) -> None:
+        c, q = self.cparams[i], self.params[i]
+        for name, field in _TUNABLE.items():
+            setattr(c, field, q[name].value)
+
+    def _store(self, i: int) -> None:
+        """Back into the HAL: LinuxCNC rewrites the parameters it rounds or clamps."""
+        c, q = self.cparams[i], self.params[i]
+        for name, field in _TUNABLE.items():
+            q[name].value = getattr(c, field)
+
+    # -- the three functions --------------------------------------------------------
+
+    def make_pulses(self, period: int) -> None:
+        chans, pins = self.chans, self.pins
+        for i in range(self.n):
+            chans[i].enable = bool(pins[i]["enable"].value)
+        _check(lib.dk_stepgen_make_pulses(chans, self.n, 1, period, self.step_out,
+                                          self.dir_out), "stepgen.make-pulses")
+        for i in range(self.n):
+            p = pins[i]
+            p["step"].value = bool(self.step_out[i])
+            p["dir"].value = bool(self.dir_out[i])
+            self.params[i]["rawcounts"].value = chans[i].rawcount
+
+    def update_freq(self, period: int) -> None:
+        for i in range(self.n):
+            p = self.pins[i]
+            cmd = p["position-cmd"].value
+            self._load(i)
+            rc = lib.dk_stepgen_update_freq(self.chans + i, self.cparams + i, cmd,
+                                            bool(p["enable"].value), period)
+            if rc < 0:
+                raise HalError(f"{p['position-cmd'].name}: cannot follow {cmd!r}")
+            self._store(i)
+            self.params[i]["frequency"].value = self.chans[i].freq
+
+    def capture_position(self, period: int) -> None:
+        for i in range(self.n):
+            self._load(i)
+            _check(lib.dk_stepgen_capture_position(self.chans + i, self.cparams + i,
+                                                   self.counts_out, self.fb_out),
+                   "stepgen.capture-position")
+            self._store(i)
+            self.pins[i]["counts"].value = self.counts_out[0]
+            self.pins[i]["position-fb"].value = self.fb_out[0]
+
+
+def load(hal: Hal, options: Dict[str, str]) -> Stepgen:
+    """``loadrt stepgen step_type=...``."""
+    if "stepgen" in hal.components:
+        raise HalError("stepgen: module already loaded")
+    return Stepgen(hal, len(parse_options(options)))
