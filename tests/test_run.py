@@ -8,6 +8,7 @@ import pytest
 from conftest import ROOT
 
 import deltakins as dk
+from deltakins.config import Ini
 from deltakins.run import run_program
 
 SIM = ROOT / "configs" / "sim.ini"
@@ -76,3 +77,42 @@ def test_a_hal_file_that_drops_enable_aborts_the_run(tmp_path):
     ini.write_text(SIM.read_text().replace("HALFILE = sim.hal", f"HALFILE = {hal}"))
     s = run_program(ROOT / "gcode" / "standard_cycle.ngc", ini)
     assert s.aborted and "motion.enable" in s.aborted and s.samples == 0
+
+
+PARPORT = ROOT / "configs" / "parport.ini"
+
+
+def decode_steps(writes, step_bit, dir_bit, base=0x378):
+    """Steps counted from the data register's writes alone: a rising edge of the step
+    bit is one step, down when the direction bit is high (stepgen's dir: TRUE in reverse)."""
+    count, level = 0, 0
+    for _, address, value in writes:
+        if address != base:
+            continue
+        step, down = value >> step_bit & 1, value >> dir_bit & 1
+        if step and not level:
+            count += -1 if down else 1
+        level = step
+    return count
+
+
+def test_the_parport_machine_steps_the_joints_to_the_program(tmp_path):
+    prog = tmp_path / "p.ngc"
+    prog.write_text("G21 G90\nG0 X0 Y0 Z-1000\nG1 X30 Y-20 Z-990 F6000\nG1 X-10 Z-1010\nM2\n")
+    trace = tmp_path / "t.csv"
+    s = run_program(prog, PARPORT, trace=str(trace))
+    assert s.aborted is None
+    ini = Ini.read(PARPORT)
+    robot = dk.Delta.from_ini(ini)
+    regs = s.hal.parports[0].regs
+    # LinuxCNC's standard pinout: joint 0 step 3 / dir 2, 1: 5 / 4, 2: 7 / 6 (bit = pin - 2)
+    steps = [decode_steps(regs.writes, step - 2, dirn - 2) for step, dirn in ((3, 2), (5, 4), (7, 6))]
+    scale = [ini.number(f"JOINT_{j}", "SCALE") for j in range(3)]
+    assert steps == [s.hal.pins[f"stepgen.{j}.counts"].value for j in range(3)]
+    end = robot.inverse([-10.0, -20.0, -1010.0])
+    start = np.zeros(3)  # home
+    np.testing.assert_allclose(np.array(steps) / scale + start, end, atol=1.0 / min(scale))
+    rows = np.genfromtxt(trace, delimiter=",", names=True)
+    ferror = np.abs(np.stack([rows[f"j{j}"] - rows[f"fb_j{j}"] for j in range(3)], axis=1))
+    assert ferror.max() < ini.number("JOINT_0", "FERROR")
+    assert len(rows) == round(s.duration / 0.001)

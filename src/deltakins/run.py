@@ -37,6 +37,7 @@ class RunSummary:
     servo_jitter_p99: float = 0.0   # us
     servo_jitter_max: float = 0.0   # us
     aborted: Optional[str] = None   # why the program stopped before its end
+    hal: Optional[Hal] = field(default=None, repr=False)  # the machine, as the run left it
 
 
 class Refused(Exception):
@@ -104,7 +105,12 @@ def run_program(program, config, trace: Optional[str] = None, realtime: bool = F
         rec_pt.append([p[f"axis.{a}.pos-cmd"].value for a in "xyza"])
         rec_line.append(p["motion.program-line"].value)
     recorder = hal.components["motmod"].export("trace-recorder", record)
-    thread = next(iter(hal.threads.values()))
+    # the trace is a row per servo period: beside motion, in whichever thread runs it
+    thread = next((t for t in hal.threads.values()
+                   if any(f.name == "motion-controller" for f in t.functions)), None)
+    if thread is None:
+        raise ConfigError(ini.path, ini.line_of("HAL", "HALFILE"),
+                          "the HAL files add motion-controller to no thread")
     thread.functions.append(recorder)
     hal.start()
     timing = None
@@ -135,7 +141,7 @@ def run_program(program, config, trace: Optional[str] = None, realtime: bool = F
     outputs = [(e.time, e.detail[0], e.detail[1]) for e in motion.events if e.kind == "output"]
     summary = RunSummary(float(t[-1]) if len(t) else 0.0, len(t), speed, motion.max_ferror.copy(),
                          path_error if math.isfinite(path_error) else float("nan"),
-                         len(set(rec_line)), outputs, aborted=motion.aborted)
+                         len(set(rec_line)), outputs, aborted=motion.aborted, hal=hal)
     if timing is not None:
         servo = timing.threads[thread.name]
         summary.overruns = timing.overruns

@@ -30,16 +30,24 @@ class PortRegisters:
         self.data = 0
         self.control = 0
         self.inputs: Dict[int, bool] = {pin: False for pin in STATUS_PINS}  # connector levels
-        self.writes: List[Tuple[int, int, int]] = []  # (time ns, address, value)
+        # (time ns, address, value) of every write that changed a register: what the
+        # lines do (a write of the same value changes nothing on the connector, and
+        # keeping those would grow by tens of thousands a second)
+        self.writes: List[Tuple[int, int, int]] = []
+        self.write_count = 0
+        self._written: set = set()
 
     def write(self, time_ns: int, offset: int, value: int) -> None:
         if offset == 0:
-            self.data = value & 0xFF
+            old, self.data = self.data, value & 0xFF
         elif offset == 2:
-            self.control = value & 0x0F
+            old, self.control = self.control, value & 0x0F
         else:
             raise HalError(f"parport 0x{self.base:x}: register base+{offset} is read-only")
-        self.writes.append((time_ns, self.base + offset, value & 0xFF))
+        self.write_count += 1
+        if value & 0xFF != old or offset not in self._written:
+            self._written.add(offset)
+            self.writes.append((time_ns, self.base + offset, value & 0xFF))
 
     def status(self) -> int:
         """The status register as read: input levels, pin 11 inverted."""
