@@ -9,6 +9,8 @@
     * the HAL of hal/sim.hal alone, its motion fed the same trajectory planned beforehand,
       driven by ``Hal.advance``;
     * reference: the same motion-controller calls as a plain Python loop, no HAL threads;
+    * ``run_program`` of gcode/standard_cycle.ngc on configs/parport.ini (stepgen and
+      the emulated parallel port in the base thread);
 (b) latency-test figures (an empty base and servo thread paced by hal.realtime) beside
     LinuxCNC's thresholds.
 """
@@ -31,6 +33,7 @@ from deltakins.run import _halfile, run_program
 
 ROOT = Path(__file__).resolve().parents[1]
 SIM = ROOT / "configs" / "sim.ini"
+PARPORT = ROOT / "configs" / "parport.ini"
 PROGRAM = ROOT / "gcode" / "pick_and_place.ngc"
 
 
@@ -92,6 +95,15 @@ def main() -> None:
     for name, factor, wall in rows:
         print(f"    {name:<42} {factor:8.1f} x real time   ({wall:.3f} s wall, "
               f"{wall / ticks * 1e6:6.1f} us per servo period)")
+
+    # the stepper machine: 50 base periods (stepgen, parport) a servo period as well
+    cycle = ROOT / "gcode" / "standard_cycle.ngc"
+    t0 = time.perf_counter()
+    sp = run_program(cycle, PARPORT)
+    w_pp = time.perf_counter() - t0
+    print(f"    {'run_program, ' + cycle.name + ' on parport.ini':<42} {sp.duration / w_pp:8.1f} x real "
+          f"time   ({w_pp:.3f} s wall for {sp.duration:.3f} s, base period "
+          f"{int(Ini.read(PARPORT).number('EMCMOT', 'BASE_PERIOD'))} ns)")
 
     lat = Hal()
     lat.newthread("base-thread", base_ns)
