@@ -13,7 +13,9 @@ their range.
 from __future__ import annotations
 
 import math
-from typing import Callable, Dict, List, Optional, Union
+from typing import Callable, Dict, Iterable, List, Optional, Union
+
+import numpy as np
 
 BIT, FLOAT, S32, U32, S64, U64 = "bit", "float", "s32", "u32", "s64", "u64"
 TYPES = (BIT, FLOAT, S32, U32, S64, U64)
@@ -133,16 +135,75 @@ class Param:
         self.value: Value = False if kind == BIT else (0.0 if kind == FLOAT else 0)
 
 
-class Function:
-    __slots__ = ("name", "run", "owner", "thread")
+class BatchForm:
+    """How a function runs k consecutive ticks of its thread in one call.
 
-    def __init__(self, name: str, run: Callable[[int], None], owner: "Component"):
+    ``run(batch)`` does the k ticks' work.  ``reads``/``writes`` give the keys (signals,
+    or private keys such as a port's last-write time) whose per-tick values it takes
+    from / puts in the batch: the Hal batches a thread only when no function reads a
+    key that it or a function after it writes, since per tick that reader would see
+    the previous tick's value, which a batch cannot give it."""
+
+    __slots__ = ("run", "reads", "writes")
+
+    def __init__(self, run: Callable[["Batch"], None],
+                 reads: Callable[[], Iterable] = tuple, writes: Callable[[], Iterable] = tuple):
+        self.run, self.reads, self.writes = run, reads, writes
+
+
+class Batch:
+    """The shared context of one batch: k ticks from ``start_ns``, ``period`` apart.
+
+    Producers put the per-tick values of what they drive in ``arrays`` (keyed by
+    signal); anything not there is constant over the batch (its writer is in another
+    thread, or is batched and holds it).  ``at_end`` callbacks run after every
+    function, for work that must be merged across functions in tick order.  During
+    a batch Hal.time_ns is its last tick's time: batch forms use times() instead."""
+
+    __slots__ = ("start_ns", "period", "k", "arrays", "data", "_finish")
+
+    def __init__(self, start_ns: int, period: int, k: int):
+        self.start_ns, self.period, self.k = start_ns, period, k
+        self.arrays: Dict[object, np.ndarray] = {}
+        self.data: Dict[object, object] = {}
+        self._finish: List[Callable[[], None]] = []
+
+    def times(self) -> np.ndarray:
+        return self.start_ns + self.period * np.arange(self.k, dtype=np.int64)
+
+    def value(self, pin: "Pin"):
+        """The pin's per-tick values (an array), or its one value if constant."""
+        if pin.signal is not None and pin.signal in self.arrays:
+            return self.arrays[pin.signal]
+        return pin.value
+
+    def publish(self, pin: "Pin", values: np.ndarray) -> None:
+        """A pin driven with ``values`` over the batch: it ends at the last one, and
+        readers of its signal later in the thread get them all."""
+        pin.value = coerce(pin.type, values[-1].item())
+        if pin.signal is not None and pin.dir != IN:
+            self.arrays[pin.signal] = values
+
+    def at_end(self, callback: Callable[[], None]) -> None:
+        self._finish.append(callback)
+
+    def finish(self) -> None:
+        for callback in self._finish:
+            callback()
+
+
+class Function:
+    __slots__ = ("name", "run", "owner", "thread", "batch")
+
+    def __init__(self, name: str, run: Callable[[int], None], owner: "Component",
+                 batch: Optional[BatchForm] = None):
         self.name, self.run, self.owner = name, run, owner  # run(period_ns)
         self.thread: Optional["Thread"] = None
+        self.batch = batch  # None: this function can only run one tick at a time
 
 
 class Thread:
-    __slots__ = ("name", "period", "functions", "ticks")
+    __slots__ = ("name", "period", "functions", "ticks", "_batchable")
 
     def __init__(self, name: str, period: int):
         if period <= 0:
@@ -150,12 +211,43 @@ class Thread:
         self.name, self.period = name, period  # ns
         self.functions: List[Function] = []
         self.ticks = 0
+        self._batchable: tuple = (None, None, False)  # (wiring, functions, answer)
 
     def run(self) -> None:
         period = self.period
         for f in self.functions:
             f.run(period)
         self.ticks += 1
+
+    def batchable(self, wiring: object = None) -> bool:
+        """Every function has a batch form, and none reads what it or a later one writes.
+        The answer is kept while ``wiring`` (Hal.wiring: bumped by every link and
+        unlink) and the function list stay the same: it is asked every batch."""
+        functions = tuple(self.functions)
+        if wiring is not None and self._batchable[:2] == (wiring, functions):
+            return self._batchable[2]
+        answer = self._check_batchable()
+        self._batchable = (wiring, functions, answer)
+        return answer
+
+    def _check_batchable(self) -> bool:
+        written_later: set = set()
+        for f in reversed(self.functions):
+            if f.batch is None:
+                return False
+            # a function's own outputs count: per tick it reads them a tick late too
+            written_later.update(f.batch.writes())
+            if any(key in written_later for key in f.batch.reads()):
+                return False
+        return True
+
+    def run_batch(self, start_ns: int, k: int) -> None:
+        """k ticks from start_ns: each function's batch form in thread order."""
+        batch = Batch(start_ns, self.period, k)
+        for f in self.functions:
+            f.batch.run(batch)
+        batch.finish()
+        self.ticks += k
 
 
 class Component:
@@ -192,11 +284,12 @@ class Component:
         self.hal.params[name] = param
         return param
 
-    def export(self, short: str, run: Callable[[int], None]) -> Function:
+    def export(self, short: str, run: Callable[[int], None],
+               batch: Optional[BatchForm] = None) -> Function:
         name = self._full(short) if short else self.prefix
         if name in self.hal.functions:
             raise HalError(f"duplicate function name '{name}'")
-        f = Function(name, run, self)
+        f = Function(name, run, self, batch)
         self.hal.functions[name] = f
         return f
 
@@ -234,6 +327,8 @@ class Hal:
         self.aliases: Dict[str, str] = {}
         self.running = False
         self.time_ns = 0
+        self.batch = True  # False: every tick on its own (the reference for batching)
+        self.wiring = 0  # counts links and unlinks (Thread.batchable's cache key)
 
     # -- lookup ------------------------------------------------------------------
 
@@ -293,6 +388,7 @@ class Hal:
         else:
             sig.readers.append(pin)
         pin.signal = sig
+        self.wiring += 1
 
     def unlink(self, pin_name: str) -> None:
         pin = self.pin(pin_name)
@@ -306,6 +402,7 @@ class Hal:
             if pin in group:
                 group.remove(pin)
         pin.signal = None
+        self.wiring += 1
 
     def net(self, sig_name: str, pins: List[str]) -> None:
         """halcmd net: make the signal if needed (typed from its pins), link every pin.
@@ -411,20 +508,41 @@ class Hal:
 
     def advance(self, seconds: float) -> None:
         """Simulated time: run every thread at its period for ``seconds`` (only while
-        started), in time order, the faster thread first at a shared instant."""
+        started), in time order, the faster thread first at a shared instant.  A thread
+        that runs several ticks before any other is due runs them as one batch when
+        it can (Thread.batchable): same results, far fewer Python calls."""
         end = self.time_ns + int(round(seconds * 1e9))
         if not self.running or not self.threads:
             self.time_ns = end
             return
         threads = sorted(self.threads.values(), key=lambda t: t.period)
-        next_due = {t.name: (self.time_ns // t.period + 1) * t.period for t in threads}
+        # ticks are events ordered by (time, rank): rank puts the faster thread first
+        due = [(self.time_ns // t.period + 1) * t.period for t in threads]
         while True:
-            due = min(next_due.values())
-            if due > end:
+            rank = min(range(len(threads)), key=lambda r: (due[r], r))
+            if due[rank] > end:
                 break
-            self.time_ns = due
-            for t in threads:
-                if next_due[t.name] == due:
-                    t.run()
-                    next_due[t.name] = due + t.period
+            t = threads[rank]
+            k = self._run_length(threads, due, rank, end)
+            if k > 1 and self.batch and t.batchable(self.wiring):
+                self.time_ns = due[rank] + (k - 1) * t.period
+                t.run_batch(due[rank], k)
+            else:
+                k = 1
+                self.time_ns = due[rank]
+                t.run()
+            due[rank] += k * t.period
         self.time_ns = end
+
+    @staticmethod
+    def _run_length(threads: List[Thread], due: List[int], rank: int, end: int) -> int:
+        """How many ticks thread ``rank`` runs, from due[rank], before another thread's
+        tick comes (at the same instant, a thread of lower rank comes first)."""
+        period = threads[rank].period
+        limit = end
+        for r, when in enumerate(due):
+            if r != rank:
+                # its ticks strictly before that thread's, or at the same time if it
+                # outranks it
+                limit = min(limit, when if r > rank else when - 1)
+        return max((limit - due[rank]) // period + 1, 1)

@@ -13,8 +13,10 @@ from __future__ import annotations
 
 from typing import Dict, List
 
+import numpy as np
+
 from .._kinematics import ffi, lib
-from .core import BIT, FLOAT, IN, OUT, RO, RW, S32, U32, Component, Hal, HalError
+from .core import BIT, FLOAT, IN, OUT, RO, RW, S32, U32, Batch, BatchForm, Component, Hal, HalError
 
 _PINS = (("counts", S32, OUT), ("dir", BIT, OUT), ("enable", BIT, IN),
          ("position-cmd", FLOAT, IN), ("position-fb", FLOAT, OUT), ("step", BIT, OUT))
@@ -74,7 +76,8 @@ class Stepgen:
             _check(lib.dk_stepgen_init(self.chans + i, self.cparams + i), "stepgen init")
         self.pins = [self._pins(i) for i in range(n)]
         self.params = [self._params(i) for i in range(n)]
-        self.comp.export("make-pulses", self.make_pulses)
+        self.comp.export("make-pulses", self.make_pulses,
+                         BatchForm(self.make_pulses_batch, self._enable_keys, self._pulse_keys))
         self.comp.export("update-freq", self.update_freq)
         self.comp.export("capture-position", self.capture_position)
         self.comp.ready()
@@ -118,6 +121,42 @@ class Stepgen:
             p["dir"].value = bool(self.dir_out[i])
             self.params[i]["rawcounts"].value = chans[i].rawcount
 
+    def _enable_keys(self) -> List:
+        return [p["enable"].signal for p in self.pins if p["enable"].signal is not None]
+
+    def _pulse_keys(self) -> List:
+        return [p[name].signal for p in self.pins for name in ("step", "dir")
+                if p[name].signal is not None]
+
+    def make_pulses_batch(self, batch: Batch) -> None:
+        """k base periods in one C call (when the enables hold over the batch, as they
+        do when set by the servo thread), the step/dir pins' waveforms to the batch."""
+        k, n = batch.k, self.n
+        step = np.zeros((k, n), dtype=np.uint8)
+        dirs = np.zeros((k, n), dtype=np.uint8)
+        c_step = ffi.from_buffer("uint8_t[]", step)
+        c_dir = ffi.from_buffer("uint8_t[]", dirs)
+        enables = [batch.value(p["enable"]) for p in self.pins]
+        if not any(isinstance(e, np.ndarray) for e in enables):
+            self._set_enables(enables)
+            _check(lib.dk_stepgen_make_pulses(self.chans, n, k, batch.period, c_step, c_dir),
+                   "stepgen.make-pulses")
+        else:  # an enable that changes within the batch: period by period
+            for tick in range(k):
+                self._set_enables([e[tick] if isinstance(e, np.ndarray) else e for e in enables])
+                _check(lib.dk_stepgen_make_pulses(self.chans, n, 1, batch.period,
+                                                  c_step + tick * n, c_dir + tick * n),
+                       "stepgen.make-pulses")
+        steps, dirs = step.view(bool), dirs.view(bool)  # 0/1 bytes: bools without a copy
+        for i in range(n):
+            batch.publish(self.pins[i]["step"], steps[:, i])
+            batch.publish(self.pins[i]["dir"], dirs[:, i])
+            self.params[i]["rawcounts"].value = self.chans[i].rawcount
+
+    def _set_enables(self, enables: List) -> None:
+        for i, e in enumerate(enables):
+            self.chans[i].enable = bool(e)
+
     def update_freq(self, period: int) -> None:
         for i in range(self.n):
             p = self.pins[i]
@@ -132,11 +171,13 @@ class Stepgen:
 
     def capture_position(self, period: int) -> None:
         for i in range(self.n):
-            self._load(i)
+            # the C reads and may fix only the scale: the other parameters need no trip
+            c, scale = self.cparams[i], self.params[i]["position-scale"]
+            c.position_scale = scale.value
             _check(lib.dk_stepgen_capture_position(self.chans + i, self.cparams + i,
                                                    self.counts_out, self.fb_out),
                    "stepgen.capture-position")
-            self._store(i)
+            scale.value = c.position_scale
             self.pins[i]["counts"].value = self.counts_out[0]
             self.pins[i]["position-fb"].value = self.fb_out[0]
 

@@ -1,0 +1,171 @@
+"""Batched base threads (Hal.advance runs the base periods between two servo ticks as
+one call per function) give exactly what running every tick on its own gives."""
+import math
+
+import pytest
+
+from deltakins.hal import Halcmd, core
+
+# hal/parport.hal's wiring without the motion module: the test drives the commands
+WIRING = """
+loadrt threads name1=base-thread period1=20000 name2=servo-thread period2=1000000
+loadrt hal_parport cfg="0x378 out"
+loadrt stepgen step_type=0,0,0,0
+setp parport.0.reset-time 2000
+{base}
+addf stepgen.capture-position servo-thread
+addf stepgen.update-freq servo-thread
+net j0-step stepgen.0.step => parport.0.pin-03-out
+net j0-dir  stepgen.0.dir  => parport.0.pin-02-out
+net j1-step stepgen.1.step => parport.0.pin-05-out
+net j1-dir  stepgen.1.dir  => parport.0.pin-04-out
+net j2-step stepgen.2.step => parport.0.pin-07-out
+net j2-dir  stepgen.2.dir  => parport.0.pin-06-out
+net j3-step stepgen.3.step => parport.0.pin-09-out
+net j3-dir  stepgen.3.dir  => parport.0.pin-08-out
+setp parport.0.pin-03-out-reset 1
+setp parport.0.pin-05-out-reset 1
+setp parport.0.pin-07-out-reset 1
+setp parport.0.pin-09-out-reset 1
+setp parport.0.pin-04-out-invert 1
+setp parport.0.pin-16-out 1
+net enable stepgen.0.enable stepgen.1.enable stepgen.2.enable stepgen.3.enable parport.0.pin-01-out
+{extra}
+"""
+STEPGEN = "".join(f"setp stepgen.{i}.position-scale 80\nsetp stepgen.{i}.maxaccel 3000\n"
+                  f"setp stepgen.{i}.steplen 2000\nsetp stepgen.{i}.stepspace 0\n"
+                  f"setp stepgen.{i}.dirsetup 1000\nsetp stepgen.{i}.dirhold 1000\n"
+                  for i in range(4))
+STANDARD = ("addf parport.0.read base-thread\naddf stepgen.make-pulses base-thread\n"
+            "addf parport.0.write base-thread\naddf parport.0.reset base-thread")
+
+
+def machine(batch, base=STANDARD, extra="", setup=None):
+    cmd = Halcmd(out=lambda s: None)
+    cmd.hal.batch = batch
+    if setup is not None:  # components of the test's own, before the wiring
+        setup(cmd.hal)
+    cmd.run_text(WIRING.format(base=base, extra=extra) + STEPGEN)
+    return cmd.hal
+
+
+def drive(hal):
+    """Commands that speed up, reverse and stop; advances of odd lengths, so that
+    batches start and end at every phase of the servo period; the enable drops once."""
+    hal.sets("enable", "1")
+    hal.start()
+    snapshots = []
+    for n in range(120):
+        t = n * 0.0037
+        for i in range(4):
+            hal.setp(f"stepgen.{i}.position-cmd", str(20 * (i + 1) * math.sin(7 * t + i)))
+        if n == 60:
+            hal.sets("enable", "0")
+        if n == 63:
+            hal.sets("enable", "1")
+        hal.advance(0.0037 if n % 3 else 0.00101)
+        snapshots.append(state(hal))
+    return snapshots
+
+
+def state(hal):
+    (port,) = hal.parports
+    return ({name: p.value for name, p in hal.pins.items()},
+            {name: q.value for name, q in hal.params.items()},
+            {name: s.value for name, s in hal.signals.items()},
+            {name: t.ticks for name, t in hal.threads.items()},
+            hal.time_ns, port.regs.data, port.regs.control, port.regs.write_count,
+            port.last_write_ns, len(port.regs.writes))
+
+
+def run_both(monkeypatch, **wiring):
+    batches = []
+    real = core.Thread.run_batch
+    monkeypatch.setattr(core.Thread, "run_batch",
+                        lambda self, start, k: batches.append(k) or real(self, start, k))
+    on, off = machine(True, **wiring), machine(False, **wiring)
+    on_states = drive(on)
+    used = len(batches)
+    assert drive(off) == on_states
+    assert len(batches) == used  # batch = False never batches
+    (port_on,), (port_off,) = on.parports, off.parports
+    assert port_on.regs.writes == port_off.regs.writes
+    return on, used, on_states
+
+
+def test_batched_base_thread_matches_tick_by_tick(monkeypatch):
+    hal, used, _ = run_both(monkeypatch)
+    assert used > 100  # the standard base thread was batched
+    counts = [hal.getp(f"stepgen.{i}.counts") for i in range(4)]
+    assert all(c != 0 for c in counts)  # it did move, both ways
+    (port,) = hal.parports
+    assert len(port.regs.writes) > 1000 and port.regs.write_count > len(port.regs.writes)
+
+
+def test_a_function_without_batch_form_falls_back_to_ticks(monkeypatch):
+    base = "loadrt and2 count=1\n" + STANDARD.replace(
+        "addf parport.0.write", "addf and2.0 base-thread\naddf parport.0.write")
+    extra = ("net j0-step => and2.0.in0\nnet enable => and2.0.in1\n"
+             "net gated and2.0.out => parport.0.pin-14-out\n")
+    hal, used, _ = run_both(monkeypatch, base=base, extra=extra)
+    assert used == 0
+    assert not hal.threads["base-thread"].batchable()
+
+
+def square_wave(hal):
+    """A batchable producer for the test: a bit that toggles every 7 base periods."""
+    comp = core.Component(hal, "wave")
+    out = comp.newpin("out", core.BIT, core.OUT)
+
+    def level(time_ns):
+        return time_ns // 20000 // 7 % 2 == 1
+
+    comp.export("run", lambda period: setattr(out, "value", level(hal.time_ns)),
+                core.BatchForm(lambda batch: batch.publish(out, level(batch.times())),
+                               writes=lambda: [out.signal]))
+
+
+def test_an_enable_waveform_from_a_batched_producer_is_followed(monkeypatch):
+    # channel 1 enabled by a waveform made earlier in the thread: make-pulses' per-period
+    # branch within the batch
+    base = "addf wave.run base-thread\n" + STANDARD
+    extra = "unlinkp stepgen.1.enable\nnet enable1 wave.out => stepgen.1.enable\n"
+    hal, used, states = run_both(monkeypatch, base=base, extra=extra, setup=square_wave)
+    assert used > 100 and any(pins["stepgen.1.counts"] != 0 for pins, *_ in states)
+
+
+def test_a_function_reading_its_own_output_falls_back_to_ticks(monkeypatch):
+    # channel 1 enabled by channel 0's step: per tick make-pulses sees last tick's step
+    extra = "unlinkp stepgen.1.enable\nnet j0-step => stepgen.1.enable\n"
+    hal, used, _ = run_both(monkeypatch, extra=extra)
+    assert used == 0
+
+
+def test_a_reader_before_its_writer_falls_back_to_ticks(monkeypatch):
+    # per tick, write would see the previous period's step/dir: not what a batch gives
+    base = ("addf parport.0.write base-thread\naddf parport.0.reset base-thread\n"
+            "addf stepgen.make-pulses base-thread\naddf parport.0.read base-thread")
+    hal, used, _ = run_both(monkeypatch, base=base)
+    assert used == 0
+
+
+def order_log(batch, seconds):
+    """(time, base ticks so far) at each servo tick, over two advances."""
+    hal = machine(batch)
+    log = []
+    base, servo = hal.threads["base-thread"], hal.threads["servo-thread"]
+    capture = hal.functions["stepgen.capture-position"]
+    real = capture.run
+    capture.run = lambda period: log.append((hal.time_ns, base.ticks)) or real(period)
+    hal.start()
+    hal.advance(seconds)
+    hal.advance(seconds)
+    return log, base.ticks, servo.ticks, hal.time_ns
+
+
+@pytest.mark.parametrize("seconds", [0.00002, 0.000999, 0.001, 0.00102, 0.0105])
+def test_thread_order_at_shared_instants(seconds):
+    """The servo thread sees the base thread's tick of the same instant in both modes."""
+    log, base_ticks, servo_ticks, end = order_log(True, seconds)
+    assert (log, base_ticks, servo_ticks, end) == order_log(False, seconds)
+    assert all(base == time // 20000 for time, base in log)  # the base tick came first
