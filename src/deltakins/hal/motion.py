@@ -13,6 +13,8 @@ each period, LinuxCNC's names:
 """
 from __future__ import annotations
 
+import math
+
 from typing import Iterator, List, Optional
 
 import numpy as np
@@ -49,34 +51,57 @@ class Motion:
         self.done = False
         self.time = 0.0
         self.last: Optional[np.ndarray] = None
-        self.max_ferror = np.zeros(joints)
+        self._max_ferror = [0.0] * joints
+        self._rows: list = []
+        self._bind()
         self.events: List = []
         self.aborted: Optional[str] = None  # why the program stopped early
 
+    def _bind(self) -> None:
+        """The pins each tick touches, looked up once (a name lookup per pin and tick
+        would be most of the tick)."""
+        p = self.pins
+        self._joint_pins = [tuple(p[f"joint.{n}.{name}"] for name in
+                                  ("amp-enable-out", "motor-pos-cmd", "motor-pos-fb", "f-error",
+                                   "pos-cmd")) for n in range(self.joints)]
+        self._axis_pins = [p[f"axis.{a}.pos-cmd"] for a in AXES]
+        self._enable, self._vel, self._line, self._inpos = (
+            p["motion.enable"], p["motion.current-vel"], p["motion.program-line"],
+            p["motion.in-position"])
+
+    @property
+    def max_ferror(self) -> np.ndarray:
+        """The largest |following error| of each joint so far, deg."""
+        return np.array(self._max_ferror)
+
     def _next_sample(self):
-        while self._block is None or self._k >= len(self._block.t):
+        while self._block is None or self._k >= len(self._rows):
             try:
                 self._block = next(self._blocks)
             except StopIteration:
                 return None
             self._k = 0
-            for e in self._block.events:
+            b = self._block
+            # Python floats, row by row: indexing numpy arrays per tick costs more
+            self._rows = list(zip(b.t.tolist(), b.points.tolist(), b.joints.tolist(),
+                                  np.asarray(b.lines).tolist()))
+            for e in b.events:
                 self.events.append(e)
                 if e.kind == "output" and e.detail[0] < OUTPUTS:
                     self.pins[f"motion.digital-out-{e.detail[0]:02d}"].value = bool(e.detail[1])
-        k = self._k
+        row = self._rows[self._k]
         self._k += 1
-        b = self._block
-        return b.t[k], b.points[k], b.joints[k], int(b.lines[k])
+        return row
 
     def tick(self, period: int) -> None:
-        p = self.pins
-        enabled = p["motion.enable"].value
-        for n in range(self.joints):
-            p[f"joint.{n}.amp-enable-out"].value = enabled
-            fe = p[f"joint.{n}.motor-pos-cmd"].value - p[f"joint.{n}.motor-pos-fb"].value
-            p[f"joint.{n}.f-error"].value = fe
-            self.max_ferror[n] = max(self.max_ferror[n], abs(fe))
+        enabled = self._enable.value
+        worst = self._max_ferror
+        for n, (amp, cmd, fb, ferr, _) in enumerate(self._joint_pins):
+            amp.value = enabled
+            fe = cmd.value - fb.value
+            ferr.value = fe
+            if abs(fe) > worst[n]:
+                worst[n] = abs(fe)
         if self.done:
             return
         if not enabled:
@@ -84,23 +109,22 @@ class Motion:
             # program is aborted, the joints hold where they are
             self.aborted = f"motion.enable went false at t = {self.time:.3f} s"
             self.done = True
-            p["motion.current-vel"].value = 0.0
+            self._vel.value = 0.0
             return
         sample = self._next_sample()
         if sample is None:
             self.done = True
-            p["motion.in-position"].value = True
-            p["motion.current-vel"].value = 0.0
+            self._inpos.value = True
+            self._vel.value = 0.0
             return
         t, point, joints, line = sample
-        cmd = [joints[0], joints[1], joints[2], point[3]]
-        for n in range(self.joints):
-            p[f"joint.{n}.pos-cmd"].value = float(cmd[n])
-            p[f"joint.{n}.motor-pos-cmd"].value = float(cmd[n])
-        for i, a in enumerate(AXES):
-            p[f"axis.{a}.pos-cmd"].value = float(point[i])
+        command = (joints[0], joints[1], joints[2], point[3])
+        for n, (_, cmd, _, _, pos) in enumerate(self._joint_pins):
+            pos.value = cmd.value = float(command[n])
+        for pin, v in zip(self._axis_pins, point):
+            pin.value = float(v)
         if self.last is not None and t > self.time:
-            p["motion.current-vel"].value = float(np.linalg.norm(point[:3] - self.last[:3]) / (t - self.time))
-        p["motion.program-line"].value = line
-        p["motion.in-position"].value = False
+            self._vel.value = math.dist(point[:3], self.last[:3]) / (t - self.time)
+        self._line.value = int(line)
+        self._inpos.value = False
         self.last, self.time = point, t
