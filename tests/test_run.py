@@ -116,3 +116,17 @@ def test_the_parport_machine_steps_the_joints_to_the_program(tmp_path):
     ferror = np.abs(np.stack([rows[f"j{j}"] - rows[f"fb_j{j}"] for j in range(3)], axis=1))
     assert ferror.max() < ini.number("JOINT_0", "FERROR")
     assert len(rows) == round(s.duration / 0.001)
+
+
+def test_a_following_error_beyond_ferror_aborts_the_run(tmp_path):
+    # the stepgens' acceleration far below what the planner commands: they fall behind
+    text = PARPORT.read_text().replace("STEPGEN_MAXACCEL = 3000.0", "STEPGEN_MAXACCEL = 100.0")
+    ini = tmp_path / "slow.ini"
+    ini.write_text(text.replace("HALFILE = parport.hal", f"HALFILE = {ROOT / 'hal' / 'parport.hal'}"))
+    prog = tmp_path / "p.ngc"
+    prog.write_text("G21 G90\nG0 X0 Y0 Z-1000\nG1 X100 Z-1000 F12000\nM2\n")
+    s = run_program(prog, ini)
+    assert s.aborted and "following error" in s.aborted and "beyond its limit" in s.aborted
+    joint = int(s.aborted.split()[1])
+    assert s.hal.pins[f"joint.{joint}.f-errored"].value
+    assert s.max_following_error[joint] > s.hal.pins[f"joint.{joint}.f-error-lim"].value >= 0.1

@@ -80,10 +80,15 @@ def run_program(program, config, trace: Optional[str] = None, realtime: bool = F
         # the planner is lazy: planning a block inside a servo tick takes ms (overruns);
         # LinuxCNC plans outside the RT thread, here it is all done before the first tick
         blocks = iter(list(blocks))
+    # following-error limits where the config gives them (a stepper machine's do)
+    ferror = None
+    if all(ini.get(f"JOINT_{j}", "FERROR") is not None for j in range(4)):
+        ferror = [(ini.number(f"JOINT_{j}", "FERROR"), ini.number(f"JOINT_{j}", "MIN_FERROR", 0.0),
+                   ini.number(f"JOINT_{j}", "MAX_VELOCITY")) for j in range(4)]
     hal = Hal()
     holder = {}
     def motmod(h):
-        holder["motion"] = Motion(h, blocks)
+        holder["motion"] = Motion(h, blocks, ferror=ferror)
     cmd = Halcmd(hal, ini=ini, out=lambda s: None, modules={"motmod": motmod})
     files = ini.getall("HAL", "HALFILE")
     if not files:

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import math
 
-from typing import Iterator, List, Optional
+from typing import Iterator, List, Optional, Tuple
 
 import numpy as np
 
@@ -26,13 +26,18 @@ OUTPUTS = 4
 
 
 class Motion:
-    def __init__(self, hal: Hal, blocks: Iterator, joints: int = 4):
+    def __init__(self, hal: Hal, blocks: Iterator, joints: int = 4,
+                 ferror: Optional[List[Tuple[float, float, float]]] = None):
+        """``ferror``: per joint (FERROR, MIN_FERROR, MAX_VELOCITY) as LinuxCNC's INI has
+        them; a following error beyond the limit aborts the program (None: unchecked)."""
         self.comp = c = Component(hal, "motmod", prefix="")
+        self.ferror = ferror
         self.joints = joints
         for n in range(joints):
             for name, kind, d in (("pos-cmd", FLOAT, OUT), ("motor-pos-cmd", FLOAT, OUT),
                                   ("motor-pos-fb", FLOAT, IN), ("f-error", FLOAT, OUT),
-                                  ("amp-enable-out", BIT, OUT)):
+                                  ("amp-enable-out", BIT, OUT), ("f-error-lim", FLOAT, OUT),
+                                  ("f-errored", BIT, OUT)):
                 c.newpin(f"joint.{n}.{name}", kind, d)
         for a in AXES:
             c.newpin(f"axis.{a}.pos-cmd", FLOAT, OUT)
@@ -52,6 +57,7 @@ class Motion:
         self.time = 0.0
         self.last: Optional[np.ndarray] = None
         self._max_ferror = [0.0] * joints
+        self._vel_cmd = [0.0] * joints  # deg/s, of the last command
         self._rows: list = []
         self._bind()
         self.events: List = []
@@ -63,7 +69,7 @@ class Motion:
         p = self.pins
         self._joint_pins = [tuple(p[f"joint.{n}.{name}"] for name in
                                   ("amp-enable-out", "motor-pos-cmd", "motor-pos-fb", "f-error",
-                                   "pos-cmd")) for n in range(self.joints)]
+                                   "pos-cmd", "f-error-lim", "f-errored")) for n in range(self.joints)]
         self._axis_pins = [p[f"axis.{a}.pos-cmd"] for a in AXES]
         self._enable, self._vel, self._line, self._inpos = (
             p["motion.enable"], p["motion.current-vel"], p["motion.program-line"],
@@ -96,12 +102,23 @@ class Motion:
     def tick(self, period: int) -> None:
         enabled = self._enable.value
         worst = self._max_ferror
-        for n, (amp, cmd, fb, ferr, _) in enumerate(self._joint_pins):
+        for n, (amp, cmd, fb, ferr, _, lim_pin, errored) in enumerate(self._joint_pins):
             amp.value = enabled
             fe = cmd.value - fb.value
             ferr.value = fe
             if abs(fe) > worst[n]:
                 worst[n] = abs(fe)
+            if self.ferror is not None and not self.done:
+                # LinuxCNC's rule: the limit grows with the commanded speed, from
+                # MIN_FERROR at rest to FERROR at MAX_VELOCITY
+                most, least, vmax = self.ferror[n]
+                limit = max(least, most * abs(self._vel_cmd[n]) / vmax if vmax > 0 else most)
+                lim_pin.value = limit
+                if abs(fe) > limit:
+                    errored.value = True
+                    self.aborted = (f"joint {n} following error: {fe:.4f} deg, beyond its limit "
+                                    f"{limit:.4f} deg, at t = {self.time:.3f} s")
+                    self.done = True
         if self.done:
             return
         if not enabled:
@@ -119,8 +136,12 @@ class Motion:
             return
         t, point, joints, line = sample
         command = (joints[0], joints[1], joints[2], point[3])
-        for n, (_, cmd, _, _, pos) in enumerate(self._joint_pins):
-            pos.value = cmd.value = float(command[n])
+        dt = t - self.time
+        for n, (_, cmd, _, _, pos, _, _) in enumerate(self._joint_pins):
+            value = float(command[n])
+            if dt > 0 and self.last is not None:
+                self._vel_cmd[n] = (value - cmd.value) / dt
+            pos.value = cmd.value = value
         for pin, v in zip(self._axis_pins, point):
             pin.value = float(v)
         if self.last is not None and t > self.time:
