@@ -108,7 +108,7 @@ def test_the_parport_machine_steps_the_joints_to_the_program(tmp_path):
     # LinuxCNC's standard pinout: joint 0 step 3 / dir 2, 1: 5 / 4, 2: 7 / 6 (bit = pin - 2)
     steps = [decode_steps(regs.writes, step - 2, dirn - 2) for step, dirn in ((3, 2), (5, 4), (7, 6))]
     scale = [ini.number(f"JOINT_{j}", "SCALE") for j in range(3)]
-    assert steps == [s.hal.pins[f"stepgen.{j}.counts"].value for j in range(3)]
+    assert steps == [s.hal.pins[f"stepgen.{j}.counts"].value for j in range(3)] == s.steps[:3]
     end = robot.inverse([-10.0, -20.0, -1010.0])
     start = np.zeros(3)  # home
     np.testing.assert_allclose(np.array(steps) / scale + start, end, atol=1.0 / min(scale))

@@ -161,6 +161,8 @@ def cmd_run(args) -> int:
     print(f"  peak joint speeds: {speeds} deg/s")
     print(f"  max following error: {ferr} deg; max path error {s.max_path_error:.2e} mm")
     print(f"  outputs switched: {len(s.outputs)}")
+    if s.steps is not None:
+        print("  steps (stepgen counts at the end): " + ", ".join(str(v) for v in s.steps))
     if args.realtime:
         print(f"  timing: {s.overruns} overruns, servo jitter p99 {s.servo_jitter_p99:.1f} µs, "
               f"max {s.servo_jitter_max:.1f} µs")

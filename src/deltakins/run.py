@@ -38,6 +38,7 @@ class RunSummary:
     servo_jitter_max: float = 0.0   # us
     aborted: Optional[str] = None   # why the program stopped before its end
     hal: Optional[Hal] = field(default=None, repr=False)  # the machine, as the run left it
+    steps: Optional[List[int]] = None  # each stepgen's count at the end, where there are any
 
 
 class Refused(Exception):
@@ -147,6 +148,10 @@ def run_program(program, config, trace: Optional[str] = None, realtime: bool = F
     summary = RunSummary(float(t[-1]) if len(t) else 0.0, len(t), speed, motion.max_ferror.copy(),
                          path_error if math.isfinite(path_error) else float("nan"),
                          len(set(rec_line)), outputs, aborted=motion.aborted, hal=hal)
+    counts = sorted((name, pin.value) for name, pin in hal.pins.items()
+                    if name.startswith("stepgen.") and name.endswith(".counts"))
+    if counts:
+        summary.steps = [int(v) for _, v in sorted(counts, key=lambda c: int(c[0].split(".")[1]))]
     if timing is not None:
         servo = timing.threads[thread.name]
         summary.overruns = timing.overruns
