@@ -294,6 +294,34 @@ int dk_stepgen_make_pulses(dk_stepgen *channels, ptrdiff_t n_channels,
 int dk_stepgen_capture_position(const dk_stepgen *sg, dk_stepgen_params *params,
                                 int32_t *counts, double *position_fb);
 
+/* -- hal_parport: a batch of register writes (src/deltakins/hal/parport.py) -------- */
+
+/* The port's two output registers in one 16-bit word: bit b of the data register
+   (base+0) is bit b, bit b of the control register (base+2) is bit 8 + b. */
+#define DK_PARPORT_DATA 1     /* 'registers' bits: the register has output pins */
+#define DK_PARPORT_CONTROL 2
+
+/* n_ticks base periods of parport.N.write and/or parport.N.reset, merged in tick order
+   (per tick: write's data then control register, then reset's), as writing the
+   registers one by one does.  The HAL level of each output line per tick is 'levels'
+   (the lines constant over the batch) with bit wave_bits[w] set where
+   waves[w * n_ticks + t] != 0 (n_waves rows of n_ticks; the wave's bit must be clear
+   in 'levels').  A register gets write's byte (levels ^ flip) and reset's byte
+   ((levels & ~reset_mask) ^ flip), flip being the invert parameters xor the
+   hardware's inversions.  Write k is at write_t0 + k * write_dt, reset k at
+   reset_t0 + k * reset_dt.  state = {data, control, written}: the registers' values,
+   updated, and which registers (DK_PARPORT_* bits) have been written before (a
+   register's first write is always kept).  out receives (time ns, base + offset,
+   value) of every write that changes its register (or is its first), for at most
+   out_capacity triples, which must cover the worst case (one per register and
+   function per tick).  Returns the number of triples, or -DK_BAD_ARGUMENT. */
+ptrdiff_t dk_parport_pack(ptrdiff_t n_ticks, ptrdiff_t n_waves, const uint8_t *waves,
+                          const uint8_t *wave_bits, uint32_t levels, uint32_t flip,
+                          uint32_t reset_mask, uint32_t registers, int do_write,
+                          int64_t write_t0, int64_t write_dt, int do_reset, int64_t reset_t0,
+                          int64_t reset_dt, int64_t base, uint8_t *state, int64_t *out,
+                          ptrdiff_t out_capacity);
+
 /* cdef-end */
 
 #ifdef __cplusplus

@@ -169,3 +169,40 @@ def test_thread_order_at_shared_instants(seconds):
     log, base_ticks, servo_ticks, end = order_log(True, seconds)
     assert (log, base_ticks, servo_ticks, end) == order_log(False, seconds)
     assert all(base == time // 20000 for time, base in log)  # the base tick came first
+
+
+def test_parameters_changed_between_batches_are_followed(monkeypatch):
+    """stepgen copies its parameters into the C only when the HAL changed them, and
+    back only when the C rounded or clamped them; parport reads its inversions and
+    resets every batch: setp between advances, batched or not, gives the same run."""
+    def run(batch):
+        hal = machine(batch)
+        hal.sets("enable", "1")
+        hal.start()
+        snapshots = []
+        for n in range(40):
+            for i in range(4):
+                hal.setp(f"stepgen.{i}.position-cmd", str(15 * (i + 1) * math.sin(0.3 * n + i)))
+            if n == 10:
+                hal.setp("stepgen.1.steplen", "3001")        # rounded up by update-freq
+                hal.setp("stepgen.2.maxvel", "-0.0")         # clamped to 0.0, sign and all
+                hal.setp("parport.0.pin-02-out-invert", "1")
+            if n == 20:
+                hal.setp("stepgen.0.position-scale", "0")    # replaced by 1 (capture, update)
+                hal.setp("stepgen.3.maxaccel", "1e9")        # clamped to the ceiling
+                hal.setp("parport.0.pin-05-out-reset", "0")
+                hal.setp("parport.0.reset-time", "30000")
+            if n == 30:
+                hal.setp("stepgen.0.position-scale", "80")
+                hal.setp("stepgen.1.steplen", "3001")        # the same value again
+            hal.advance(0.0023)
+            snapshots.append(repr(state(hal)))
+        return snapshots, hal.parports[0].regs.writes
+
+    batches = []
+    real = core.Thread.run_batch
+    monkeypatch.setattr(core.Thread, "run_batch",
+                        lambda self, start, k: batches.append(k) or real(self, start, k))
+    on = run(True)
+    assert len(batches) > 50
+    assert on == run(False)

@@ -94,3 +94,127 @@ def test_same_pins_parameters_and_functions_as_linuxcncs(tmp_path, cfg):
     Halcmd(out=out.append).run_file(str(path))
     ours = "\n".join(out)
     assert (table(ours), functions(ours)) == theirs
+
+
+# -- batches: parport.N.write / reset over many base periods in one C call -------------
+
+def _waves(hal):
+    """A batchable producer: bits that toggle every 3, 5 and 7 base periods."""
+    from deltakins.hal import core
+    comp = core.Component(hal, "wave")
+    outs = [comp.newpin(f"out{j}", core.BIT, core.OUT) for j in range(3)]
+
+    def level(j, time_ns):
+        return time_ns // 20000 // (3 + 2 * j) % 2 == 1
+
+    def run_batch(batch):
+        for j, out in enumerate(outs):
+            batch.publish(out, level(j, batch.times()))
+
+    comp.export("run", lambda period: [setattr(o, "value", level(j, hal.time_ns))
+                                       for j, o in enumerate(outs)] and None,
+                core.BatchForm(run_batch, writes=lambda: [o.signal for o in outs]))
+
+
+def _port_run(batch, cfg, functions, lines):
+    cmd = Halcmd(out=lambda s: None)
+    cmd.hal.batch = batch
+    _waves(cmd.hal)
+    cmd.run_text("\n".join([f'loadrt hal_parport cfg="{cfg}"',
+                            "loadrt threads name1=base period1=20000 name2=servo period2=1000000",
+                            "addf wave.run base"] +
+                           [f"addf parport.0.{f} base" for f in functions] + lines))
+    hal = cmd.hal
+    hal.start()
+    states = []
+    for n in range(12):
+        if n == 5:  # a constant line that changes between batches
+            hal.setp("parport.0.pin-01-out" if "parport.0.pin-01-out" in hal.pins
+                     else "parport.0.pin-08-out", "1")
+        hal.advance(0.00137 if n % 2 else 0.0031)
+        (p,) = hal.parports
+        states.append((p.regs.data, p.regs.control, p.regs.write_count, p.last_write_ns,
+                       {name: pin.value for name, pin in hal.pins.items()}))
+    (p,) = hal.parports
+    return p.regs.writes, states
+
+
+@pytest.mark.parametrize("cfg, functions, lines", [
+    # steps on two data lines (reset), a direction inverted, a control line with a wave
+    ("0x378 out", ["write", "reset"],
+     ["net a wave.out0 => parport.0.pin-03-out", "net b wave.out1 => parport.0.pin-02-out",
+      "net c wave.out2 => parport.0.pin-16-out", "setp parport.0.pin-03-out-reset 1",
+      "setp parport.0.pin-16-out-reset 1", "setp parport.0.pin-02-out-invert 1",
+      "setp parport.0.pin-14-out-invert 1", "setp parport.0.reset-time 5000"]),
+    # reset-time longer than a base period, a reset line that is constant
+    ("0x378 out", ["write", "reset"],
+     ["net a wave.out0 => parport.0.pin-09-out", "setp parport.0.pin-09-out-reset 1",
+      "setp parport.0.pin-01-out-reset 1", "setp parport.0.reset-time 45000"]),
+    # write alone; and control lines as inputs (x): only the data register is written
+    ("0x378 out", ["write"], ["net a wave.out0 => parport.0.pin-05-out"]),
+    ("0x378 x", ["write", "reset"],
+     ["net a wave.out0 => parport.0.pin-05-out", "setp parport.0.pin-05-out-reset 1"]),
+    # data lines as inputs: only the control register, with its hardware inversions
+    ("0x378 in", ["write", "reset"],
+     ["net a wave.out0 => parport.0.pin-17-out", "net b wave.out1 => parport.0.pin-14-out",
+      "setp parport.0.pin-17-out-reset 1"]),
+    # reset alone in the thread: every reset at the time of the last write (none yet)
+    ("0x378 out", ["reset"],
+     ["net a wave.out0 => parport.0.pin-03-out", "setp parport.0.pin-03-out-reset 1"]),
+])
+def test_batched_writes_match_tick_by_tick(cfg, functions, lines):
+    writes, states = _port_run(True, cfg, functions, lines)
+    assert (writes, states) == _port_run(False, cfg, functions, lines)
+    if "write" in functions:
+        assert len(writes) > 20
+
+
+def test_batched_reset_after_a_write_outside_the_batch():
+    # write run once by hand, then a thread of reset alone: the resets all carry the
+    # time of that write, as reset() tick by tick gives
+    def run(batch):
+        h, p = port()
+        h.batch = batch
+        h.newthread("base", 20000)
+        h.newthread("servo", 1000000)
+        h.addf("parport.0.reset", "base")
+        h.setp("parport.0.pin-03-out-reset", "1")
+        h.setp("parport.0.pin-03-out", "1")
+        h.setp("parport.0.reset-time", "3000")
+        h.time_ns = 7000
+        p.write()
+        h.start()
+        h.advance(0.0025)
+        return p.regs.writes, p.regs.write_count, p.regs.data, p.regs.control
+
+    assert run(True) == run(False)
+    assert run(True)[0][-1] == (10000, 0x378, 0)
+
+
+def test_pack_checks_its_arguments():
+    from deltakins._kinematics import ffi, lib
+    state = ffi.new("uint8_t[3]")
+    out = ffi.new("int64_t[]", 12)
+    waves = ffi.new("uint8_t[]", [1, 0, 1])
+    bits = ffi.new("uint8_t[]", [1])
+    both = lib.DK_PARPORT_DATA | lib.DK_PARPORT_CONTROL
+
+    def pack(n_ticks=3, n_waves=1, w=waves, b=bits, levels=0, registers=both, st=state,
+             o=out, capacity=4):
+        return lib.dk_parport_pack(n_ticks, n_waves, w, b, levels, 0, 0, registers, 1,
+                                   0, 10, 0, 0, 0, 0x378, st, o, capacity)
+
+    bad = -lib.DK_BAD_ARGUMENT
+    assert pack(n_ticks=-1) == bad
+    assert pack(w=ffi.NULL) == bad and pack(st=ffi.NULL) == bad and pack(o=ffi.NULL) == bad
+    assert pack(registers=4) == bad          # no such register
+    assert pack(levels=0x10000) == bad       # a line outside the two registers
+    assert pack(levels=0b10) == bad          # the wave's bit is also a constant line
+    assert pack(b=ffi.new("uint8_t[]", [16])) == bad
+    assert pack(capacity=5) == bad           # 3 ticks x 2 registers do not fit
+    assert list(state) == [0, 0, 0]          # a refused call leaves the registers alone
+    # a data line with a wave and an unchanging control register: the first write of
+    # each register, then only the data changes
+    assert pack(capacity=6) == 4
+    assert list(out)[:12] == [0, 0x378, 2, 0, 0x37A, 0, 10, 0x378, 0, 20, 0x378, 2]
+    assert list(state) == [2, 0, both]

@@ -14,6 +14,7 @@ from typing import Dict, List, Optional, Tuple
 
 import numpy as np
 
+from .._kinematics import ffi, lib
 from .core import BIT, IN, OUT, RO, RW, U32, Batch, BatchForm, Component, Hal, HalError
 
 DATA_PINS = tuple(range(2, 10))          # bits 0-7 of base+0
@@ -38,7 +39,12 @@ class PortRegisters:
         self.writes: List[Tuple[int, int, int]] = []
         self.write_count = 0
         self._written: set = set()
-        self._previous_cache: Dict[Tuple[Tuple[int, ...], int], np.ndarray] = {}
+        # write_packed's C buffers, made once: the registers, the waves' bit positions
+        # and the kept writes (grown to the largest batch)
+        self._state = ffi.new("uint8_t[3]")
+        self._wave_bits = ffi.new("uint8_t[16]")
+        self._out = ffi.new("int64_t[]", 0)
+        self._out_capacity = 0
 
     def write(self, time_ns: int, offset: int, value: int) -> None:
         if offset == 0:
@@ -52,54 +58,44 @@ class PortRegisters:
             self._written.add(offset)
             self.writes.append((time_ns, self.base + offset, value & 0xFF))
 
-    def write_chunks(self, chunks: List[Tuple[np.ndarray, int, np.ndarray]]) -> None:
-        """Many writes at once, as write() one by one would do them: ``chunks`` are
-        (times, offset, values) over the same k ticks, in the order each tick makes
-        them (a batch of parport.N.write / reset)."""
-        if not chunks:
+    def write_packed(self, waves: Optional[np.ndarray], wave_bits: List[int], levels: int,
+                     flip: int, registers: int, write: Optional[Tuple[int, int]],
+                     reset: Optional[Tuple[int, int, int]], k: int) -> None:
+        """k ticks of parport.N.write and/or reset at once, as write() one by one would
+        do them, in one C call (csrc/dk_parport.c documents the arguments): ``write``
+        is (first time, step), ``reset`` (first time, step, mask of the -reset lines)."""
+        n_regs = bin(registers).count("1")
+        calls = (write is not None) + (reset is not None)
+        if not calls or not registers or k <= 0:
             return
-        offsets = tuple(c[1] for c in chunks)
-        for o in offsets:
-            if o not in (0, 2):
-                raise HalError(f"parport 0x{self.base:x}: register base+{o} is read-only")
-        k = len(chunks[0][0])
-        values = np.array([c[2] for c in chunks]).T.ravel() & 0xFF  # tick-major order
-        last = {o: j for j, o in enumerate(offsets)}  # each register's last column
-        stored = values & np.tile([0xFF if o == 0 else 0x0F for o in offsets], k)
-        # what each write finds in its register: the one before it in the sequence, or
-        # (the first tick's first write to each register) the register now
-        pad = np.zeros(len(offsets), dtype=values.dtype)
-        for o, j in last.items():
-            pad[j] = self.data if o == 0 else self.control
-        before = np.concatenate((pad, stored))[self._previous(offsets, k)]
-        changed = values != before
-        for o in last:
-            if o not in self._written:  # a register's first write is always kept
-                changed[offsets.index(o)] = True
-                self._written.add(o)
-        for o, j in last.items():
-            setattr(self, "data" if o == 0 else "control", int(stored[-len(offsets) + j]))
-        self.write_count += values.size
-        idx = np.flatnonzero(changed)
-        times = np.array([c[0] for c in chunks]).T.ravel()
-        addresses = self.base + np.array(offsets)[idx % len(offsets)]
-        self.writes.extend(zip(times[idx].tolist(), addresses.tolist(), values[idx].tolist()))
-
-    def _previous(self, offsets: Tuple[int, ...], k: int) -> np.ndarray:
-        """For each write of a tick-major sequence (k ticks of ``offsets``), the index in
-        [pad, stored] of the write before it to the same register (kept: the same
-        pattern comes every batch)."""
-        key = (offsets, k)
-        cache = self._previous_cache
-        if key not in cache:
-            c = len(offsets)
-            back = []
-            for j, o in enumerate(offsets):
-                earlier = [i for i in range(j) if offsets[i] == o]
-                later = max(i for i in range(c) if offsets[i] == o)
-                back.append(j - earlier[-1] if earlier else j + c - later)
-            cache[key] = np.arange(c, c + c * k) - np.tile(back, k)
-        return cache[key]
+        need = 3 * n_regs * calls * k
+        if self._out_capacity < need:  # grown, never shrunk: one buffer for every batch
+            self._out = ffi.new("int64_t[]", need)
+            self._out_capacity = need
+        state = self._state
+        state[0], state[1] = self.data, self.control
+        state[2] = (lib.DK_PARPORT_DATA if 0 in self._written else 0) | \
+            (lib.DK_PARPORT_CONTROL if 2 in self._written else 0)
+        n_waves = 0 if waves is None else len(wave_bits)
+        if n_waves:
+            self._wave_bits[0:n_waves] = wave_bits
+        w_t0, w_dt = write if write is not None else (0, 0)
+        r_t0, r_dt, r_mask = reset if reset is not None else (0, 0, 0)
+        n = lib.dk_parport_pack(k, n_waves, ffi.from_buffer("uint8_t[]", waves) if n_waves else ffi.NULL,
+                                self._wave_bits, levels, flip, r_mask, registers,
+                                write is not None, w_t0, w_dt, reset is not None, r_t0, r_dt,
+                                self.base, state, self._out, need // 3)
+        if n < 0:
+            raise HalError(f"parport 0x{self.base:x}: bad batch of register writes ({n})")
+        self.data, self.control = state[0], state[1]
+        if state[2] & lib.DK_PARPORT_DATA:
+            self._written.add(0)
+        if state[2] & lib.DK_PARPORT_CONTROL:
+            self._written.add(2)
+        self.write_count += n_regs * calls * k
+        if n:
+            flat = iter(ffi.unpack(self._out, 3 * n))
+            self.writes.extend(zip(flat, flat, flat))
 
     def status(self) -> int:
         """The status register as read: input levels, pin 11 inverted."""
@@ -169,7 +165,15 @@ class Parport:
         self.pre = pre
         self.last_write_ns: Optional[int] = None
         self._line_table = self._lines()
-        last_write = ("last-write", self)  # write's time, which reset reads, per tick
+        self._hw_flip = sum(bit for pin, bit, _, _ in self._line_table
+                            if bit >= 0x100 and CONTROL_PINS[bit.bit_length() - 9] in CONTROL_INVERTED)
+        self._registers = ((lib.DK_PARPORT_DATA if any(p in DATA_PINS for p in self.out_pins) else 0)
+                           | (lib.DK_PARPORT_CONTROL if any(p in CONTROL_PINS for p in self.out_pins)
+                              else 0))
+        self._reset_time = self.params[f"{pre}.reset-time"]
+        # write's time, which reset reads, per tick: a key for the batching rule (the
+        # times themselves go from write_batch to reset_batch in the batch's job)
+        last_write = ("last-write", self)
         comp.export(f"{pre}.read", lambda period: self.read(),
                     BatchForm(lambda batch: self.read(), writes=lambda: [
                         p.signal for p in self.pins.values() if p.dir == OUT and p.signal]))
@@ -208,71 +212,92 @@ class Parport:
     def _out_keys(self) -> List:
         return [self.pins[f"{p}-out"].signal for p in self.out_pins if self.pins[f"{p}-out"].signal]
 
-    def _lines(self) -> List[Tuple[int, List[Tuple[int, object, object, object, bool]]]]:
-        """Per output register: (offset, [(bit, pin, invert, reset, hardware-inverted)])."""
+    def _lines(self) -> List[Tuple[object, int, object, object]]:
+        """Per output line: (pin, its bit in dk_parport_pack's 16-bit word (data bits
+        0-7, control bits 8-11), invert, reset)."""
         out = []
-        for offset, lines in ((0, DATA_PINS), (2, CONTROL_PINS)):
-            rows = [(lines.index(p), self.pins[f"{p}-out"],
-                     self.params[f"{self.pre}.pin-{p:02d}-out-invert"],
-                     self.params[f"{self.pre}.pin-{p:02d}-out-reset"], p in CONTROL_INVERTED)
-                    for p in lines if p in self.out_pins]
-            if rows:
-                out.append((offset, rows))
+        for word_bit, lines in ((0, DATA_PINS), (8, CONTROL_PINS)):
+            for p in lines:
+                if p in self.out_pins:
+                    out.append((self.pins[f"{p}-out"], 1 << (word_bit + lines.index(p)),
+                                self.params[f"{self.pre}.pin-{p:02d}-out-invert"],
+                                self.params[f"{self.pre}.pin-{p:02d}-out-reset"]))
         return out
 
-    def _chunks(self, batch: Batch, times: np.ndarray, reset: bool = False) -> List:
-        """_store's writes for each tick of the batch: (times, offset, bytes) per
-        register.  The pins constant over the batch make one constant byte; only the
-        bits of pins with a waveform are packed tick by tick, xor'd onto it."""
-        chunks = []
-        for offset, rows in self._line_table:
-            const, waves, wave_bits = 0, [], []
-            for bit, pin, invert, reset_param, hw_inverted in rows:
-                flip = bool(invert.value) != hw_inverted  # the bit is the HAL value xor this
-                value = False if reset and reset_param.value else batch.value(pin)
-                if isinstance(value, np.ndarray):
-                    waves.append(value)
-                    wave_bits.append(bit)
-                    value = False  # its flip goes in the constant byte, its wave on top
-                if bool(value) != flip:
-                    const |= 1 << bit
-            byte = np.full(batch.k, const, dtype=np.int64)
-            if waves:
-                bits = np.zeros((8, batch.k), dtype=bool)
-                bits[wave_bits] = waves
-                byte ^= np.packbits(bits, axis=0, bitorder="little")[0]
-            chunks.append((times, offset, byte))
-        return chunks
+    def _sample(self, batch: Batch) -> List:
+        """The output lines over the batch, as dk_parport_pack takes them: the waves (a
+        row a line, the lines with per-tick values), their bits, the constant lines'
+        HAL levels and the flips (invert xor the hardware's inversion)."""
+        arrays = batch.arrays
+        waves, bits = [], []
+        levels, flip = 0, self._hw_flip
+        for pin, bit, invert, _ in self._line_table:
+            value = arrays.get(pin.signal)  # None: no signal, or constant over the batch
+            if value is None:
+                value = pin.value
+            elif isinstance(value, np.ndarray):
+                waves.append(value)
+                bits.append(bit.bit_length() - 1)
+                value = False  # its level comes from the wave
+            if value:
+                levels |= bit
+            if invert.value:
+                flip ^= bit
+        matrix = None
+        if waves:
+            matrix = np.array(waves)
+            if matrix.shape != (len(waves), batch.k):  # a wave given as one value
+                matrix = np.array([np.broadcast_to(w, (batch.k,)) for w in waves])
+            if matrix.dtype != np.bool_ and matrix.dtype != np.uint8:
+                matrix = matrix != 0  # a bit pin's wave: true where non-zero
+            matrix = matrix.view(np.uint8)
+        return [matrix, bits, levels, flip]
 
-    def _batch_writes(self, batch: Batch) -> List:
-        """This batch's register writes, made by write and reset and applied to the
-        port in tick order once every function has run (the 'changed' test depends on
-        the order)."""
+    def _batch_job(self, batch: Batch) -> List:
+        """This batch's write and reset, applied to the port in one C call once every
+        function has run (the 'changed' test depends on the order of the writes):
+        [sample, write (t0, step), reset (t0, step, mask)]."""
         key = ("parport-writes", self)
-        if key not in batch.data:
-            chunks: List = []
-            batch.data[key] = chunks
-            batch.at_end(lambda: self.regs.write_chunks(chunks))
-        return batch.data[key]
+        job = batch.data.get(key)
+        if job is None:
+            job = batch.data[key] = [None, None, None]
+            batch.at_end(lambda: self._apply(job, batch.k))
+        return job
+
+    def _apply(self, job: List, k: int) -> None:
+        (waves, bits, levels, flip), write, reset = job
+        self.regs.write_packed(waves, bits, levels, flip, self._registers, write, reset, k)
 
     def write_batch(self, batch: Batch) -> None:
-        times = batch.times()
-        batch.arrays[("last-write", self)] = times
-        self.last_write_ns = int(times[-1])
-        self._batch_writes(batch).extend(self._chunks(batch, times))
+        job = self._batch_job(batch)
+        job[0] = self._sample(batch)
+        job[1] = (batch.start_ns, batch.period)
+        self.last_write_ns = batch.start_ns + (batch.k - 1) * batch.period
 
     def reset_batch(self, batch: Batch) -> None:
         """reset() for each tick; the write times are this batch's when write ran
-        before reset in each tick, else the one time of the last write before it."""
-        writes = batch.arrays.get(("last-write", self))
-        if writes is None:
-            if self.last_write_ns is None:
-                return
-            writes = np.full(batch.k, self.last_write_ns, dtype=np.int64)
-        if not any(self._param(f"pin-{p:02d}-out-reset") for p in self.out_pins):
+        before reset in each tick (reset cannot run before write in a batch: it reads
+        what write writes), else the one time of the last write before it."""
+        key = ("parport-writes", self)
+        job = batch.data.get(key)
+        wrote = job is not None and job[1] is not None
+        if not wrote and self.last_write_ns is None:
             return
-        times = writes + int(self._param("reset-time"))
-        self._batch_writes(batch).extend(self._chunks(batch, times, reset=True))
+        mask = 0
+        for _, bit, _, reset in self._line_table:
+            if reset.value:
+                mask |= bit
+        if not mask:
+            return
+        reset_time = int(self._reset_time.value)
+        if job is None:
+            job = self._batch_job(batch)
+        if not wrote:
+            # the lines now, as reset() reads them; all resets at the last write's time
+            job[0] = self._sample(batch)
+            job[2] = (self.last_write_ns + reset_time, 0, mask)
+        else:
+            job[2] = (batch.start_ns + reset_time, batch.period, mask)
 
     def read(self) -> None:
         status = self.regs.status()

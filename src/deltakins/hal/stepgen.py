@@ -11,6 +11,7 @@ as LinuxCNC does.
 """
 from __future__ import annotations
 
+from operator import is_not
 from typing import Dict, List
 
 import numpy as np
@@ -76,6 +77,19 @@ class Stepgen:
             _check(lib.dk_stepgen_init(self.chans + i, self.cparams + i), "stepgen init")
         self.pins = [self._pins(i) for i in range(n)]
         self.params = [self._params(i) for i in range(n)]
+        # the per-call lookups done once: channel and parameter pointers, the HAL objects
+        # each function touches, and the parameters' bytes (update-freq compares them to
+        # see whether the C rounded or clamped anything)
+        self._chan_ptrs = [self.chans + i for i in range(n)]
+        self._param_ptrs = [self.cparams + i for i in range(n)]
+        self._param_bytes = [ffi.buffer(self.cparams + i) for i in range(n)]
+        self._tunables = [[q[name] for name in _TUNABLE] for q in self.params]
+        self._loaded: List[List] = [[None] * len(_TUNABLE) for _ in range(n)]  # as the C has them
+        self._frequency = [q["frequency"] for q in self.params]
+        self._enable_pins = [p["enable"] for p in self.pins]
+        self._pulse_outs = [(p["step"], p["dir"], q["rawcounts"]) for p, q in zip(self.pins, self.params)]
+        self._capacity = 0
+        self._grow(64)
         self.comp.export("make-pulses", self.make_pulses,
                          BatchForm(self.make_pulses_batch, self._enable_keys, self._pulse_keys))
         self.comp.export("update-freq", self.update_freq)
@@ -132,11 +146,10 @@ class Stepgen:
         """k base periods in one C call (when the enables hold over the batch, as they
         do when set by the servo thread), the step/dir pins' waveforms to the batch."""
         k, n = batch.k, self.n
-        step = np.zeros((k, n), dtype=np.uint8)
-        dirs = np.zeros((k, n), dtype=np.uint8)
-        c_step = ffi.from_buffer("uint8_t[]", step)
-        c_dir = ffi.from_buffer("uint8_t[]", dirs)
-        enables = [batch.value(p["enable"]) for p in self.pins]
+        if k > self._capacity:
+            self._grow(k)
+        c_step, c_dir = self._c_step, self._c_dir
+        enables = [batch.value(p) for p in self._enable_pins]
         if not any(isinstance(e, np.ndarray) for e in enables):
             self._set_enables(enables)
             _check(lib.dk_stepgen_make_pulses(self.chans, n, k, batch.period, c_step, c_dir),
@@ -147,39 +160,81 @@ class Stepgen:
                 _check(lib.dk_stepgen_make_pulses(self.chans, n, 1, batch.period,
                                                   c_step + tick * n, c_dir + tick * n),
                        "stepgen.make-pulses")
-        steps, dirs = step.view(bool), dirs.view(bool)  # 0/1 bytes: bools without a copy
-        for i in range(n):
-            batch.publish(self.pins[i]["step"], steps[:, i])
-            batch.publish(self.pins[i]["dir"], dirs[:, i])
-            self.params[i]["rawcounts"].value = self.chans[i].rawcount
+        # Batch.publish's work, without its per-pin conversions: the pins end at the last
+        # period's levels, the linked signals get the columns (views of the buffers, kept
+        # per batch length: the same few lengths come every servo period)
+        views = self._views.get(k)
+        if views is None:
+            steps, dirs = self._step[:k].view(bool), self._dir[:k].view(bool)
+            views = self._views[k] = ([steps[:, i] for i in range(n)], [dirs[:, i] for i in range(n)])
+        last_step = self._step[k - 1].view(bool).tolist()
+        last_dir = self._dir[k - 1].view(bool).tolist()
+        arrays = batch.arrays
+        for i, (step_pin, dir_pin, raw) in enumerate(self._pulse_outs):
+            step_pin.value = last_step[i]
+            dir_pin.value = last_dir[i]
+            if step_pin.signal is not None:
+                arrays[step_pin.signal] = views[0][i]
+            if dir_pin.signal is not None:
+                arrays[dir_pin.signal] = views[1][i]
+            raw.value = self.chans[i].rawcount
+
+    def _grow(self, k: int) -> None:
+        """The step/dir buffers for batches of up to k periods, made once (a batch's
+        arrays live only as long as the batch, so every batch can use the same ones)."""
+        self._capacity = k
+        self._step = np.zeros((k, self.n), dtype=np.uint8)
+        self._dir = np.zeros((k, self.n), dtype=np.uint8)
+        self._c_step = ffi.from_buffer("uint8_t[]", self._step)
+        self._c_dir = ffi.from_buffer("uint8_t[]", self._dir)
+        self._views = {}
 
     def _set_enables(self, enables: List) -> None:
         for i, e in enumerate(enables):
             self.chans[i].enable = bool(e)
 
     def update_freq(self, period: int) -> None:
+        loaded = self._loaded
         for i in range(self.n):
             p = self.pins[i]
             cmd = p["position-cmd"].value
-            self._load(i)
-            rc = lib.dk_stepgen_update_freq(self.chans + i, self.cparams + i, cmd,
+            qs = self._tunables[i]
+            values = [q.value for q in qs]
+            # copy in only what the HAL changed since the C last had it (identity, not
+            # equality: 0.0 and -0.0 are equal but the C must see which one it is)
+            fresh = any(map(is_not, values, loaded[i]))
+            if fresh:
+                self._load(i)
+            before = self._param_bytes[i][:]
+            rc = lib.dk_stepgen_update_freq(self._chan_ptrs[i], self._param_ptrs[i], cmd,
                                             bool(p["enable"].value), period)
             if rc < 0:
                 raise HalError(f"{p['position-cmd'].name}: cannot follow {cmd!r}")
-            self._store(i)
-            self.params[i]["frequency"].value = self.chans[i].freq
+            # back into the HAL after a load (the HAL gets the C's types, as it always
+            # did) or when the C rounded or clamped something; else the HAL has them
+            if fresh or self._param_bytes[i][:] != before:
+                self._store(i)
+                loaded[i] = [q.value for q in qs]
+            self._frequency[i].value = self.chans[i].freq
 
     def capture_position(self, period: int) -> None:
+        counts, fb = self.counts_out, self.fb_out
         for i in range(self.n):
             # the C reads and may fix only the scale: the other parameters need no trip
-            c, scale = self.cparams[i], self.params[i]["position-scale"]
+            c, scale = self.cparams[i], self._tunables[i][0]
             c.position_scale = scale.value
-            _check(lib.dk_stepgen_capture_position(self.chans + i, self.cparams + i,
-                                                   self.counts_out, self.fb_out),
+            _check(lib.dk_stepgen_capture_position(self._chan_ptrs[i], self._param_ptrs[i],
+                                                   counts, fb),
                    "stepgen.capture-position")
-            scale.value = c.position_scale
-            self.pins[i]["counts"].value = self.counts_out[0]
-            self.pins[i]["position-fb"].value = self.fb_out[0]
+            # the C's value back only when it differs (check_scale replaced a zero
+            # scale): the double round trip is exact, and a new object would make
+            # update-freq copy the parameters in again
+            fixed = c.position_scale
+            if type(scale.value) is not float or fixed != scale.value:
+                scale.value = fixed
+            pins = self.pins[i]
+            pins["counts"].value = counts[0]
+            pins["position-fb"].value = fb[0]
 
 
 def load(hal: Hal, options: Dict[str, str]) -> Stepgen:
