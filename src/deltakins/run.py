@@ -125,7 +125,7 @@ def run_program(program, config, trace: Optional[str] = None, realtime: bool = F
         timing = run_realtime(hal, None, until=lambda: motion.done)
     else:
         while not motion.done:
-            hal.advance(1000 * period)
+            hal.advance(100 * period)  # in short steps: the run ends soon after motion
     t = np.array(rec_t)
     cmd_j = np.array(rec_cmd).reshape(-1, 4)
     fb_j = np.array(rec_fb).reshape(-1, 4)
