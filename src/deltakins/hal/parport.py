@@ -15,7 +15,7 @@ from typing import Dict, List, Optional, Tuple
 import numpy as np
 
 from .._kinematics import ffi, lib
-from .core import BIT, IN, OUT, RO, RW, U32, Batch, BatchForm, Component, Hal, HalError
+from .core import BIT, IN, OUT, RW, U32, Batch, BatchForm, Component, Hal, HalError
 
 DATA_PINS = tuple(range(2, 10))          # bits 0-7 of base+0
 STATUS_PINS = (15, 13, 12, 10, 11)       # bits 3-7 of base+1
@@ -335,4 +335,4 @@ def load_parport(hal: Hal, cfg: str) -> List[Parport]:
     return ports
 
 
-__all__ = ["PortRegisters", "Parport", "load_parport", "parse_cfg", "RO"]
+__all__ = ["PortRegisters", "Parport", "load_parport", "parse_cfg"]
