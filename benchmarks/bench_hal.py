@@ -20,16 +20,14 @@ import argparse
 import time
 from pathlib import Path
 
-import numpy as np
 
 from deltakins.config import Ini
 from deltakins.gcode import interpret
-from deltakins.hal import Hal, Halcmd
-from deltakins.hal.motion import Motion
+from deltakins.hal import Hal
 from deltakins.hal.realtime import run_realtime
 from deltakins.kinematics import Delta
 from deltakins.planner import Planner, limits_from_ini, segments
-from deltakins.run import _halfile, run_program
+from deltakins.run import home_point, run_program, wire
 
 ROOT = Path(__file__).resolve().parents[1]
 SIM = ROOT / "configs" / "sim.ini"
@@ -39,22 +37,15 @@ PROGRAM = ROOT / "gcode" / "pick_and_place.ngc"
 
 def planned_blocks(ini: Ini, period: float):
     robot = Delta.from_ini(ini)
-    home = [ini.number(f"JOINT_{j}", "HOME", 0.0) for j in range(3)]
-    start = np.append(robot.forward(home), ini.number("JOINT_3", "HOME", 0.0))
+    start = home_point(ini, robot)
     return list(Planner(robot, limits_from_ini(ini), period).run(segments(interpret(PROGRAM), start=start)))
 
 
 def sim_hal(ini: Ini, blocks):
     """hal/sim.hal as run_program wires it, motion fed ``blocks``."""
-    hal, holder = Hal(), {}
-
-    def motmod(h):
-        holder["motion"] = Motion(h, iter(blocks))
-    cmd = Halcmd(hal, ini=ini, out=lambda s: None, modules={"motmod": motmod})
-    for f in ini.getall("HAL", "HALFILE"):
-        cmd.run_file(_halfile(ini, f))
+    hal, motion = wire(ini, iter(blocks))
     hal.start()
-    return hal, holder["motion"]
+    return hal, motion
 
 
 def main() -> None:

@@ -61,6 +61,39 @@ def _halfile(ini: Ini, name: str) -> str:
     raise ConfigError(ini.path, ini.line_of("HAL", "HALFILE"), f"[HAL]HALFILE {name} not found")
 
 
+def home_point(ini: Ini, robot: Delta) -> np.ndarray:
+    """The tool point (x, y, z, a) at the joints' [JOINT_n]HOME: where a run starts."""
+    home = [ini.number(f"JOINT_{j}", "HOME", 0.0) for j in range(3)]
+    return np.append(robot.forward(home), ini.number("JOINT_3", "HOME", 0.0))
+
+
+def ferror_limits(ini: Ini) -> Optional[List[tuple]]:
+    """Per joint (FERROR, MIN_FERROR, MAX_VELOCITY) where the config gives them all."""
+    if not all(ini.get(f"JOINT_{j}", "FERROR") is not None for j in range(4)):
+        return None
+    return [(ini.number(f"JOINT_{j}", "FERROR"), ini.number(f"JOINT_{j}", "MIN_FERROR", 0.0),
+             ini.number(f"JOINT_{j}", "MAX_VELOCITY")) for j in range(4)]
+
+
+def wire(ini: Ini, blocks, ferror=None):
+    """(hal, motion): the machine of the config's [HAL]HALFILE files, its motion module
+    fed ``blocks``."""
+    hal = Hal()
+    holder = {}
+
+    def motmod(h):
+        holder["motion"] = Motion(h, blocks, ferror=ferror)
+    cmd = Halcmd(hal, ini=ini, out=lambda s: None, modules={"motmod": motmod})
+    files = ini.getall("HAL", "HALFILE")
+    if not files:
+        raise ConfigError(ini.path, ini.line_of("HAL"), "no [HAL]HALFILE to wire the machine")
+    for f in files:
+        cmd.run_file(_halfile(ini, f))
+    if "motion" not in holder:
+        raise ConfigError(ini.path, ini.line_of("EMCMOT", "EMCMOT"), "the HAL files load no motion module")
+    return hal, holder["motion"]
+
+
 def run_program(program, config, trace: Optional[str] = None, realtime: bool = False) -> RunSummary:
     """``realtime``: pace the HAL threads to the wall clock (hal.realtime) instead of
     running simulated time as fast as it computes; the summary then has the timing."""
@@ -69,8 +102,7 @@ def run_program(program, config, trace: Optional[str] = None, realtime: bool = F
     limits = limits_from_ini(ini)
     servo_ns = int(ini.number("EMCMOT", "SERVO_PERIOD"))
     period = servo_ns * 1e-9
-    home = [ini.number(f"JOINT_{j}", "HOME", 0.0) for j in range(3)]
-    start = np.append(robot.forward(home), ini.number("JOINT_3", "HOME", 0.0))
+    start = home_point(ini, robot)
     # the whole path is verified before the first servo period: a program that would
     # leave the workspace, hit a passive-joint limit or an obstacle never starts
     violations = check_program(program, config, start=tuple(start), period=period, timing=False)
@@ -82,42 +114,30 @@ def run_program(program, config, trace: Optional[str] = None, realtime: bool = F
         # LinuxCNC plans outside the RT thread, here it is all done before the first tick
         blocks = iter(list(blocks))
     # following-error limits where the config gives them (a stepper machine's do)
-    ferror = None
-    if all(ini.get(f"JOINT_{j}", "FERROR") is not None for j in range(4)):
-        ferror = [(ini.number(f"JOINT_{j}", "FERROR"), ini.number(f"JOINT_{j}", "MIN_FERROR", 0.0),
-                   ini.number(f"JOINT_{j}", "MAX_VELOCITY")) for j in range(4)]
-    hal = Hal()
-    holder = {}
-    def motmod(h):
-        holder["motion"] = Motion(h, blocks, ferror=ferror)
-    cmd = Halcmd(hal, ini=ini, out=lambda s: None, modules={"motmod": motmod})
-    files = ini.getall("HAL", "HALFILE")
-    if not files:
-        raise ConfigError(ini.path, ini.line_of("HAL"), "no [HAL]HALFILE to wire the machine")
-    for f in files:
-        cmd.run_file(_halfile(ini, f))
-    motion = holder.get("motion")
-    if motion is None:
-        raise ConfigError(ini.path, ini.line_of("EMCMOT", "EMCMOT"), "the HAL files load no motion module")
+    hal, motion = wire(ini, blocks, ferror_limits(ini))
     rec_t, rec_cmd, rec_pt, rec_fb, rec_line = [], [], [], [], []
     p = motion.pins
+    cmd_pins = [p[f"joint.{n}.pos-cmd"] for n in range(4)]
+    fb_pins = [p[f"joint.{n}.motor-pos-fb"] for n in range(4)]
+    axis_pins = [p[f"axis.{a}.pos-cmd"] for a in "xyza"]
+    line_pin = p["motion.program-line"]
 
     def record(period_ns):
         if motion.done or motion.last is None:
             return
         rec_t.append(motion.time)
-        rec_cmd.append([p[f"joint.{n}.pos-cmd"].value for n in range(4)])
-        rec_fb.append([p[f"joint.{n}.motor-pos-fb"].value for n in range(4)])
-        rec_pt.append([p[f"axis.{a}.pos-cmd"].value for a in "xyza"])
-        rec_line.append(p["motion.program-line"].value)
-    recorder = hal.components["motmod"].export("trace-recorder", record)
+        rec_cmd.append([q.value for q in cmd_pins])
+        rec_fb.append([q.value for q in fb_pins])
+        rec_pt.append([q.value for q in axis_pins])
+        rec_line.append(line_pin.value)
+    hal.components["motmod"].export("trace-recorder", record)
     # the trace is a row per servo period: beside motion, in whichever thread runs it
     thread = next((t for t in hal.threads.values()
                    if any(f.name == "motion-controller" for f in t.functions)), None)
     if thread is None:
         raise ConfigError(ini.path, ini.line_of("HAL", "HALFILE"),
                           "the HAL files add motion-controller to no thread")
-    thread.functions.append(recorder)
+    hal.addf("trace-recorder", thread.name)
     hal.start()
     timing = None
     if realtime:
@@ -145,13 +165,13 @@ def run_program(program, config, trace: Optional[str] = None, realtime: bool = F
         if keep.any() else np.zeros(4)
     path_error = float(np.max(np.linalg.norm(fb_xyz - pts[:, :3], axis=1))) if len(t) else 0.0
     outputs = [(e.time, e.detail[0], e.detail[1]) for e in motion.events if e.kind == "output"]
-    summary = RunSummary(float(t[-1]) if len(t) else 0.0, len(t), speed, motion.max_ferror.copy(),
+    summary = RunSummary(float(t[-1]) if len(t) else 0.0, len(t), speed, motion.max_ferror,
                          path_error if math.isfinite(path_error) else float("nan"),
                          len(set(rec_line)), outputs, aborted=motion.aborted, hal=hal)
-    counts = sorted((name, pin.value) for name, pin in hal.pins.items()
-                    if name.startswith("stepgen.") and name.endswith(".counts"))
+    counts = {int(name.split(".")[1]): int(pin.value) for name, pin in hal.pins.items()
+              if name.startswith("stepgen.") and name.endswith(".counts")}
     if counts:
-        summary.steps = [int(v) for _, v in sorted(counts, key=lambda c: int(c[0].split(".")[1]))]
+        summary.steps = [counts[k] for k in sorted(counts)]
     if timing is not None:
         servo = timing.threads[thread.name]
         summary.overruns = timing.overruns
