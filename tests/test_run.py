@@ -130,3 +130,13 @@ def test_a_following_error_beyond_ferror_aborts_the_run(tmp_path):
     joint = int(s.aborted.split()[1])
     assert s.hal.pins[f"joint.{joint}.f-errored"].value
     assert s.max_following_error[joint] > s.hal.pins[f"joint.{joint}.f-error-lim"].value >= 0.1
+
+
+def test_a_config_error_is_bad_input_with_its_line(tmp_path):
+    ini = tmp_path / "x.ini"
+    ini.write_text(SIM.read_text().replace("HALFILE = sim.hal", "HALFILE = nothere.hal"))
+    line = next(k for k, text in enumerate(ini.read_text().splitlines(), 1) if "nothere" in text)
+    proc = subprocess.run([sys.executable, "-m", "deltakins", "run", "gcode/standard_cycle.ngc",
+                           "--config", str(ini)], capture_output=True, text=True, cwd=ROOT)
+    assert proc.returncode == 2 and proc.stderr.startswith(f"{ini}:{line}: ")
+    assert "nothere.hal not found" in proc.stderr

@@ -142,7 +142,7 @@ def cmd_run(args) -> int:
     config = args.config or str(_default_config())
     try:
         s = run_program(args.program, config, trace=args.trace, realtime=args.realtime)
-    except (GCodeError, HalFileError) as exc:
+    except (GCodeError, HalFileError, ConfigError) as exc:
         print(str(exc), file=sys.stderr)
         return EXIT_BAD_INPUT
     except Refused as exc:
