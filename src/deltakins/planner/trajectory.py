@@ -319,12 +319,16 @@ class Planner:
         self.position = chain.at(np.array([s[-1]]))[0]
         return block
 
+    def _next_tick(self) -> int:
+        """The servo clock's first sample k (at k*period) after self.time."""
+        return math.floor(self.time / self.period + 1e-9) + 1
+
     def _grid(self, s, x, t, rests: bool):
         """(times, s) of the profile at the servo clock's samples k*period that fall in
         (self.time, end], plus, where the motion ends at rest between two samples, the
         next sample holding the end point: every block on one global grid."""
         T, eps = self.period, 1e-9
-        first = math.floor(self.time / T + eps) + 1
+        first = self._next_tick()
         last = math.floor((self.time + t[-1]) / T + eps)
         if rests:
             last = max(last, math.ceil((self.time + t[-1]) / T - eps))
@@ -406,7 +410,7 @@ class Planner:
     def _still(self, events: List[Event], n: int = 0, line: int = 0, file: str = "") -> Block:
         """n servo samples holding the current point (none: a block of events only)."""
         p = self.position if self.position is not None else np.zeros(4)
-        first = math.floor(self.time / self.period + 1e-9) + 1
+        first = self._next_tick()
         t = (first + np.arange(n, dtype=np.int64)) * self.period
         th = self.robot.inverse(p[None, :])
         return Block(t, np.repeat(p[None, :], n, axis=0), np.repeat(th, n, axis=0),
