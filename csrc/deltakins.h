@@ -294,33 +294,92 @@ int dk_stepgen_make_pulses(dk_stepgen *channels, ptrdiff_t n_channels,
 int dk_stepgen_capture_position(const dk_stepgen *sg, dk_stepgen_params *params,
                                 int32_t *counts, double *position_fb);
 
-/* -- hal_parport: a batch of register writes (src/deltakins/hal/parport.py) -------- */
+/* -- the HAL: functions on pins in C memory, run by threads ----------------------
 
-/* The port's two output registers in one 16-bit word: bit b of the data register
-   (base+0) is bit b, bit b of the control register (base+2) is bit 8 + b. */
+   As in LinuxCNC, a component's pins are pointers: a pin on a signal points at the
+   signal's value, an unlinked pin at its own (src/deltakins/hal/core.py repoints
+   them on link and unlink).  A HAL function is (funct, arg): it reads and writes
+   through the pointers in *arg.  Bit pins are _Bool, float pins double. */
+typedef int (*dk_hal_funct)(void *arg, int64_t now_ns, int64_t period_ns);
+
+typedef struct dk_hal_call {
+    dk_hal_funct funct;
+    void *arg;
+} dk_hal_call;
+
+/* n_ticks ticks of a thread: tick t at first_ns + t * period_ns calls every function
+   of calls[] in order.  Returns DK_OK, -DK_BAD_ARGUMENT for a malformed call, or the
+   first negative status a function returned, with *failed = t * n_calls + c of that
+   call (the ticks before it, and the calls before it in its tick, have run). */
+int dk_hal_run(const dk_hal_call *calls, ptrdiff_t n_calls, ptrdiff_t n_ticks,
+               int64_t first_ns, int64_t period_ns, ptrdiff_t *failed);
+
+/* stepgen as HAL functions: one call runs every channel. */
+typedef struct dk_stepgen_pins {
+    _Bool *enable;
+    double *position_cmd;
+    double *position_fb;
+    int32_t *counts;
+    _Bool *step;
+    _Bool *dir;
+} dk_stepgen_pins;
+
+typedef struct dk_stepgen_hal {
+    ptrdiff_t n_channels;
+    dk_stepgen *channels;
+    dk_stepgen_params *params;
+    dk_stepgen_pins *pins;
+} dk_stepgen_hal;
+
+/* stepgen.make-pulses (base thread), stepgen.update-freq and stepgen.capture-position
+   (servo thread), arg a dk_stepgen_hal.  update-freq fails with -DK_BAD_ARGUMENT on a
+   position command that is not finite, before any channel is changed. */
+int dk_stepgen_make_pulses_funct(void *arg, int64_t now_ns, int64_t period_ns);
+int dk_stepgen_update_freq_funct(void *arg, int64_t now_ns, int64_t period_ns);
+int dk_stepgen_capture_position_funct(void *arg, int64_t now_ns, int64_t period_ns);
+
+/* -- hal_parport: the emulated port and its HAL functions ------------------------------
+
+   The two output registers as one 16-bit word: bit b of the data register (base+0)
+   is bit b, bit b of the control register (base+2) is bit 8 + b.  Connector pins
+   are numbered 1..17 (index pin - 1 in the arrays). */
 #define DK_PARPORT_DATA 1     /* 'registers' bits: the register has output pins */
 #define DK_PARPORT_CONTROL 2
+#define DK_PARPORT_LINES 12   /* word bits 0-7 data, 8-11 control */
+#define DK_PARPORT_PINS 17
 
-/* n_ticks base periods of parport.N.write and/or parport.N.reset, merged in tick order
-   (per tick: write's data then control register, then reset's), as writing the
-   registers one by one does.  The HAL level of each output line per tick is 'levels'
-   (the lines constant over the batch) with bit wave_bits[w] set where
-   waves[w * n_ticks + t] != 0 (n_waves rows of n_ticks; the wave's bit must be clear
-   in 'levels').  A register gets write's byte (levels ^ flip) and reset's byte
-   ((levels & ~reset_mask) ^ flip), flip being the invert parameters xor the
-   hardware's inversions.  Write k is at write_t0 + k * write_dt, reset k at
-   reset_t0 + k * reset_dt.  state = {data, control, written}: the registers' values,
-   updated, and which registers (DK_PARPORT_* bits) have been written before (a
-   register's first write is always kept).  out receives (time ns, base + offset,
-   value) of every write that changes its register (or is its first), for at most
-   out_capacity triples, which must cover the worst case (one per register and
-   function per tick).  Returns the number of triples, or -DK_BAD_ARGUMENT. */
-ptrdiff_t dk_parport_pack(ptrdiff_t n_ticks, ptrdiff_t n_waves, const uint8_t *waves,
-                          const uint8_t *wave_bits, uint32_t levels, uint32_t flip,
-                          uint32_t reset_mask, uint32_t registers, int do_write,
-                          int64_t write_t0, int64_t write_dt, int do_reset, int64_t reset_t0,
-                          int64_t reset_dt, int64_t base, uint8_t *state, int64_t *out,
-                          ptrdiff_t out_capacity);
+typedef struct dk_parport {
+    int64_t base;             /* the port's address */
+    uint32_t registers;       /* DK_PARPORT_* bits: the registers written */
+    uint32_t hw_flip;         /* word bits the hardware inverts (control pins 1, 14, 17) */
+    _Bool *out[DK_PARPORT_LINES];       /* pin-NN-out per word bit; NULL: not an output */
+    _Bool invert[DK_PARPORT_LINES];     /* pin-NN-out-invert */
+    _Bool reset[DK_PARPORT_LINES];      /* pin-NN-out-reset */
+    uint32_t reset_time;      /* ns after write that reset writes */
+    _Bool *in[DK_PARPORT_PINS];         /* pin-NN-in; NULL: not an input */
+    _Bool *in_not[DK_PARPORT_PINS];     /* pin-NN-in-not */
+    _Bool levels[DK_PARPORT_PINS];      /* the levels driven into the connector's inputs */
+    uint8_t data, control;    /* the registers */
+    uint8_t written;          /* DK_PARPORT_* bits: registers written at least once */
+    _Bool wrote;              /* write has run: last_write_ns is valid */
+    int64_t last_write_ns;
+    int64_t write_count;      /* every register write */
+    /* (time ns, address, value) of every write that changes its register (or is its
+       first): what the lines do.  The owner empties it; a function that could
+       overflow it fails (-DK_BAD_ARGUMENT) before writing anything. */
+    int64_t *log;
+    ptrdiff_t log_len, log_capacity;  /* in triples */
+} dk_parport;
+
+/* parport.N.read (inputs to their pins), parport.N.write (the out pins, inverted as
+   asked, to the registers at now_ns) and parport.N.reset (reset_time after the last
+   write, the -reset lines back to their HAL 'false'), arg a dk_parport. */
+int dk_parport_read_funct(void *arg, int64_t now_ns, int64_t period_ns);
+int dk_parport_write_funct(void *arg, int64_t now_ns, int64_t period_ns);
+int dk_parport_reset_funct(void *arg, int64_t now_ns, int64_t period_ns);
+/* One register write (offset 0 or 2), logged as the functions' are.  Returns DK_OK or
+   -DK_BAD_ARGUMENT (bad offset, full log). */
+int dk_parport_store(dk_parport *port, int64_t time_ns, int offset, uint32_t value);
 
 /* cdef-end */
 

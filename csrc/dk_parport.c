@@ -1,88 +1,124 @@
 /*
- * dk_parport.c - hal_parport's register writes for a batch of base periods.
+ * dk_parport.c - hal_parport's functions over an emulated port.
  *
- * The emulated port (src/deltakins/hal/parport.py) keeps every register write that
- * changes a register, with its time.  A batch of k base periods makes up to four
- * writes a tick (write's data and control bytes, then reset's); done with numpy they
- * were a dozen small array operations per batch, costing more than the step
- * generation itself.  Here the bytes are formed and compared with the register one
- * tick at a time, in the order the per-tick functions make them, so the kept writes
- * are exactly those of PortRegisters.write called one by one.
+ * The port keeps every register write that changes a register, with its time: that
+ * is what the lines do, and what a driver or a waveform behind the port sees.  The
+ * functions run in the base thread, tens of thousands of times a second, so they are
+ * C on the pins' memory (dk_hal.c runs them).
  */
 #include "deltakins.h"
 
 #define DATA_OFFSET 0
 #define CONTROL_OFFSET 2
-#define CONTROL_BITS 0x0F  /* the control register has four lines: write() keeps those */
+#define CONTROL_BITS 0x0F  /* the control register has four lines */
 
-/* One register write, as PortRegisters.write: store the value (masked to the
-   register's width), keep (time, address, value) when it changes the register or is
-   the register's first write.  Returns the triples added (0 or 1). */
-static ptrdiff_t put(uint8_t *state, int reg, uint32_t value, int64_t time_ns, int64_t base,
-                     int64_t *out)
+/* Store a register's value, log it when it changes the register or is its first
+   write.  The caller has checked that the log has room. */
+static void put(dk_parport *port, int reg, uint32_t value, int64_t time_ns)
 {
-    uint32_t flag = reg == 0 ? DK_PARPORT_DATA : DK_PARPORT_CONTROL;
-    uint32_t stored = reg == 0 ? value : (value & CONTROL_BITS);
-    int changed = value != state[reg] || (state[2] & flag) == 0;
-    state[reg] = (uint8_t)stored;
+    uint8_t flag = reg == 0 ? DK_PARPORT_DATA : DK_PARPORT_CONTROL;
+    uint8_t *r = reg == 0 ? &port->data : &port->control;
+    uint8_t stored = (uint8_t)(reg == 0 ? (value & 0xFF) : (value & CONTROL_BITS));
+    int changed = stored != *r || (port->written & flag) == 0;
+    *r = stored;
+    port->write_count++;
     if (!changed)
-        return 0;
-    state[2] = (uint8_t)(state[2] | flag);
+        return;
+    port->written = (uint8_t)(port->written | flag);
+    int64_t *out = port->log + 3 * port->log_len++;
     out[0] = time_ns;
-    out[1] = base + (reg == 0 ? DATA_OFFSET : CONTROL_OFFSET);
-    out[2] = (int64_t)value;
-    return 1;
+    out[1] = port->base + (reg == 0 ? DATA_OFFSET : CONTROL_OFFSET);
+    out[2] = (int64_t)stored;
 }
 
-/* The bytes of one function's writes in one tick, data first, as _store makes them. */
-static ptrdiff_t put_both(uint8_t *state, uint32_t registers, uint32_t word, int64_t time_ns,
-                          int64_t base, int64_t *out)
+static int room(const dk_parport *port, ptrdiff_t n)
 {
-    ptrdiff_t n = 0;
-    if (registers & DK_PARPORT_DATA)
-        n += put(state, 0, word & 0xFF, time_ns, base, out);
-    if (registers & DK_PARPORT_CONTROL)
-        n += put(state, 1, (word >> 8) & 0xFF, time_ns, base, out + 3 * n);
-    return n;
+    return port->log != NULL && port->log_len >= 0
+           && port->log_capacity - port->log_len >= n;
 }
 
-ptrdiff_t dk_parport_pack(ptrdiff_t n_ticks, ptrdiff_t n_waves, const uint8_t *waves,
-                          const uint8_t *wave_bits, uint32_t levels, uint32_t flip,
-                          uint32_t reset_mask, uint32_t registers, int do_write,
-                          int64_t write_t0, int64_t write_dt, int do_reset, int64_t reset_t0,
-                          int64_t reset_dt, int64_t base, uint8_t *state, int64_t *out,
-                          ptrdiff_t out_capacity)
+/* The registers' word from the out pins; the -reset lines at their HAL 'false' when
+   'reset' (a line's level is its HAL value xor its invert parameter, then the
+   hardware's own inversion). */
+static uint32_t word(const dk_parport *port, int reset)
 {
-    if (n_ticks < 0 || n_waves < 0 || (n_waves > 0 && (waves == NULL || wave_bits == NULL))
-        || state == NULL || out == NULL || (registers & ~(uint32_t)3) != 0
-        || ((levels | flip | reset_mask) >> 16) != 0)
-        return -DK_BAD_ARGUMENT;
-    for (ptrdiff_t w = 0; w < n_waves; w++) {
-        /* a wave's bit must be a line of the two registers, and clear in the constant
-           levels (the wave alone decides it) */
-        if (wave_bits[w] > 15 || (levels >> wave_bits[w] & 1) != 0)
-            return -DK_BAD_ARGUMENT;
+    uint32_t w = 0;
+    for (int b = 0; b < DK_PARPORT_LINES; b++) {
+        if (port->out[b] == NULL)
+            continue;
+        _Bool value = reset && port->reset[b] ? 0 : *port->out[b];
+        if (value != port->invert[b])
+            w |= (uint32_t)1 << b;
     }
-    /* the worst case (every write changes its register) must fit: checked up front so
-       that a short buffer fails before the state is touched */
-    ptrdiff_t per_tick = ((registers & DK_PARPORT_DATA) != 0)
-                         + ((registers & DK_PARPORT_CONTROL) != 0);
-    per_tick *= (do_write != 0) + (do_reset != 0);
-    if (per_tick != 0 && n_ticks > out_capacity / per_tick)
+    return w ^ port->hw_flip;
+}
+
+static int store_word(dk_parport *port, uint32_t w, int64_t time_ns)
+{
+    int regs = (port->registers & DK_PARPORT_DATA) != 0;
+    regs += (port->registers & DK_PARPORT_CONTROL) != 0;
+    if (!room(port, regs))
         return -DK_BAD_ARGUMENT;
-    ptrdiff_t n = 0;
-    for (ptrdiff_t t = 0; t < n_ticks; t++) {
-        uint32_t word = levels;
-        for (ptrdiff_t w = 0; w < n_waves; w++) {
-            if (waves[w * n_ticks + t] != 0)
-                word |= (uint32_t)1 << wave_bits[w];
-        }
-        if (do_write)
-            n += put_both(state, registers, word ^ flip, write_t0 + t * write_dt, base,
-                          out + 3 * n);
-        if (do_reset)  /* the -reset lines back to their HAL 'false' */
-            n += put_both(state, registers, (word & ~reset_mask) ^ flip,
-                          reset_t0 + t * reset_dt, base, out + 3 * n);
+    if (port->registers & DK_PARPORT_DATA)
+        put(port, 0, w & 0xFF, time_ns);
+    if (port->registers & DK_PARPORT_CONTROL)
+        put(port, 1, (w >> 8) & 0xFF, time_ns);
+    return DK_OK;
+}
+
+int dk_parport_read_funct(void *arg, int64_t now_ns, int64_t period_ns)
+{
+    dk_parport *port = arg;
+    (void)now_ns;
+    (void)period_ns;
+    if (port == NULL)
+        return -DK_BAD_ARGUMENT;
+    for (int p = 0; p < DK_PARPORT_PINS; p++) {
+        /* the pins give the connector's level: the status register's own inversion
+           (pin 11) is undone by the driver, as LinuxCNC's does */
+        if (port->in[p] != NULL)
+            *port->in[p] = port->levels[p];
+        if (port->in_not[p] != NULL)
+            *port->in_not[p] = !port->levels[p];
     }
-    return n;
+    return DK_OK;
+}
+
+int dk_parport_write_funct(void *arg, int64_t now_ns, int64_t period_ns)
+{
+    dk_parport *port = arg;
+    (void)period_ns;
+    if (port == NULL)
+        return -DK_BAD_ARGUMENT;
+    int rc = store_word(port, word(port, 0), now_ns);
+    if (rc == DK_OK) {
+        port->last_write_ns = now_ns;
+        port->wrote = 1;
+    }
+    return rc;
+}
+
+int dk_parport_reset_funct(void *arg, int64_t now_ns, int64_t period_ns)
+{
+    dk_parport *port = arg;
+    (void)now_ns;
+    (void)period_ns;
+    if (port == NULL)
+        return -DK_BAD_ARGUMENT;
+    if (!port->wrote)
+        return DK_OK;
+    int any = 0;
+    for (int b = 0; b < DK_PARPORT_LINES; b++)
+        any |= port->out[b] != NULL && port->reset[b];
+    if (!any)
+        return DK_OK;
+    return store_word(port, word(port, 1), port->last_write_ns + (int64_t)port->reset_time);
+}
+
+int dk_parport_store(dk_parport *port, int64_t time_ns, int offset, uint32_t value)
+{
+    if (port == NULL || (offset != DATA_OFFSET && offset != CONTROL_OFFSET) || !room(port, 1))
+        return -DK_BAD_ARGUMENT;
+    put(port, offset == DATA_OFFSET ? 0 : 1, value, time_ns);
+    return DK_OK;
 }

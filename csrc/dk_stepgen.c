@@ -297,3 +297,73 @@ int dk_stepgen_capture_position(const dk_stepgen *sg, dk_stepgen_params *params,
     }
     return DK_OK;
 }
+
+/* -- the HAL functions: every channel in one call, through the pins' pointers ------ */
+
+static int pins_ok(const dk_stepgen_hal *s)
+{
+    if (s == NULL || s->n_channels < 0 || (s->n_channels > 0
+        && (s->channels == NULL || s->params == NULL || s->pins == NULL)))
+        return 0;
+    for (ptrdiff_t c = 0; c < s->n_channels; c++) {
+        const dk_stepgen_pins *p = &s->pins[c];
+        if (!p->enable || !p->position_cmd || !p->position_fb || !p->counts || !p->step
+            || !p->dir)
+            return 0;
+    }
+    return 1;
+}
+
+int dk_stepgen_make_pulses_funct(void *arg, int64_t now_ns, int64_t period_ns)
+{
+    dk_stepgen_hal *s = arg;
+    (void)now_ns;
+    if (!pins_ok(s) || period_ns <= 0)
+        return -DK_BAD_ARGUMENT;
+    for (ptrdiff_t c = 0; c < s->n_channels; c++) {
+        dk_stepgen *sg = &s->channels[c];
+        const dk_stepgen_pins *p = &s->pins[c];
+        sg->base_period_ns = period_ns;  /* update_freq scales by it */
+        sg->enable = *p->enable;
+        pulse_period(sg);
+        *p->step = sg->step;
+        *p->dir = sg->dir;
+    }
+    return DK_OK;
+}
+
+int dk_stepgen_update_freq_funct(void *arg, int64_t now_ns, int64_t period_ns)
+{
+    dk_stepgen_hal *s = arg;
+    (void)now_ns;
+    if (!pins_ok(s) || period_ns <= 0)
+        return -DK_BAD_ARGUMENT;
+    for (ptrdiff_t c = 0; c < s->n_channels; c++) {
+        /* all commands checked first: a bad one changes no channel */
+        if (!isfinite(*s->pins[c].position_cmd))
+            return -DK_BAD_ARGUMENT;
+    }
+    for (ptrdiff_t c = 0; c < s->n_channels; c++) {
+        int rc = dk_stepgen_update_freq(&s->channels[c], &s->params[c], *s->pins[c].position_cmd,
+                                        *s->pins[c].enable, period_ns);
+        if (rc < 0)
+            return rc;
+    }
+    return DK_OK;
+}
+
+int dk_stepgen_capture_position_funct(void *arg, int64_t now_ns, int64_t period_ns)
+{
+    dk_stepgen_hal *s = arg;
+    (void)now_ns;
+    (void)period_ns;
+    if (!pins_ok(s))
+        return -DK_BAD_ARGUMENT;
+    for (ptrdiff_t c = 0; c < s->n_channels; c++) {
+        int rc = dk_stepgen_capture_position(&s->channels[c], &s->params[c],
+                                             s->pins[c].counts, s->pins[c].position_fb);
+        if (rc < 0)
+            return rc;
+    }
+    return DK_OK;
+}

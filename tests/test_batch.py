@@ -1,5 +1,6 @@
-"""Batched base threads (Hal.advance runs the base periods between two servo ticks as
-one call per function) give exactly what running every tick on its own gives."""
+"""Batched base threads (Hal.advance runs the base periods between two servo ticks of a
+thread of C functions in one dk_hal_run call) give exactly what running every tick on
+its own gives."""
 import math
 
 import pytest
@@ -80,8 +81,8 @@ def state(hal):
 
 def run_both(monkeypatch, **wiring):
     batches = []
-    real = core.Thread.run_batch
-    monkeypatch.setattr(core.Thread, "run_batch",
+    real = core.Thread.run_ticks
+    monkeypatch.setattr(core.Thread, "run_ticks",
                         lambda self, start, k: batches.append(k) or real(self, start, k))
     on, off = machine(True, **wiring), machine(False, **wiring)
     on_states = drive(on)
@@ -102,51 +103,37 @@ def test_batched_base_thread_matches_tick_by_tick(monkeypatch):
     assert len(port.regs.writes) > 1000 and port.regs.write_count > len(port.regs.writes)
 
 
-def test_a_function_without_batch_form_falls_back_to_ticks(monkeypatch):
+def test_a_python_function_in_the_thread_runs_it_tick_by_tick(monkeypatch):
     base = "loadrt and2 count=1\n" + STANDARD.replace(
         "addf parport.0.write", "addf and2.0 base-thread\naddf parport.0.write")
     extra = ("net j0-step => and2.0.in0\nnet enable => and2.0.in1\n"
              "net gated and2.0.out => parport.0.pin-14-out\n")
-    hal, used, _ = run_both(monkeypatch, base=base, extra=extra)
+    hal, used, states = run_both(monkeypatch, base=base, extra=extra)
     assert used == 0
     assert not hal.threads["base-thread"].batchable()
+    # the gate followed the steps tick by tick: pin 14 (inverted by the hardware) moved
+    (port,) = hal.parports
+    assert len({v & 0b10 for t, a, v in port.regs.writes if a == 0x37A}) == 2
 
 
-def square_wave(hal):
-    """A batchable producer for the test: a bit that toggles every 7 base periods."""
-    comp = core.Component(hal, "wave")
-    out = comp.newpin("out", core.BIT, core.OUT)
-
-    def level(time_ns):
-        return time_ns // 20000 // 7 % 2 == 1
-
-    comp.export("run", lambda period: setattr(out, "value", level(hal.time_ns)),
-                core.BatchForm(lambda batch: batch.publish(out, level(batch.times())),
-                               writes=lambda: [out.signal]))
-
-
-def test_an_enable_waveform_from_a_batched_producer_is_followed(monkeypatch):
-    # channel 1 enabled by a waveform made earlier in the thread: make-pulses' per-period
-    # branch within the batch
-    base = "addf wave.run base-thread\n" + STANDARD
-    extra = "unlinkp stepgen.1.enable\nnet enable1 wave.out => stepgen.1.enable\n"
-    hal, used, states = run_both(monkeypatch, base=base, extra=extra, setup=square_wave)
-    assert used > 100 and any(pins["stepgen.1.counts"] != 0 for pins, *_ in states)
-
-
-def test_a_function_reading_its_own_output_falls_back_to_ticks(monkeypatch):
-    # channel 1 enabled by channel 0's step: per tick make-pulses sees last tick's step
+def test_a_function_reading_its_own_output_in_a_batch(monkeypatch):
+    # channel 1 enabled by channel 0's step: per tick make-pulses sees last tick's step,
+    # and so it does in a batch (the C runs the ticks one after the other)
     extra = "unlinkp stepgen.1.enable\nnet j0-step => stepgen.1.enable\n"
-    hal, used, _ = run_both(monkeypatch, extra=extra)
-    assert used == 0
+    hal, used, states = run_both(monkeypatch, extra=extra)
+    assert used > 100
+    # channel 0 stepped, and channel 1 saw its enable only at steps (never at a servo
+    # tick, so update-freq never gave it a speed)
+    assert any(pins["stepgen.0.counts"] != 0 for pins, *_ in states)
+    assert all(pins["stepgen.1.counts"] == 0 for pins, *_ in states)
 
 
-def test_a_reader_before_its_writer_falls_back_to_ticks(monkeypatch):
-    # per tick, write would see the previous period's step/dir: not what a batch gives
+def test_a_reader_before_its_writer_in_a_batch(monkeypatch):
+    # write sees the previous period's step/dir, batched or not
     base = ("addf parport.0.write base-thread\naddf parport.0.reset base-thread\n"
             "addf stepgen.make-pulses base-thread\naddf parport.0.read base-thread")
     hal, used, _ = run_both(monkeypatch, base=base)
-    assert used == 0
+    assert used > 100
 
 
 def order_log(batch, seconds):
@@ -172,9 +159,8 @@ def test_thread_order_at_shared_instants(seconds):
 
 
 def test_parameters_changed_between_batches_are_followed(monkeypatch):
-    """stepgen copies its parameters into the C only when the HAL changed them, and
-    back only when the C rounded or clamped them; parport reads its inversions and
-    resets every batch: setp between advances, batched or not, gives the same run."""
+    """The parameters are the C's own fields: what setp puts there between advances,
+    and what update-freq rounds or clamps, is followed batched or not."""
     def run(batch):
         hal = machine(batch)
         hal.sets("enable", "1")
@@ -200,8 +186,8 @@ def test_parameters_changed_between_batches_are_followed(monkeypatch):
         return snapshots, hal.parports[0].regs.writes
 
     batches = []
-    real = core.Thread.run_batch
-    monkeypatch.setattr(core.Thread, "run_batch",
+    real = core.Thread.run_ticks
+    monkeypatch.setattr(core.Thread, "run_ticks",
                         lambda self, start, k: batches.append(k) or real(self, start, k))
     on = run(True)
     assert len(batches) > 50

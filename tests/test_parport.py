@@ -98,32 +98,26 @@ def test_same_pins_parameters_and_functions_as_linuxcncs(tmp_path, cfg):
 
 # -- batches: parport.N.write / reset over many base periods in one C call -------------
 
-def _waves(hal):
-    """A batchable producer: bits that toggle every 3, 5 and 7 base periods."""
-    from deltakins.hal import core
-    comp = core.Component(hal, "wave")
-    outs = [comp.newpin(f"out{j}", core.BIT, core.OUT) for j in range(3)]
-
-    def level(j, time_ns):
-        return time_ns // 20000 // (3 + 2 * j) % 2 == 1
-
-    def run_batch(batch):
-        for j, out in enumerate(outs):
-            batch.publish(out, level(j, batch.times()))
-
-    comp.export("run", lambda period: [setattr(o, "value", level(j, hal.time_ns))
-                                       for j, o in enumerate(outs)] and None,
-                core.BatchForm(run_batch, writes=lambda: [o.signal for o in outs]))
+WAVES = {"wave.out0": "stepgen.0.step", "wave.out1": "stepgen.1.step", "wave.out2": "stepgen.2.dir"}
 
 
 def _port_run(batch, cfg, functions, lines):
+    """The port's lines driven by three stepgens (C, so the base thread batches) that
+    step at different rates and reverse."""
     cmd = Halcmd(out=lambda s: None)
     cmd.hal.batch = batch
-    _waves(cmd.hal)
-    cmd.run_text("\n".join([f'loadrt hal_parport cfg="{cfg}"',
-                            "loadrt threads name1=base period1=20000 name2=servo period2=1000000",
-                            "addf wave.run base"] +
-                           [f"addf parport.0.{f} base" for f in functions] + lines))
+    setup = [f'loadrt hal_parport cfg="{cfg}"', "loadrt stepgen step_type=0,0,0",
+             "loadrt threads name1=base period1=20000 name2=servo period2=1000000",
+             "addf stepgen.make-pulses base"]
+    setup += [f"addf parport.0.{f} base" for f in functions]
+    setup += ["addf stepgen.update-freq servo"]
+    for j in range(3):
+        setup += [f"setp stepgen.{j}.enable 1", f"setp stepgen.{j}.position-scale {40 * (j + 1)}",
+                  f"setp stepgen.{j}.steplen {20000 * (j + 1)}", f"setp stepgen.{j}.maxaccel 0"]
+    text = "\n".join(setup + lines)
+    for ours, theirs in WAVES.items():
+        text = text.replace(ours, theirs)
+    cmd.run_text(text)
     hal = cmd.hal
     hal.start()
     states = []
@@ -131,6 +125,8 @@ def _port_run(batch, cfg, functions, lines):
         if n == 5:  # a constant line that changes between batches
             hal.setp("parport.0.pin-01-out" if "parport.0.pin-01-out" in hal.pins
                      else "parport.0.pin-08-out", "1")
+        for j in range(3):
+            hal.setp(f"stepgen.{j}.position-cmd", str((n % 5) * (2 - j) - 3))
         hal.advance(0.00137 if n % 2 else 0.0031)
         (p,) = hal.parports
         states.append((p.regs.data, p.regs.control, p.regs.write_count, p.last_write_ns,
@@ -162,8 +158,14 @@ def _port_run(batch, cfg, functions, lines):
     ("0x378 out", ["reset"],
      ["net a wave.out0 => parport.0.pin-03-out", "setp parport.0.pin-03-out-reset 1"]),
 ])
-def test_batched_writes_match_tick_by_tick(cfg, functions, lines):
+def test_batched_writes_match_tick_by_tick(cfg, functions, lines, monkeypatch):
+    from deltakins.hal import core
+    batches = []
+    real = core.Thread.run_ticks
+    monkeypatch.setattr(core.Thread, "run_ticks",
+                        lambda self, start, k: batches.append(k) or real(self, start, k))
     writes, states = _port_run(True, cfg, functions, lines)
+    assert len(batches) > 10
     assert (writes, states) == _port_run(False, cfg, functions, lines)
     if "write" in functions:
         assert len(writes) > 20
@@ -191,30 +193,25 @@ def test_batched_reset_after_a_write_outside_the_batch():
     assert run(True)[0][-1] == (10000, 0x378, 0)
 
 
-def test_pack_checks_its_arguments():
+def test_port_functions_check_their_arguments():
     from deltakins._kinematics import ffi, lib
-    state = ffi.new("uint8_t[3]")
-    out = ffi.new("int64_t[]", 12)
-    waves = ffi.new("uint8_t[]", [1, 0, 1])
-    bits = ffi.new("uint8_t[]", [1])
-    both = lib.DK_PARPORT_DATA | lib.DK_PARPORT_CONTROL
-
-    def pack(n_ticks=3, n_waves=1, w=waves, b=bits, levels=0, registers=both, st=state,
-             o=out, capacity=4):
-        return lib.dk_parport_pack(n_ticks, n_waves, w, b, levels, 0, 0, registers, 1,
-                                   0, 10, 0, 0, 0, 0x378, st, o, capacity)
-
     bad = -lib.DK_BAD_ARGUMENT
-    assert pack(n_ticks=-1) == bad
-    assert pack(w=ffi.NULL) == bad and pack(st=ffi.NULL) == bad and pack(o=ffi.NULL) == bad
-    assert pack(registers=4) == bad          # no such register
-    assert pack(levels=0x10000) == bad       # a line outside the two registers
-    assert pack(levels=0b10) == bad          # the wave's bit is also a constant line
-    assert pack(b=ffi.new("uint8_t[]", [16])) == bad
-    assert pack(capacity=5) == bad           # 3 ticks x 2 registers do not fit
-    assert list(state) == [0, 0, 0]          # a refused call leaves the registers alone
-    # a data line with a wave and an unchanging control register: the first write of
-    # each register, then only the data changes
-    assert pack(capacity=6) == 4
-    assert list(out)[:12] == [0, 0x378, 2, 0, 0x37A, 0, 10, 0x378, 0, 20, 0x378, 2]
-    assert list(state) == [2, 0, both]
+    for funct in (lib.dk_parport_read_funct, lib.dk_parport_write_funct, lib.dk_parport_reset_funct):
+        assert funct(ffi.NULL, 0, 20000) == bad
+    h, p = port()
+    c = p.regs.port
+    c.log_capacity = c.log_len + 1  # room for one register write, not for write's two
+    data = p.regs.data
+    assert lib.dk_parport_write_funct(c, 0, 20000) == bad
+    assert p.regs.data == data and c.log_len == 0 and c.write_count == 0
+    assert lib.dk_parport_store(c, 0, 1, 5) == bad  # the status register is read-only
+    calls = ffi.new("dk_hal_call[1]")
+    failed = ffi.new("ptrdiff_t *")
+    assert lib.dk_hal_run(calls, 1, 1, 0, 20000, failed) == bad  # a call without funct
+    assert lib.dk_hal_run(calls, 0, 1, 0, 0, failed) == bad      # no period
+    # through the HAL: a refusal is a HalError that names the function
+    f = h.functions["parport.0.write"]
+    f.prepare = None  # the HAL would make room: here it does not
+    c.log_capacity = c.log_len
+    with pytest.raises(HalError, match="parport.0.write: no room"):
+        f.run(20000)

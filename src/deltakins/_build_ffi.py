@@ -11,7 +11,7 @@ from cffi import FFI
 ROOT = Path(__file__).resolve().parents[2]
 CSRC = ROOT / "csrc"
 SOURCES = ["dk_model.c", "dk_inverse.c", "dk_forward.c", "dk_analysis.c", "dk_gcode.c",
-           "dk_topp.c", "dk_stepgen.c", "dk_parport.c"]
+           "dk_topp.c", "dk_hal.c", "dk_stepgen.c", "dk_parport.c"]
 # -fno-trapping-math lets the compiler turn the kernels' selects into vector blends
 # and -fno-math-errno lets sqrt be one instruction (neither changes a result);
 # -ffp-contract=fast fuses a*b+c into one correctly rounded FMA where the target has

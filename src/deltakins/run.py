@@ -117,19 +117,22 @@ def run_program(program, config, trace: Optional[str] = None, realtime: bool = F
     hal, motion = wire(ini, blocks, ferror_limits(ini))
     rec_t, rec_cmd, rec_pt, rec_fb, rec_line = [], [], [], [], []
     p = motion.pins
-    cmd_pins = [p[f"joint.{n}.pos-cmd"] for n in range(4)]
-    fb_pins = [p[f"joint.{n}.motor-pos-fb"] for n in range(4)]
-    axis_pins = [p[f"axis.{a}.pos-cmd"] for a in "xyza"]
-    line_pin = p["motion.program-line"]
+    pins = ([p[f"joint.{n}.pos-cmd"] for n in range(4)], [p[f"joint.{n}.motor-pos-fb"] for n in range(4)],
+            [p[f"axis.{a}.pos-cmd"] for a in "xyza"], p["motion.program-line"])
+    cells: list = [None, None]  # (the wiring they are for, the cells behind the pins)
 
     def record(period_ns):
         if motion.done or motion.last is None:
             return
+        if cells[0] != hal.wiring:
+            cells[:] = [hal.wiring, ([q._cell for q in pins[0]], [q._cell for q in pins[1]],
+                                     [q._cell for q in pins[2]], pins[3]._cell)]
+        cmd, fb, pt, line = cells[1]
         rec_t.append(motion.time)
-        rec_cmd.append([q.value for q in cmd_pins])
-        rec_fb.append([q.value for q in fb_pins])
-        rec_pt.append([q.value for q in axis_pins])
-        rec_line.append(line_pin.value)
+        rec_cmd.append([c[0] for c in cmd])
+        rec_fb.append([c[0] for c in fb])
+        rec_pt.append([c[0] for c in pt])
+        rec_line.append(line[0])
     hal.components["motmod"].export("trace-recorder", record)
     # the trace is a row per servo period: beside motion, in whichever thread runs it
     thread = next((t for t in hal.threads.values()

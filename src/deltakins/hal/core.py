@@ -13,9 +13,9 @@ their range.
 from __future__ import annotations
 
 import math
-from typing import Callable, Dict, Iterable, List, Optional, Union
+from typing import Callable, Dict, List, Optional, Union
 
-import numpy as np
+from .._kinematics import ffi, lib
 
 BIT, FLOAT, S32, U32, S64, U64 = "bit", "float", "s32", "u32", "s64", "u64"
 TYPES = (BIT, FLOAT, S32, U32, S64, U64)
@@ -85,168 +85,216 @@ def fmt(kind: str, value: Value) -> str:
     return str(value)
 
 
-class Signal:
-    __slots__ = ("name", "type", "value", "writer", "readers", "bidirs")
+# Every pin, parameter and signal value is a C cell (LinuxCNC's HAL shared memory):
+# C functions read and write them through pointers, Python through the cell.
+CTYPES = {BIT: "_Bool *", FLOAT: "double *", S32: "int32_t *", U32: "uint32_t *",
+          S64: "int64_t *", U64: "uint64_t *"}
+
+
+def new_cell(kind: str):
+    return ffi.new(CTYPES[kind])  # zeroed: FALSE, 0.0, 0
+
+
+def _put(cell, kind: str, value, name: str) -> None:
+    """value into a cell: as is when it is already of the cell's type (the fast path),
+    else coerced (numpy scalars, floats for bits; out of range is a HalError)."""
+    try:
+        cell[0] = value
+    except (TypeError, OverflowError):
+        cell[0] = coerce(kind, value, name)
+
+
+class _Valued:
+    """A named, typed value in a C cell: what signals, pins and parameters share."""
+
+    __slots__ = ("name", "type", "_cell")
+
+    def _typed(self, what: str, name: str, kind: str, direction: str, directions) -> None:
+        if kind not in TYPES:
+            raise HalError(f"bad {what} type {kind!r}")
+        if direction not in directions:
+            raise HalError(f"bad {what} direction {direction!r}")
+        self.name, self.type = name, kind
+
+    @property
+    def value(self) -> Value:
+        return self._cell[0]
+
+    @value.setter
+    def value(self, v: Value) -> None:
+        _put(self._cell, self.type, v, self.name)
+
+
+def _check_pointer(what: str, pointer, ctype: str) -> None:
+    """A C struct's field given for a pin or parameter must have its type."""
+    if ffi.typeof(pointer) is not ffi.typeof(ctype):
+        raise HalError(f"{what}: {ffi.typeof(pointer).cname} where {ctype} was needed")
+
+
+class Signal(_Valued):
+    __slots__ = ("writer", "readers", "bidirs")
 
     def __init__(self, name: str, kind: str):
         self.name, self.type = name, kind
-        self.value: Value = False if kind == BIT else (0.0 if kind == FLOAT else 0)
+        self._cell = new_cell(kind)
         self.writer: Optional["Pin"] = None
         self.readers: List["Pin"] = []
         self.bidirs: List["Pin"] = []
 
 
-class Pin:
-    """A component's pin.  Reading ``value`` gives the signal's value when linked."""
+class Pin(_Valued):
+    """A component's pin.  Its value is the signal's when linked: the pin then points
+    at the signal's cell, and so does ``slot`` (the pin's pointer in a C component's
+    struct, as LinuxCNC's components hold theirs) when the pin has one."""
 
-    __slots__ = ("name", "type", "dir", "_value", "signal", "owner")
+    __slots__ = ("dir", "signal", "owner", "_own", "_slot")
 
-    def __init__(self, name: str, kind: str, direction: str, owner: "Component"):
-        if kind not in TYPES:
-            raise HalError(f"bad pin type {kind!r}")
-        if direction not in (IN, OUT, IO):
-            raise HalError(f"bad pin direction {direction!r}")
-        self.name, self.type, self.dir, self.owner = name, kind, direction, owner
-        self._value: Value = False if kind == BIT else (0.0 if kind == FLOAT else 0)
+    def __init__(self, name: str, kind: str, direction: str, owner: "Component", slot=None):
+        self._typed("pin", name, kind, direction, (IN, OUT, IO))
+        self.dir, self.owner = direction, owner
+        self._own = self._cell = new_cell(kind)
         self.signal: Optional[Signal] = None
+        self._slot = slot
+        if slot is not None:
+            _check_pointer(f"pin {name}", slot, CTYPES[kind] + "*")
+            slot[0] = self._own
 
     @property
     def value(self) -> Value:
-        return self.signal.value if self.signal is not None else self._value
+        return self._cell[0]
 
     @value.setter
     def value(self, v: Value) -> None:
-        if self.signal is not None:
-            if self.dir != IN:
-                self.signal.value = v
-        else:
-            self._value = v
+        if self.signal is not None and self.dir == IN:
+            return  # a linked input reads its signal; writing it changes nothing
+        _put(self._cell, self.type, v, self.name)
+
+    @property
+    def _value(self) -> Value:
+        """The pin's own value (what it has when not on a signal)."""
+        return self._own[0]
+
+    @_value.setter
+    def _value(self, v: Value) -> None:
+        _put(self._own, self.type, v, self.name)
+
+    def _point(self, cell) -> None:
+        self._cell = cell
+        if self._slot is not None:
+            self._slot[0] = cell
 
 
-class Param:
-    __slots__ = ("name", "type", "dir", "value", "owner")
+class Param(_Valued):
+    """A parameter; ``cell`` puts its value in a C struct's field."""
 
-    def __init__(self, name: str, kind: str, direction: str, owner: "Component"):
-        if kind not in TYPES:
-            raise HalError(f"bad parameter type {kind!r}")
-        if direction not in (RO, RW):
-            raise HalError(f"bad parameter direction {direction!r}")
-        self.name, self.type, self.dir, self.owner = name, kind, direction, owner
-        self.value: Value = False if kind == BIT else (0.0 if kind == FLOAT else 0)
+    __slots__ = ("dir", "owner")
 
-
-class BatchForm:
-    """How a function runs k consecutive ticks of its thread in one call.
-
-    ``run(batch)`` does the k ticks' work.  ``reads``/``writes`` give the keys (signals,
-    or private keys such as a port's last-write time) whose per-tick values it takes
-    from / puts in the batch: the Hal batches a thread only when no function reads a
-    key that it or a function after it writes, since per tick that reader would see
-    the previous tick's value, which a batch cannot give it."""
-
-    __slots__ = ("run", "reads", "writes")
-
-    def __init__(self, run: Callable[["Batch"], None],
-                 reads: Callable[[], Iterable] = tuple, writes: Callable[[], Iterable] = tuple):
-        self.run, self.reads, self.writes = run, reads, writes
-
-
-class Batch:
-    """The shared context of one batch: k ticks from ``start_ns``, ``period`` apart.
-
-    Producers put the per-tick values of what they drive in ``arrays`` (keyed by
-    signal); anything not there is constant over the batch (its writer is in another
-    thread, or is batched and holds it).  ``at_end`` callbacks run after every
-    function, for work that must be merged across functions in tick order.  During
-    a batch Hal.time_ns is its last tick's time: batch forms use times() instead."""
-
-    __slots__ = ("start_ns", "period", "k", "arrays", "data", "_finish")
-
-    def __init__(self, start_ns: int, period: int, k: int):
-        self.start_ns, self.period, self.k = start_ns, period, k
-        self.arrays: Dict[object, np.ndarray] = {}
-        self.data: Dict[object, object] = {}
-        self._finish: List[Callable[[], None]] = []
-
-    def times(self) -> np.ndarray:
-        return self.start_ns + self.period * np.arange(self.k, dtype=np.int64)
-
-    def value(self, pin: "Pin"):
-        """The pin's per-tick values (an array), or its one value if constant."""
-        if pin.signal is not None and pin.signal in self.arrays:
-            return self.arrays[pin.signal]
-        return pin.value
-
-    def publish(self, pin: "Pin", values: np.ndarray) -> None:
-        """A pin driven with ``values`` over the batch: it ends at the last one, and
-        readers of its signal later in the thread get them all."""
-        pin.value = coerce(pin.type, values[-1].item())
-        if pin.signal is not None and pin.dir != IN:
-            self.arrays[pin.signal] = values
-
-    def at_end(self, callback: Callable[[], None]) -> None:
-        self._finish.append(callback)
-
-    def finish(self) -> None:
-        for callback in self._finish:
-            callback()
+    def __init__(self, name: str, kind: str, direction: str, owner: "Component", cell=None):
+        self._typed("parameter", name, kind, direction, (RO, RW))
+        self.dir, self.owner = direction, owner
+        if cell is not None:
+            _check_pointer(f"parameter {name}", cell, CTYPES[kind])
+        self._cell = new_cell(kind) if cell is None else cell
 
 
 class Function:
-    __slots__ = ("name", "run", "owner", "thread", "batch")
+    """A HAL function: ``run(period_ns)`` in Python, or a C function (``c_call`` =
+    (funct, arg) for dk_hal_run) that a thread of C functions runs many ticks at a
+    time.  ``prepare(k)`` is called before k ticks of a C function (to make room in a
+    log, say); ``explain(status)`` words a C function's failure."""
+
+    __slots__ = ("name", "run", "owner", "thread", "c_call", "prepare", "explain")
 
     def __init__(self, name: str, run: Callable[[int], None], owner: "Component",
-                 batch: Optional[BatchForm] = None):
-        self.name, self.run, self.owner = name, run, owner  # run(period_ns)
+                 c_call=None, prepare: Optional[Callable[[int], None]] = None,
+                 explain: Optional[Callable[[int], str]] = None):
+        self.name, self.run, self.owner = name, run, owner
         self.thread: Optional["Thread"] = None
-        self.batch = batch  # None: this function can only run one tick at a time
+        self.c_call, self.prepare, self.explain = c_call, prepare, explain
+
+
+class _CRun:
+    """Consecutive C functions of a thread, as one dk_hal_run call."""
+
+    __slots__ = ("functions", "calls", "failed")
+
+    def __init__(self, functions: List[Function]):
+        self.functions = functions
+        self.calls = ffi.new("dk_hal_call[]", len(functions))
+        for call, f in zip(self.calls, functions):
+            call.funct, call.arg = f.c_call
+        self.failed = ffi.new("ptrdiff_t *")
+
+    def run(self, hal: Optional["Hal"], first_ns: int, k: int, period: int) -> int:
+        """k ticks; returns k, or raises HalError naming the function that failed
+        (hal.time_ns then is the time of its tick)."""
+        for f in self.functions:
+            if f.prepare is not None:
+                f.prepare(k)
+        rc = lib.dk_hal_run(self.calls, len(self.functions), k, first_ns, period, self.failed)
+        if rc >= 0:
+            return k
+        at = self.failed[0]
+        if at < 0:
+            raise HalError(f"{self.functions[0].name}: bad thread call ({rc})")
+        tick, index = divmod(at, len(self.functions))
+        f = self.functions[index]
+        if hal is not None:
+            hal.time_ns = first_ns + tick * period
+        why = f.explain(rc) if f.explain is not None else f"failed with status {rc}"
+        raise HalError(f"{f.name}: {why}")
 
 
 class Thread:
-    __slots__ = ("name", "period", "functions", "ticks", "_batchable")
+    __slots__ = ("name", "period", "functions", "ticks", "hal", "_plan")
 
-    def __init__(self, name: str, period: int):
+    def __init__(self, name: str, period: int, hal: Optional["Hal"] = None):
         if period <= 0:
             raise HalError(f"thread {name}: period must be positive")
         self.name, self.period = name, period  # ns
         self.functions: List[Function] = []
         self.ticks = 0
-        self._batchable: tuple = (None, None, False)  # (wiring, functions, answer)
+        self.hal = hal
+        self._plan: tuple = ((), [])  # (functions, steps): Python functions and _CRuns
 
-    def run(self) -> None:
+    def _steps(self) -> list:
+        functions = tuple(self.functions)
+        if self._plan[0] != functions:
+            steps: list = []
+            for f in functions:
+                if f.c_call is None:
+                    steps.append(f)
+                elif steps and isinstance(steps[-1], _CRun):
+                    steps[-1] = _CRun(steps[-1].functions + [f])
+                else:
+                    steps.append(_CRun([f]))
+            self._plan = (functions, steps)
+        return self._plan[1]
+
+    def run(self, now_ns: int) -> None:
+        """One tick at now_ns (Hal.time_ns, which Python functions read, is set by the
+        caller)."""
         period = self.period
-        for f in self.functions:
-            f.run(period)
+        for step in self._steps():
+            if step.__class__ is _CRun:
+                step.run(self.hal, now_ns, 1, period)
+            else:
+                step.run(period)
         self.ticks += 1
 
-    def batchable(self, wiring: object = None) -> bool:
-        """Every function has a batch form, and none reads what it or a later one writes.
-        The answer is kept while ``wiring`` (Hal.wiring: bumped by every link and
-        unlink) and the function list stay the same: it is asked every batch."""
-        functions = tuple(self.functions)
-        if wiring is not None and self._batchable[:2] == (wiring, functions):
-            return self._batchable[2]
-        answer = self._check_batchable()
-        self._batchable = (wiring, functions, answer)
-        return answer
+    def batchable(self) -> bool:
+        """Every function is C: k ticks can run in one dk_hal_run call."""
+        steps = self._steps()
+        return len(steps) == 1 and steps[0].__class__ is _CRun
 
-    def _check_batchable(self) -> bool:
-        written_later: set = set()
-        for f in reversed(self.functions):
-            if f.batch is None:
-                return False
-            # a function's own outputs count: per tick it reads them a tick late too
-            written_later.update(f.batch.writes())
-            if any(key in written_later for key in f.batch.reads()):
-                return False
-        return True
-
-    def run_batch(self, start_ns: int, k: int) -> None:
-        """k ticks from start_ns: each function's batch form in thread order."""
-        batch = Batch(start_ns, self.period, k)
-        for f in self.functions:
-            f.batch.run(batch)
-        batch.finish()
+    def run_ticks(self, first_ns: int, k: int) -> None:
+        """k ticks from first_ns in one C call (a batchable thread)."""
+        (step,) = self._steps()
+        try:
+            step.run(self.hal, first_ns, k, self.period)
+        except HalError:
+            self.ticks += (self.hal.time_ns - first_ns) // self.period if self.hal else 0
+            raise
         self.ticks += k
 
 
@@ -266,31 +314,46 @@ class Component:
     def _full(self, short: str) -> str:
         return f"{self.prefix}.{short}" if self.prefix else short
 
-    def newpin(self, short: str, kind: str, direction: str) -> Pin:
+    def newpin(self, short: str, kind: str, direction: str, slot=None) -> Pin:
         name = self._full(short)
         if name in self.hal.pins:
             raise HalError(f"duplicate pin name '{name}'")
-        pin = Pin(name, kind, direction, self)
+        pin = Pin(name, kind, direction, self, slot)
         self.pins[short] = pin
         self.hal.pins[name] = pin
         return pin
 
-    def newparam(self, short: str, kind: str, direction: str = RW) -> Param:
+    def newparam(self, short: str, kind: str, direction: str = RW, cell=None) -> Param:
         name = self._full(short)
         if name in self.hal.params:
             raise HalError(f"duplicate parameter name '{name}'")
-        param = Param(name, kind, direction, self)
+        param = Param(name, kind, direction, self, cell)
         self.params[short] = param
         self.hal.params[name] = param
         return param
 
-    def export(self, short: str, run: Callable[[int], None],
-               batch: Optional[BatchForm] = None) -> Function:
+    def export(self, short: str, run: Callable[[int], None]) -> Function:
+        return self._add(Function(self._function_name(short), run, self))
+
+    def export_c(self, short: str, funct: str, arg, prepare: Optional[Callable[[int], None]] = None,
+                 explain: Optional[Callable[[int], str]] = None) -> Function:
+        """A C function of csrc/ (``funct``, a dk_hal_funct of the library) on ``arg``
+        (a pointer to the component's struct, kept alive by the component)."""
+        name = self._function_name(short)
+        c_call = (ffi.addressof(lib, funct), ffi.cast("void *", arg))
+        f = Function(name, lambda period: None, self, c_call, prepare, explain)
+        one = _CRun([f])
+        f.run = lambda period: one.run(self.hal, self.hal.time_ns, 1, period) and None
+        return self._add(f)
+
+    def _function_name(self, short: str) -> str:
         name = self._full(short) if short else self.prefix
         if name in self.hal.functions:
             raise HalError(f"duplicate function name '{name}'")
-        f = Function(name, run, self, batch)
-        self.hal.functions[name] = f
+        return name
+
+    def _add(self, f: Function) -> Function:
+        self.hal.functions[f.name] = f
         return f
 
     def ready(self) -> None:
@@ -328,7 +391,7 @@ class Hal:
         self.running = False
         self.time_ns = 0
         self.batch = True  # False: every tick on its own (the reference for batching)
-        self.wiring = 0  # counts links and unlinks (Thread.batchable's cache key)
+        self.wiring = 0  # counts links and unlinks (for caches of what is wired to what)
 
     # -- lookup ------------------------------------------------------------------
 
@@ -379,7 +442,7 @@ class Hal:
                                "it already has " + ("OUT pin '" + sig.writer.name + "'"
                                                     if sig.writer else "I/O pins"))
             sig.writer = pin
-            sig.value = pin._value  # the writer's value becomes the signal's
+            sig._cell[0] = pin._own[0]  # the writer's value becomes the signal's
         elif pin.dir == IO:
             if sig.writer is not None:
                 raise HalError(f"Signal '{sig.name}' can not add I/O pin '{pin.name}', "
@@ -388,6 +451,7 @@ class Hal:
         else:
             sig.readers.append(pin)
         pin.signal = sig
+        pin._point(sig._cell)
         self.wiring += 1
 
     def unlink(self, pin_name: str) -> None:
@@ -395,7 +459,8 @@ class Hal:
         sig = pin.signal
         if sig is None:
             return
-        pin._value = sig.value  # LinuxCNC keeps the value the pin had through the signal
+        pin._own[0] = sig._cell[0]  # LinuxCNC keeps the value the pin had through the signal
+        pin._point(pin._own)
         if sig.writer is pin:
             sig.writer = None
         for group in (sig.readers, sig.bidirs):
@@ -467,7 +532,7 @@ class Hal:
             raise HalError(f"duplicate thread name '{name}'")
         if self.threads and any(period < t.period and t.period % period for t in self.threads.values()):
             pass  # LinuxCNC needs faster threads to be made first; not needed here
-        t = Thread(name, int(period))
+        t = Thread(name, int(period), self)
         self.threads[name] = t
         return t
 
@@ -524,13 +589,13 @@ class Hal:
                 break
             t = threads[rank]
             k = self._run_length(threads, due, rank, end)
-            if k > 1 and self.batch and t.batchable(self.wiring):
+            if k > 1 and self.batch and t.batchable():
                 self.time_ns = due[rank] + (k - 1) * t.period
-                t.run_batch(due[rank], k)
+                t.run_ticks(due[rank], k)
             else:
                 k = 1
                 self.time_ns = due[rank]
-                t.run()
+                t.run(due[rank])
             due[rank] += k * t.period
         self.time_ns = end
 

@@ -30,6 +30,7 @@ class Motion:
                  ferror: Optional[List[Tuple[float, float, float]]] = None):
         """``ferror``: per joint (FERROR, MIN_FERROR, MAX_VELOCITY) as LinuxCNC's INI has
         them; a following error beyond the limit aborts the program (None: unchecked)."""
+        self.hal = hal
         self.comp = c = Component(hal, "motmod", prefix="")
         self.ferror = ferror
         self.joints = joints
@@ -64,16 +65,19 @@ class Motion:
         self.aborted: Optional[str] = None  # why the program stopped early
 
     def _bind(self) -> None:
-        """The pins each tick touches, looked up once (a name lookup per pin and tick
-        would be most of the tick)."""
+        """The cells behind the pins each tick touches, looked up once per wiring (a
+        pin's cell is the signal's once linked): a name lookup and a property per pin
+        and tick would be most of the tick."""
         p = self.pins
-        self._joint_pins = [tuple(p[f"joint.{n}.{name}"] for name in
-                                  ("amp-enable-out", "motor-pos-cmd", "motor-pos-fb", "f-error",
-                                   "pos-cmd", "f-error-lim", "f-errored")) for n in range(self.joints)]
-        self._axis_pins = [p[f"axis.{a}.pos-cmd"] for a in AXES]
+        self._joint_cells = [tuple(p[f"joint.{n}.{name}"]._cell for name in
+                                   ("amp-enable-out", "motor-pos-cmd", "motor-pos-fb", "f-error",
+                                    "pos-cmd", "f-error-lim", "f-errored"))
+                             for n in range(self.joints)]
+        self._axis_cells = [p[f"axis.{a}.pos-cmd"]._cell for a in AXES]
         self._enable, self._vel, self._line, self._inpos = (
-            p["motion.enable"], p["motion.current-vel"], p["motion.program-line"],
-            p["motion.in-position"])
+            p[name]._cell for name in ("motion.enable", "motion.current-vel",
+                                       "motion.program-line", "motion.in-position"))
+        self._wiring = self.hal.wiring
 
     @property
     def max_ferror(self) -> np.ndarray:
@@ -100,22 +104,25 @@ class Motion:
         return row
 
     def tick(self, period: int) -> None:
-        enabled = self._enable.value
+        if self._wiring != self.hal.wiring:
+            self._bind()
+        enabled = self._enable[0]
         worst = self._max_ferror
-        for n, (amp, cmd, fb, ferr, _, lim_pin, errored) in enumerate(self._joint_pins):
-            amp.value = enabled
-            fe = cmd.value - fb.value
-            ferr.value = fe
+        checked = self.ferror is not None and not self.done
+        for n, (amp, cmd, fb, ferr, _, lim, errored) in enumerate(self._joint_cells):
+            amp[0] = enabled
+            fe = cmd[0] - fb[0]
+            ferr[0] = fe
             if abs(fe) > worst[n]:
                 worst[n] = abs(fe)
-            if self.ferror is not None and not self.done:
+            if checked:
                 # LinuxCNC's rule: the limit grows with the commanded speed, from
                 # MIN_FERROR at rest to FERROR at MAX_VELOCITY
                 most, least, vmax = self.ferror[n]
                 limit = max(least, most * abs(self._vel_cmd[n]) / vmax if vmax > 0 else most)
-                lim_pin.value = limit
+                lim[0] = limit
                 if abs(fe) > limit:
-                    errored.value = True
+                    errored[0] = True
                     self.aborted = (f"joint {n} following error: {fe:.4f} deg, beyond its limit "
                                     f"{limit:.4f} deg, at t = {self.time:.3f} s")
                     self.done = True
@@ -126,26 +133,27 @@ class Motion:
             # program is aborted, the joints hold where they are
             self.aborted = f"motion.enable went false at t = {self.time:.3f} s"
             self.done = True
-            self._vel.value = 0.0
+            self._vel[0] = 0.0
             return
         sample = self._next_sample()
         if sample is None:
             self.done = True
-            self._inpos.value = True
-            self._vel.value = 0.0
+            self._inpos[0] = True
+            self._vel[0] = 0.0
             return
         t, point, joints, line = sample
-        command = (joints[0], joints[1], joints[2], point[3])
         dt = t - self.time
-        for n, (_, cmd, _, _, pos, _, _) in enumerate(self._joint_pins):
-            value = float(command[n])
-            if dt > 0 and self.last is not None:
-                self._vel_cmd[n] = (value - cmd.value) / dt
-            pos.value = cmd.value = value
-        for pin, v in zip(self._axis_pins, point):
-            pin.value = float(v)
-        if self.last is not None and t > self.time:
-            self._vel.value = math.dist(point[:3], self.last[:3]) / (t - self.time)
-        self._line.value = int(line)
-        self._inpos.value = False
+        moving = dt > 0 and self.last is not None
+        vel_cmd = self._vel_cmd
+        for n, (_, cmd, _, _, pos, _, _) in enumerate(self._joint_cells):
+            value = joints[n] if n < 3 else point[3]
+            if moving:
+                vel_cmd[n] = (value - cmd[0]) / dt
+            pos[0] = cmd[0] = value
+        for cell, v in zip(self._axis_cells, point):
+            cell[0] = v
+        if moving:
+            self._vel[0] = math.dist(point[:3], self.last[:3]) / dt
+        self._line[0] = line
+        self._inpos[0] = False
         self.last, self.time = point, t

@@ -161,7 +161,7 @@ def run_realtime(hal: Hal, seconds: Optional[float], *, until: Optional[Callable
                 if due[t.name] != instant:
                     continue
                 started = clock()
-                t.run()
+                t.run(instant)
                 ended = clock()
                 late = started - deadline
                 jit[t.name].add(late)
