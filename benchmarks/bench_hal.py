@@ -9,8 +9,9 @@
     * the HAL of hal/sim.hal alone, its motion fed the same trajectory planned beforehand,
       driven by ``Hal.advance``;
     * reference: the same motion-controller calls as a plain Python loop, no HAL threads;
-    * ``run_program`` of gcode/standard_cycle.ngc on configs/parport.ini (stepgen and
-      the emulated parallel port in the base thread);
+    * on configs/parport.ini (stepgen and the emulated parallel port in the base
+      thread): ``run_program`` of the same program and of the short standard_cycle.ngc
+      (where checking and planning weigh more), and its HAL alone, pre-planned;
 (b) latency-test figures (an empty base and servo thread paced by hal.realtime) beside
     LinuxCNC's thresholds.
 """
@@ -88,13 +89,26 @@ def main() -> None:
               f"{wall / ticks * 1e6:6.1f} us per servo period)")
 
     # the stepper machine: 50 base periods (stepgen, parport) a servo period as well
-    cycle = ROOT / "gcode" / "standard_cycle.ngc"
+    pp_ini = Ini.read(PARPORT)
+    base_pp = int(pp_ini.number("EMCMOT", "BASE_PERIOD"))
+    print(f"    on parport.ini (stepgen and the emulated port in a base thread of {base_pp} ns, "
+          f"{servo_ns // base_pp} base periods a servo period):")
+    for program in (PROGRAM, ROOT / "gcode" / "standard_cycle.ngc"):
+        t0 = time.perf_counter()
+        sp = run_program(program, PARPORT)
+        w_pp = time.perf_counter() - t0
+        print(f"    {'run_program end to end, ' + program.name:<42} {sp.duration / w_pp:8.1f} x real "
+              f"time   ({w_pp:.3f} s wall for {sp.duration:.3f} s, {w_pp / sp.samples * 1e6:6.1f} us "
+              "per servo period)")
+    hal_pp, motion_pp = wire(pp_ini, iter(planned_blocks(pp_ini, period)))
+    hal_pp.start()
     t0 = time.perf_counter()
-    sp = run_program(cycle, PARPORT)
-    w_pp = time.perf_counter() - t0
-    print(f"    {'run_program, ' + cycle.name + ' on parport.ini':<42} {sp.duration / w_pp:8.1f} x real "
-          f"time   ({w_pp:.3f} s wall for {sp.duration:.3f} s, base period "
-          f"{int(Ini.read(PARPORT).number('EMCMOT', 'BASE_PERIOD'))} ns)")
+    while not motion_pp.done:
+        hal_pp.advance(1000 * period)
+    w = time.perf_counter() - t0
+    n = hal_pp.threads["servo-thread"].ticks
+    print(f"    {'HAL of parport.hal, Hal.advance, pre-planned':<42} {n * period / w:8.1f} x real time"
+          f"   ({w:.3f} s wall, {w / n * 1e6:6.1f} us per servo period)")
 
     lat = Hal()
     lat.newthread("base-thread", base_ns)

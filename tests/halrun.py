@@ -8,14 +8,16 @@ import tempfile
 HALRUN = shutil.which("halrun")
 
 
-def halrun(path) -> subprocess.CompletedProcess:
+def halrun(path, cwd=None) -> subprocess.CompletedProcess:
     """``halrun -f path`` as an unprivileged uid (rtapi_app refuses to run as root): its
-    socket goes in a directory that uid may write."""
+    socket goes in a directory that uid may write.  The system's python3 comes first
+    on PATH: LinuxCNC's hal module is installed for it, not for a virtualenv's."""
     fifo = tempfile.mkdtemp(prefix="deltakins-rtapi-", dir="/tmp")
     os.chmod(fifo, 0o777)
-    env = dict(os.environ, RTAPI_UID="65534", RTAPI_FIFO_PATH=os.path.join(fifo, "fifo"))
+    env = dict(os.environ, RTAPI_UID="65534", RTAPI_FIFO_PATH=os.path.join(fifo, "fifo"),
+               PATH="/usr/bin:" + os.environ.get("PATH", ""))
     return subprocess.run([HALRUN, "-f", str(path)], capture_output=True, text=True, env=env,
-                          timeout=120)
+                          timeout=120, cwd=cwd)
 
 
 _ROW = re.compile(r"^\s*\d+\s+(bit|float|s32|u32|s64|u64)\s+(IN|OUT|IO|RO|RW)\s+(\S+)\s+(\S+)", re.M)

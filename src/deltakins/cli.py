@@ -125,11 +125,14 @@ def cmd_hal(args) -> int:
     from .hal import Halcmd, HalFileError
 
     ini = Ini.read(args.ini) if args.ini else None
+    cmd = Halcmd(ini=ini)
     try:
-        Halcmd(ini=ini).run_file(args.file)
+        cmd.run_file(args.file)
     except HalFileError as exc:
         print(str(exc), file=sys.stderr)
         return EXIT_BAD_INPUT
+    finally:
+        cmd.hal.close()  # as halrun's exit: the user components are stopped
     return EXIT_OK
 
 

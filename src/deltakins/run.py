@@ -143,12 +143,15 @@ def run_program(program, config, trace: Optional[str] = None, realtime: bool = F
     hal.addf("trace-recorder", thread.name)
     hal.start()
     timing = None
-    if realtime:
-        from .hal.realtime import run_realtime
-        timing = run_realtime(hal, None, until=lambda: motion.done)
-    else:
-        while not motion.done:
-            hal.advance(100 * period)  # in short steps: the run ends soon after motion
+    try:
+        if realtime:
+            from .hal.realtime import run_realtime
+            timing = run_realtime(hal, None, until=lambda: motion.done)
+        else:
+            while not motion.done:
+                hal.advance(100 * period)  # in short steps: the run ends soon after motion
+    finally:
+        hal.close()  # user components stop with the run
     t = np.array(rec_t)
     cmd_j = np.array(rec_cmd).reshape(-1, 4)
     fb_j = np.array(rec_fb).reshape(-1, 4)

@@ -392,6 +392,12 @@ class Hal:
         self.time_ns = 0
         self.batch = True  # False: every tick on its own (the reference for batching)
         self.wiring = 0  # counts links and unlinks (for caches of what is wired to what)
+        self.users: list = []  # user components (hal.user.UserComponent), loadusr order
+
+    def close(self) -> None:
+        """Stop the user components (their sleep raises KeyboardInterrupt)."""
+        for user in self.users:
+            user.close()
 
     # -- lookup ------------------------------------------------------------------
 
@@ -577,6 +583,18 @@ class Hal:
         that runs several ticks before any other is due runs them as one batch when
         it can (Thread.batchable): same results, far fewer Python calls."""
         end = self.time_ns + int(round(seconds * 1e9))
+        # user components (loadusr) wake where their sleeps end, threads started or not
+        while True:
+            wake = min((u.wake_ns for u in self.users if u.wake_ns is not None), default=None)
+            if wake is None or wake > end:
+                break
+            self._run_threads(wake)
+            for user in [u for u in self.users if u.wake_ns == wake]:
+                user.resume()
+        self._run_threads(end)
+
+    def _run_threads(self, end: int) -> None:
+        """The threads' ticks after time_ns up to and including ``end``."""
         if not self.running or not self.threads:
             self.time_ns = end
             return

@@ -2,9 +2,10 @@
 
 Lines: ``#`` comments, ``\\`` continuations, words split like a shell's (quotes keep
 spaces), ``[SECTION]KEY`` from the INI and ``$VAR`` / ``${VAR}`` from the environment
-substituted first.  Commands: loadrt, loadusr (``-w sleep N`` advances simulated time by
-N seconds), net (with ``=>`` / ``<=`` / ``<=>``), newsig, setp, sets, getp, gets, addf
-(with a position), delf, start, stop, show, alias, source, unlinkp, echo, quit.
+substituted first.  Commands: loadrt, loadusr (Python user components, see
+:mod:`.user`; ``-w sleep N`` advances simulated time by N seconds), unloadusr, net
+(with ``=>`` / ``<=`` / ``<=>``), newsig, setp, sets, getp, gets, addf (with a
+position), delf, start, stop, show, alias, source, unlinkp, echo, quit.
 Errors are ``FILE:LINE: message``.
 """
 from __future__ import annotations
@@ -14,7 +15,7 @@ import re
 import shlex
 from typing import Callable, List, Optional
 
-from . import components
+from . import components, user
 from .core import TYPES, Hal, HalError, fmt
 
 _INI_REF = re.compile(r"\[([^\]]+)\]([A-Za-z0-9_]+)")
@@ -37,6 +38,7 @@ class Halcmd:
         self.out = out
         self.modules = modules or {}  # loadrt modules the runner provides (motmod)
         self.depth = 0
+        self.path = "<halcmd>"  # the file being run: loadusr finds scripts beside it
 
     # -- files ---------------------------------------------------------------------
 
@@ -49,6 +51,13 @@ class Halcmd:
         self.run_text(text, path)
 
     def run_text(self, text: str, path: str = "<halcmd>") -> None:
+        outer, self.path = self.path, path
+        try:
+            self._run_lines(text, path)
+        finally:
+            self.path = outer
+
+    def _run_lines(self, text: str, path: str) -> None:
         pending, start = "", 0
         for number, raw in enumerate(text.splitlines(), start=1):
             if not pending:
@@ -124,7 +133,16 @@ class Halcmd:
         if words[:1] == ["sleep"] and len(words) == 2:
             self.hal.advance(float(words[1]))
             return
-        raise HalError(f"loadusr: no user component '{words[0] if words else ''}'")
+        user.loadusr(self.hal, args, os.path.dirname(os.path.abspath(self.path)))
+
+    def cmd_unloadusr(self, args: List[str]) -> None:
+        if len(args) != 1:
+            raise HalError("unloadusr NAME (or all)")
+        users = [u for u in self.hal.users if args[0] in ("all", u.name)]
+        if not users:
+            raise HalError(f"unloadusr: no user component '{args[0]}'")
+        for u in users:
+            u.close()
 
     def cmd_net(self, args: List[str]) -> None:
         if len(args) < 2:

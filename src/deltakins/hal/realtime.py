@@ -171,6 +171,9 @@ def run_realtime(hal: Hal, seconds: Optional[float], *, until: Optional[Callable
                 if late > t.period or ended > deadline + t.period:
                     over[t.name] += 1
                 due[t.name] = instant + t.period
+            for user in hal.users:  # user components, at the first instant past their sleep
+                if user.wake_ns is not None and user.wake_ns <= instant:
+                    user.resume()
             if until is not None and until():
                 stats.stopped_early = True
                 break
