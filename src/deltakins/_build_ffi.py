@@ -11,7 +11,7 @@ from cffi import FFI
 ROOT = Path(__file__).resolve().parents[2]
 CSRC = ROOT / "csrc"
 SOURCES = ["dk_model.c", "dk_inverse.c", "dk_forward.c", "dk_analysis.c", "dk_gcode.c",
-           "dk_topp.c", "dk_hal.c", "dk_stepgen.c", "dk_parport.c"]
+           "dk_topp.c", "dk_hal.c", "dk_stepgen.c", "dk_parport.c", "dk_driver.c", "dk_motion.c"]
 # -fno-trapping-math lets the compiler turn the kernels' selects into vector blends
 # and -fno-math-errno lets sqrt be one instruction (neither changes a result);
 # -ffp-contract=fast fuses a*b+c into one correctly rounded FMA where the target has
@@ -29,12 +29,16 @@ def cdef_text(header: Path) -> str:
     return text[begin:end]
 
 
+# deltakins.h is the core's interface; the headers after it declare more of it (each
+# includes deltakins.h and has its own cdef markers)
+HEADERS = ["deltakins.h", "dk_motion.h"]
+
 ffibuilder = FFI()
-ffibuilder.cdef(cdef_text(CSRC / "deltakins.h"))
+ffibuilder.cdef("".join(cdef_text(CSRC / h) for h in HEADERS if (CSRC / h).exists()))
 ffibuilder.set_source(
     "deltakins._kinematics",
-    '#include "deltakins.h"',
-    sources=[str((CSRC / s).relative_to(ROOT)) for s in SOURCES],
+    "".join(f'#include "{h}"\n' for h in HEADERS if (CSRC / h).exists()),
+    sources=[str((CSRC / s).relative_to(ROOT)) for s in SOURCES if (CSRC / s).exists()],
     include_dirs=[str(CSRC.relative_to(ROOT))],
     extra_compile_args=CFLAGS,
     libraries=["m"],
