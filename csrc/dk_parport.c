@@ -53,16 +53,28 @@ static uint32_t word(const dk_parport *port, int reset)
     return w ^ port->hw_flip;
 }
 
+/* What is behind the connector hears of a change once per function call (a write of
+   both registers is one instant on the wire). */
+static void tell(const dk_parport *port, ptrdiff_t logged_before, int64_t time_ns)
+{
+    if (port->on_change != NULL && port->log_len != logged_before) {
+        uint32_t registers = (uint32_t)port->data | ((uint32_t)port->control << 8);
+        port->on_change(port->on_change_arg, time_ns, registers ^ port->hw_flip);
+    }
+}
+
 static int store_word(dk_parport *port, uint32_t w, int64_t time_ns)
 {
     int regs = (port->registers & DK_PARPORT_DATA) != 0;
     regs += (port->registers & DK_PARPORT_CONTROL) != 0;
     if (!room(port, regs))
         return -DK_BAD_ARGUMENT;
+    ptrdiff_t before = port->log_len;
     if (port->registers & DK_PARPORT_DATA)
         put(port, 0, w & 0xFF, time_ns);
     if (port->registers & DK_PARPORT_CONTROL)
         put(port, 1, (w >> 8) & 0xFF, time_ns);
+    tell(port, before, time_ns);
     return DK_OK;
 }
 
@@ -119,6 +131,8 @@ int dk_parport_store(dk_parport *port, int64_t time_ns, int offset, uint32_t val
 {
     if (port == NULL || (offset != DATA_OFFSET && offset != CONTROL_OFFSET) || !room(port, 1))
         return -DK_BAD_ARGUMENT;
+    ptrdiff_t before = port->log_len;
     put(port, offset == DATA_OFFSET ? 0 : 1, value, time_ns);
+    tell(port, before, time_ns);
     return DK_OK;
 }

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import sys
 from typing import List, Optional
 
@@ -144,8 +145,9 @@ def cmd_run(args) -> int:
 
     config = args.config or str(_default_config())
     try:
-        s = run_program(args.program, config, trace=args.trace, realtime=args.realtime)
-    except (GCodeError, HalFileError, ConfigError) as exc:
+        s = run_program(args.program, config, trace=args.trace, realtime=args.realtime,
+                        vcd=args.vcd)
+    except (GCodeError, HalFileError, ConfigError, ImportError) as exc:
         print(str(exc), file=sys.stderr)
         return EXIT_BAD_INPUT
     except Refused as exc:
@@ -164,8 +166,22 @@ def cmd_run(args) -> int:
     print(f"  peak joint speeds: {speeds} deg/s")
     print(f"  max following error: {ferr} deg; max path error {s.max_path_error:.2e} mm")
     print(f"  outputs switched: {len(s.outputs)}")
-    if s.steps is not None:
+    if s.joint_steps:
+        for j in s.joint_steps:
+            print(f"  joint {j.joint}: {j.steps} steps, peak {j.peak_rate:.0f} steps/s, "
+                  f"{j.violations} timing violation{'' if j.violations == 1 else 's'}, "
+                  f"largest following error {s.max_following_error[j.joint]:.3g} deg")
+        if math.isfinite(s.pose_error):
+            print(f"  final pose error (FK of the motors' angles): {s.pose_error:.3g} mm")
+        bad = sum(j.violations for j in s.joint_steps)
+        if bad:
+            print(f"{args.program}: warning: {bad} step/dir edges broke the drivers' timing "
+                  "limits: the motors may have missed steps (see stepdriver.N.short-high, "
+                  "short-low, setup-violations, hold-violations)", file=sys.stderr)
+    elif s.steps is not None:
         print("  steps (stepgen counts at the end): " + ", ".join(str(v) for v in s.steps))
+    if s.vcd:
+        print(f"  waveform: {s.vcd} (GTKWave: {os.path.splitext(s.vcd)[0]}.gtkw)")
     if args.realtime:
         print(f"  timing: {s.overruns} overruns, servo jitter p99 {s.servo_jitter_p99:.1f} µs, "
               f"max {s.servo_jitter_max:.1f} µs")
@@ -313,6 +329,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("program", metavar="FILE.ngc")
     run.add_argument("--config", metavar="INI", help="machine config (default: configs/sim.ini)")
     run.add_argument("--trace", metavar="OUT.csv", help="write the servo-period trace")
+    run.add_argument("--vcd", metavar="OUT.vcd",
+                     help="write the parallel port's output pins as a waveform (and OUT.gtkw)")
     run.add_argument("--realtime", action="store_true",
                      help="pace the HAL threads to the wall clock and report their timing")
     run.set_defaults(func=cmd_run)

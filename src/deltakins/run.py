@@ -14,6 +14,7 @@ from typing import List, Optional
 
 import numpy as np
 
+from . import stepdir
 from .check import check_program
 from .config import ConfigError, Ini
 from .gcode import interpret
@@ -39,6 +40,11 @@ class RunSummary:
     aborted: Optional[str] = None   # why the program stopped before its end
     hal: Optional[Hal] = field(default=None, repr=False)  # the machine, as the run left it
     steps: Optional[List[int]] = None  # each stepgen's count at the end, where there are any
+    # a stepper machine's joints: steps, peak step rate, timing violations (stepdir.JointSteps)
+    joint_steps: Optional[list] = None
+    pose_error: float = float("nan")  # mm: the tool through FK of the motors' angles at the
+    #                                   end, against the program's last commanded point
+    vcd: Optional[str] = None        # the waveform file written, where asked
 
 
 class Refused(Exception):
@@ -94,9 +100,12 @@ def wire(ini: Ini, blocks, ferror=None):
     return hal, holder["motion"]
 
 
-def run_program(program, config, trace: Optional[str] = None, realtime: bool = False) -> RunSummary:
+def run_program(program, config, trace: Optional[str] = None, realtime: bool = False,
+                vcd: Optional[str] = None) -> RunSummary:
     """``realtime``: pace the HAL threads to the wall clock (hal.realtime) instead of
-    running simulated time as fast as it computes; the summary then has the timing."""
+    running simulated time as fast as it computes; the summary then has the timing.
+    ``vcd``: write the parallel port's output pins as a waveform (and a GTKWave save
+    file beside it, .gtkw)."""
     ini = Ini.read(config)
     robot = Delta.from_ini(ini)
     limits = limits_from_ini(ini)
@@ -115,6 +124,12 @@ def run_program(program, config, trace: Optional[str] = None, realtime: bool = F
         blocks = iter(list(blocks))
     # following-error limits where the config gives them (a stepper machine's do)
     hal, motion = wire(ini, blocks, ferror_limits(ini))
+    stepdir.check_step_rates(ini, hal)  # before any step: a config the stepgens cannot follow
+    if vcd:
+        stepdir.require_pyvcd()
+    if vcd and not getattr(hal, "parports", None):
+        raise ConfigError(ini.path, ini.line_of("HAL", "HALFILE"),
+                          "--vcd: the HAL files load no parallel port (hal_parport)")
     rec_t, rec_cmd, rec_pt, rec_fb, rec_line = [], [], [], [], []
     p = motion.pins
     pins = ([p[f"joint.{n}.pos-cmd"] for n in range(4)], [p[f"joint.{n}.motor-pos-fb"] for n in range(4)],
@@ -178,8 +193,28 @@ def run_program(program, config, trace: Optional[str] = None, realtime: bool = F
               if name.startswith("stepgen.") and name.endswith(".counts")}
     if counts:
         summary.steps = [counts[k] for k in sorted(counts)]
+    _stepper_report(summary, hal, robot, pts, vcd)
     if timing is not None:
         servo = timing.threads[thread.name]
         summary.overruns = timing.overruns
         summary.servo_jitter_p99, summary.servo_jitter_max = servo.p99_us, servo.max_us
     return summary
+
+
+def _stepper_report(summary: RunSummary, hal: Hal, robot: Delta, pts: np.ndarray,
+                    vcd: Optional[str]) -> None:
+    """What the motors did: per joint the steps, peak rate and timing violations, the
+    final pose through FK of the motors' angles, and the waveform where asked."""
+    joints = stepdir.joint_steps(hal)
+    if joints:
+        summary.joint_steps = joints
+        angles = {s.joint: s.position for s in joints}
+        if all(j in angles for j in range(3)) and len(pts):
+            tool = robot.forward([angles[0], angles[1], angles[2]])
+            summary.pose_error = float(np.linalg.norm(np.asarray(tool) - pts[-1, :3]))
+    if vcd:
+        port = hal.parports[0]
+        pins = stepdir.used_pins(hal)
+        stepdir.write_vcd(vcd, port.regs.writes, port.regs.base, pins, hal.time_ns)
+        stepdir.write_gtkw(os.path.splitext(vcd)[0] + ".gtkw", vcd, stepdir.step_channels(hal), pins)
+        summary.vcd = vcd

@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 from typing import Callable, Dict
 
-from . import parport, stepgen
+from . import parport, stepdriver, stepgen
 from .core import BIT, FLOAT, IN, OUT, RW, S32, U32, Component, Hal, HalError
 
 
@@ -216,6 +216,7 @@ FUNCTION = {"siggen": "update"}
 OPTION_MODULES: Dict[str, Callable[[Hal, Dict[str, str]], object]] = {
     "stepgen": stepgen.load,
     "hal_parport": lambda hal, options: parport.load_parport(hal, options.get("cfg", "")),
+    "stepdriver": stepdriver.load,
 }
 
 

@@ -1,0 +1,210 @@
+"""The step/dir chain of a stepper machine, as a run sees it from outside the HAL: which
+port pins each joint's steps go out on, the step-rate ceiling a config must respect,
+the waveform on the port (VCD, GTKWave's save file) and what the drivers counted.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import List, Optional, Sequence, Tuple
+
+import numpy as np
+
+from .config import ConfigError, Ini
+from .hal.core import Hal
+from .hal.parport import CONTROL_INVERTED, CONTROL_PINS, DATA_PINS
+
+
+@dataclass
+class StepChannel:
+    """One joint's step/dir chain: its stepgen channel and the port pins it drives."""
+    joint: int
+    stepgen: int
+    step_pin: Optional[int]       # connector pin, None: not on the port
+    dir_pin: Optional[int]
+    driver: Optional[int]         # the stepdriver channel reading those pins
+
+
+def _readers(hal: Hal, pin_name: str) -> List[str]:
+    pin = hal.pins.get(pin_name)
+    if pin is None or pin.signal is None:
+        return []
+    return [p.name for p in pin.signal.readers]
+
+
+def _port_pin(hal: Hal, pin_name: str) -> Optional[int]:
+    for name in _readers(hal, pin_name):
+        if name.startswith("parport.0.pin-") and name.endswith("-out"):
+            return int(name[len("parport.0.pin-"):-len("-out")])
+    return None
+
+
+def step_channels(hal: Hal) -> List[StepChannel]:
+    """Per joint whose motor-pos-cmd feeds a stepgen: the chain, found from the nets."""
+    out = []
+    drivers = getattr(hal, "stepdrivers", None)
+    for j in range(16):
+        cmd = f"joint.{j}.motor-pos-cmd"
+        if cmd not in hal.pins:
+            break
+        channel = next((int(name.split(".")[1]) for name in _readers(hal, cmd)
+                        if name.startswith("stepgen.") and name.endswith(".position-cmd")), None)
+        if channel is None:
+            continue
+        step = _port_pin(hal, f"stepgen.{channel}.step")
+        direction = _port_pin(hal, f"stepgen.{channel}.dir")
+        driver = None
+        if drivers is not None:
+            driver = next((k for k in range(drivers.n)
+                           if drivers.drivers[k].step_pin == step and step is not None), None)
+        out.append(StepChannel(j, channel, step, direction, driver))
+    return out
+
+
+def step_rate_ceiling(hal: Hal, channel: int, base_ns: int) -> float:
+    """stepgen's own limit, steps/s: 1/(steplen + stepspace), each rounded up to whole
+    base periods (a steplen of 0 is one period), as update-freq rounds them."""
+    def periods(ns: int, least: int) -> int:
+        return max(-(-int(ns) // base_ns), least)
+    steplen = periods(hal.getp(f"stepgen.{channel}.steplen"), 1)
+    stepspace = periods(hal.getp(f"stepgen.{channel}.stepspace"), 0)
+    return 1e9 / ((steplen + stepspace) * base_ns)
+
+
+def check_step_rates(ini: Ini, hal: Hal) -> None:
+    """A joint whose MAX_VELOCITY asks more steps a second than its stepgen can make
+    would silently lag its command: refused before the run, naming the INI line."""
+    base_ns = int(ini.number("EMCMOT", "BASE_PERIOD", 0) or 0)
+    if base_ns <= 0:
+        return
+    for ch in step_channels(hal):
+        section = f"JOINT_{ch.joint}"
+        vmax = ini.number(section, "MAX_VELOCITY", 0.0)
+        scale = abs(hal.getp(f"stepgen.{ch.stepgen}.position-scale"))
+        ceiling = step_rate_ceiling(hal, ch.stepgen, base_ns)
+        if vmax * scale > ceiling * (1 + 1e-12):
+            raise ConfigError(ini.path, ini.line_of(section, "MAX_VELOCITY"),
+                              f"[{section}]MAX_VELOCITY {vmax:g} x SCALE {scale:g} = "
+                              f"{vmax * scale:.0f} steps/s is more than stepgen.{ch.stepgen} can "
+                              f"make: {ceiling:.0f} steps/s = 1/(steplen + stepspace) with "
+                              f"steplen {hal.getp(f'stepgen.{ch.stepgen}.steplen')} ns and "
+                              f"stepspace {hal.getp(f'stepgen.{ch.stepgen}.stepspace')} ns rounded "
+                              f"up to base periods of {base_ns} ns (lower MAX_VELOCITY or SCALE, or "
+                              "shorten the base period)")
+
+
+# -- the waveform on the connector ---------------------------------------------------
+
+def line_levels(writes: Sequence[Tuple[int, int, int]], base: int, pins: Sequence[int]
+                ) -> Tuple[np.ndarray, np.ndarray]:
+    """(times ns, levels[n, len(pins)]): the connector's output pins after each write
+    (data pins as the data register's bits, control pins through the hardware's
+    inversions), one row per write, from the port's time-stamped writes alone."""
+    w = np.asarray(writes, dtype=np.int64).reshape(-1, 3)
+    times = w[:, 0]
+    data = _held(w, base)
+    control = _held(w, base + 2)
+    levels = np.zeros((len(w), len(pins)), dtype=bool)
+    for k, pin in enumerate(pins):
+        if pin in DATA_PINS:
+            levels[:, k] = (data >> DATA_PINS.index(pin)) & 1
+        elif pin in CONTROL_PINS:
+            bit = ((control >> CONTROL_PINS.index(pin)) & 1).astype(bool)
+            levels[:, k] = bit != (pin in CONTROL_INVERTED)
+    return times, levels
+
+
+def _held(w: np.ndarray, address: int) -> np.ndarray:
+    """A register's value after each write: its last write so far (0 before any)."""
+    mine = w[:, 1] == address
+    index = np.where(mine, np.arange(len(w)), -1)
+    last = np.maximum.accumulate(index) if len(w) else index
+    values = np.where(last >= 0, w[np.maximum(last, 0), 2], 0)
+    return values
+
+
+def used_pins(hal: Hal) -> List[int]:
+    """The port's output pins on a signal (what the config wires), in pin order."""
+    pins = []
+    for name, pin in hal.pins.items():
+        if name.startswith("parport.0.pin-") and name.endswith("-out") and pin.signal is not None:
+            pins.append(int(name[len("parport.0.pin-"):-len("-out")]))
+    return sorted(pins)
+
+
+def require_pyvcd() -> None:
+    """--vcd needs pyvcd (an extra): said before the run, not after it."""
+    try:
+        import vcd  # noqa: F401
+    except ImportError:
+        raise ImportError("--vcd needs pyvcd: pip install 'deltakins[vcd]'") from None
+
+
+def write_vcd(path: str, writes, base: int, pins: Sequence[int], end_ns: int) -> int:
+    """The port's output pins as an IEEE 1364 VCD (timescale 1 ns, scope parport.0, a
+    1-bit wire pin_NN_out each, time 0 = the run's t = 0); returns the changes written."""
+    from vcd import VCDWriter
+
+    times, levels = line_levels(writes, base, pins)
+    # only the rows where a pin changes, and in each only the pins that did
+    before = np.vstack([np.zeros((1, len(pins)), dtype=bool), levels[:-1]])
+    rows, cols = np.nonzero(levels != before)
+    with open(path, "w") as fh:
+        # scope_sep other than ".": the scope is the one named parport.0, as the HAL names it
+        vcd = VCDWriter(fh, timescale="1 ns", date="", version="deltakins", scope_sep="/",
+                        comment="parallel port output pins on the connector")
+        wires = [vcd.register_var("parport.0", f"pin_{p:02d}_out", "wire", size=1, init=False)
+                 for p in pins]
+        for r, c in zip(rows.tolist(), cols.tolist()):
+            vcd.change(wires[c], int(times[r]), bool(levels[r, c]))
+        vcd.close(max(int(end_ns), int(times[-1]) if len(times) else 0))
+    return len(rows)
+
+
+def write_gtkw(path: str, vcd_path: str, channels: List[StepChannel], pins: Sequence[int]) -> None:
+    """A GTKWave save file: the pins grouped by joint (step, dir), then the others."""
+    from vcd.gtkw import GTKWSave
+
+    grouped = set()
+    with open(path, "w") as fh:
+        save = GTKWSave(fh)
+        save.dumpfile(vcd_path)
+        save.treeopen("parport.0")
+        for ch in channels:
+            members = [p for p in (ch.step_pin, ch.dir_pin) if p is not None]
+            if not members:
+                continue
+            with save.group(f"joint {ch.joint}"):
+                for p, role in zip(members, ("step", "dir")):
+                    save.trace(f"parport.0.pin_{p:02d}_out", alias=f"j{ch.joint} {role} (pin {p})")
+                    grouped.add(p)
+        others = [p for p in pins if p not in grouped]
+        if others:
+            with save.group("other outputs"):
+                for p in others:
+                    save.trace(f"parport.0.pin_{p:02d}_out")
+
+
+# -- what the drivers counted --------------------------------------------------------------
+
+@dataclass
+class JointSteps:
+    joint: int
+    steps: int              # the driver's count (or the stepgen's, without drivers)
+    peak_rate: float        # steps/s
+    violations: int         # timing violations the driver saw
+    position: float         # deg: steps / SCALE
+
+
+def joint_steps(hal: Hal) -> List[JointSteps]:
+    drivers = getattr(hal, "stepdrivers", None)
+    out = []
+    for ch in step_channels(hal):
+        if drivers is not None and ch.driver is not None:
+            s = drivers.summary(ch.driver)
+            out.append(JointSteps(ch.joint, s["counts"], s["peak_rate"], s["violations"], s["position"]))
+        else:
+            counts = int(hal.getp(f"stepgen.{ch.stepgen}.counts"))
+            out.append(JointSteps(ch.joint, counts, math.nan, 0,
+                                  float(hal.getp(f"stepgen.{ch.stepgen}.position-fb"))))
+    return out
