@@ -215,6 +215,6 @@ def _stepper_report(summary: RunSummary, hal: Hal, robot: Delta, pts: np.ndarray
     if vcd:
         port = hal.parports[0]
         pins = stepdir.used_pins(hal)
-        stepdir.write_vcd(vcd, port.regs.writes, port.regs.base, pins, hal.time_ns)
+        stepdir.write_vcd(vcd, port.regs.writes_array(), port.regs.base, pins, hal.time_ns)
         stepdir.write_gtkw(os.path.splitext(vcd)[0] + ".gtkw", vcd, stepdir.step_channels(hal), pins)
         summary.vcd = vcd

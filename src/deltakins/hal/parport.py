@@ -13,6 +13,8 @@ import shlex
 from collections.abc import MutableMapping
 from typing import Dict, List, Optional, Tuple
 
+import numpy as np
+
 from .._kinematics import ffi, lib
 from .core import BIT, IN, OUT, RW, U32, Component, Hal, HalError
 
@@ -60,11 +62,12 @@ class PortRegisters:
         self.port.base = base
         self.inputs = _Inputs(self.port, input_pins)
         # (time ns, address, value) of every write that changed a register (and each
-        # register's first): what the lines do.  The C logs them; they come here when
-        # asked for, or to make room
-        self._writes: List[Tuple[int, int, int]] = []
+        # register's first): what the lines do.  The C logs them; they come here, as
+        # arrays, when asked for or to make room
+        self._chunks: List[np.ndarray] = []
+        self._as_list: List[Tuple[int, int, int]] = []
         self._log = ffi.new("int64_t[]", 0)
-        self.reserve(64)
+        self.reserve(4096)
 
     @property
     def data(self) -> int:
@@ -79,24 +82,38 @@ class PortRegisters:
         """Every register write, whether it changed the register or not."""
         return self.port.write_count
 
+    def writes_array(self) -> np.ndarray:
+        """The kept writes as an (n, 3) int64 array: time ns, address, value."""
+        self._drain()
+        if len(self._chunks) > 1:
+            self._chunks = [np.concatenate(self._chunks)]
+        return self._chunks[0] if self._chunks else np.zeros((0, 3), dtype=np.int64)
+
     @property
     def writes(self) -> List[Tuple[int, int, int]]:
-        self._drain()
-        return self._writes
+        """The kept writes as (time ns, address, value) tuples."""
+        array = self.writes_array()
+        if len(self._as_list) != len(array):
+            self._as_list.extend(map(tuple, array[len(self._as_list):].tolist()))
+        return self._as_list
 
     def _drain(self) -> None:
         n = self.port.log_len
         if n:
-            flat = iter(ffi.unpack(self._log, 3 * n))
-            self._writes.extend(zip(flat, flat, flat))
+            raw = np.frombuffer(ffi.buffer(self._log, 24 * n), dtype=np.int64)
+            self._chunks.append(raw.reshape(n, 3).copy())
             self.port.log_len = 0
 
     def reserve(self, n: int) -> None:
-        """Room in the C log for n more writes."""
+        """Room in the C log for n more writes (drained into the arrays first when
+        there is not)."""
+        if self.port.log_capacity - self.port.log_len >= n:
+            return
         self._drain()
         if self.port.log_capacity < n:
-            self._log = ffi.new("int64_t[]", 3 * n)
-            self.port.log, self.port.log_capacity = self._log, n
+            size = max(n, 2 * self.port.log_capacity)
+            self._log = ffi.new("int64_t[]", 3 * size)
+            self.port.log, self.port.log_capacity = self._log, size
 
     def write(self, time_ns: int, offset: int, value: int) -> None:
         if offset not in (0, 2):
