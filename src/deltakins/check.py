@@ -202,19 +202,18 @@ def _collisions(cfg: CheckConfig, p: np.ndarray, th: np.ndarray, file: str, line
     links = cfg.robot.links(p, th)
     tool = p[:, :3]
     platform = tool + np.array([0.0, 0.0, cfg.robot.lE])
-    bodies = [("tool", tool[:, None, :], platform[:, None, :])]
-    for i in range(3):
-        bodies.append((f"upper arm {i}", np.broadcast_to(links.base[i], (len(p), 1, 3)),
-                       links.elbow[:, i:i + 1, :]))
-        bodies.append((f"forearm {i}", links.elbow[:, i:i + 1, :], links.joint[:, i:i + 1, :]))
-    f = np.linspace(0.0, 1.0, 9)[None, :, None]
+    n = len(p)
+    # every body as a segment (start, end), all at once: (N, 7, 3) each
+    names = ["tool"] + [f"{part} {i}" for i in range(3) for part in ("upper arm", "forearm")]
+    starts = np.stack([tool] + [a for i in range(3) for a in
+                                (np.broadcast_to(links.base[i], (n, 3)), links.elbow[:, i])], axis=1)
+    ends = np.stack([platform] + [b for i in range(3) for b in
+                                  (links.elbow[:, i], links.joint[:, i])], axis=1)
+    f = np.linspace(0.0, 1.0, 9)[None, None, :, None]
+    samples = starts[:, :, None, :] + f * (ends - starts)[:, :, None, :]  # (N, 7, 9, 3)
     for ob in cfg.obstacles:  # one message per obstacle, naming every body that hits it
-        hits = []
-        for name, a, b in bodies:
-            samples = a + f * (b - a)           # (N, 9, 3) along the link
-            hit = ob.inside(samples, cfg.link_radius).any(axis=1)
-            if hit.any():
-                hits.append((name, hit))
+        hit_any = ob.inside(samples, cfg.link_radius).any(axis=2)  # (N, 7)
+        hits = [(names[b], hit_any[:, b]) for b in range(len(names)) if hit_any[:, b].any()]
         if hits:
             first = min(int(np.argmax(hit)) for _, hit in hits)
             names = [name for name, _ in hits]
