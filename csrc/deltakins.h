@@ -313,6 +313,13 @@ typedef struct dk_hal_call {
    call (the ticks before it, and the calls before it in its tick, have run). */
 int dk_hal_run(const dk_hal_call *calls, ptrdiff_t n_calls, ptrdiff_t n_ticks,
                int64_t first_ns, int64_t period_ns, ptrdiff_t *failed);
+/* The same, the first tick starting at calls[first_call] (0 <= first_call < n_calls,
+   or 0 without calls): to resume a tick after the failed call's cause was fixed
+   (a block loaded, a log emptied) without running the calls before it again.
+   dk_hal_run is dk_hal_run_from with first_call 0. */
+int dk_hal_run_from(const dk_hal_call *calls, ptrdiff_t n_calls, ptrdiff_t n_ticks,
+                    ptrdiff_t first_call, int64_t first_ns, int64_t period_ns,
+                    ptrdiff_t *failed);
 
 /* stepgen as HAL functions: one call runs every channel. */
 typedef struct dk_stepgen_pins {

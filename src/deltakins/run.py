@@ -130,32 +130,13 @@ def run_program(program, config, trace: Optional[str] = None, realtime: bool = F
     if vcd and not getattr(hal, "parports", None):
         raise ConfigError(ini.path, ini.line_of("HAL", "HALFILE"),
                           "--vcd: the HAL files load no parallel port (hal_parport)")
-    rec_t, rec_cmd, rec_pt, rec_fb, rec_line = [], [], [], [], []
-    p = motion.pins
-    pins = ([p[f"joint.{n}.pos-cmd"] for n in range(4)], [p[f"joint.{n}.motor-pos-fb"] for n in range(4)],
-            [p[f"axis.{a}.pos-cmd"] for a in "xyza"], p["motion.program-line"])
-    cells: list = [None, None]  # (the wiring they are for, the cells behind the pins)
-
-    def record(period_ns):
-        if motion.done or motion.last is None:
-            return
-        if cells[0] != hal.wiring:
-            cells[:] = [hal.wiring, ([q._cell for q in pins[0]], [q._cell for q in pins[1]],
-                                     [q._cell for q in pins[2]], pins[3]._cell)]
-        cmd, fb, pt, line = cells[1]
-        rec_t.append(motion.time)
-        rec_cmd.append([c[0] for c in cmd])
-        rec_fb.append([c[0] for c in fb])
-        rec_pt.append([c[0] for c in pt])
-        rec_line.append(line[0])
-    hal.components["motmod"].export("trace-recorder", record)
-    # the trace is a row per servo period: beside motion, in whichever thread runs it
+    # the trace is a row per servo period, recorded by motion (motion.trace()) in
+    # whichever thread runs it
     thread = next((t for t in hal.threads.values()
                    if any(f.name == "motion-controller" for f in t.functions)), None)
     if thread is None:
         raise ConfigError(ini.path, ini.line_of("HAL", "HALFILE"),
                           "the HAL files add motion-controller to no thread")
-    hal.addf("trace-recorder", thread.name)
     hal.start()
     timing = None
     try:
@@ -167,10 +148,8 @@ def run_program(program, config, trace: Optional[str] = None, realtime: bool = F
                 hal.advance(100 * period)  # in short steps: the run ends soon after motion
     finally:
         hal.close()  # user components stop with the run
-    t = np.array(rec_t)
-    cmd_j = np.array(rec_cmd).reshape(-1, 4)
-    fb_j = np.array(rec_fb).reshape(-1, 4)
-    pts = np.array(rec_pt).reshape(-1, 4)
+    t, cmd_j, fb_j, pts, rec_line = motion.trace()
+    rec_line = rec_line.tolist()
     fb_xyz = robot.forward(fb_j[:, :3]) if len(fb_j) else np.zeros((0, 3))
     if trace:
         with open(trace, "w", newline="") as fh:

@@ -201,16 +201,20 @@ class Function:
     """A HAL function: ``run(period_ns)`` in Python, or a C function (``c_call`` =
     (funct, arg) for dk_hal_run) that a thread of C functions runs many ticks at a
     time.  ``prepare(k)`` is called before k ticks of a C function (to make room in a
-    log, say); ``explain(status)`` words a C function's failure."""
+    log, say); ``explain(status)`` words a C function's failure; ``retry(status)``
+    may fix its cause (load the next block of a trajectory, empty a full buffer) and
+    returns True when it has: the thread then goes on from that tick and call, as if
+    the call had not failed (the C function must fail before changing anything)."""
 
-    __slots__ = ("name", "run", "owner", "thread", "c_call", "prepare", "explain")
+    __slots__ = ("name", "run", "owner", "thread", "c_call", "prepare", "explain", "retry")
 
     def __init__(self, name: str, run: Callable[[int], None], owner: "Component",
                  c_call=None, prepare: Optional[Callable[[int], None]] = None,
-                 explain: Optional[Callable[[int], str]] = None):
+                 explain: Optional[Callable[[int], str]] = None,
+                 retry: Optional[Callable[[int], bool]] = None):
         self.name, self.run, self.owner = name, run, owner
         self.thread: Optional["Thread"] = None
-        self.c_call, self.prepare, self.explain = c_call, prepare, explain
+        self.c_call, self.prepare, self.explain, self.retry = c_call, prepare, explain, retry
 
 
 class _CRun:
@@ -227,22 +231,41 @@ class _CRun:
 
     def run(self, hal: Optional["Hal"], first_ns: int, k: int, period: int) -> int:
         """k ticks; returns k, or raises HalError naming the function that failed
-        (hal.time_ns then is the time of its tick)."""
-        for f in self.functions:
-            if f.prepare is not None:
-                f.prepare(k)
-        rc = lib.dk_hal_run(self.calls, len(self.functions), k, first_ns, period, self.failed)
-        if rc >= 0:
-            return k
-        at = self.failed[0]
-        if at < 0:
-            raise HalError(f"{self.functions[0].name}: bad thread call ({rc})")
-        tick, index = divmod(at, len(self.functions))
-        f = self.functions[index]
-        if hal is not None:
-            hal.time_ns = first_ns + tick * period
-        why = f.explain(rc) if f.explain is not None else f"failed with status {rc}"
-        raise HalError(f"{f.name}: {why}")
+        (hal.time_ns then is the time of its tick).  A failure its function's retry
+        fixes is not one: the ticks go on from that call."""
+        n, ticks = len(self.functions), k
+        first_call = 0
+        while True:
+            for f in self.functions:
+                if f.prepare is not None:
+                    f.prepare(k)
+            rc = lib.dk_hal_run_from(self.calls, n, k, first_call, first_ns, period, self.failed)
+            if rc >= 0:
+                return ticks
+            at = self.failed[0]
+            if at < 0:
+                raise HalError(f"{self.functions[0].name}: bad thread call ({rc})")
+            tick, index = divmod(at, n)
+            f = self.functions[index]
+            if f.retry is not None and self._retry(f, rc, hal, first_ns + tick * period):
+                # the rest of the batch, from the call that failed
+                first_ns, k, first_call = first_ns + tick * period, k - tick, index
+                continue
+            if hal is not None:
+                hal.time_ns = first_ns + tick * period
+            why = f.explain(rc) if f.explain is not None else f"failed with status {rc}"
+            raise HalError(f"{f.name}: {why}")
+
+    @staticmethod
+    def _retry(f: Function, status: int, hal: Optional["Hal"], now_ns: int) -> bool:
+        """f.retry at the time of the tick it fixes (a batch has hal.time_ns at its end)."""
+        if hal is None:
+            return bool(f.retry(status))
+        batch_end, hal.time_ns = hal.time_ns, now_ns
+        try:
+            return bool(f.retry(status))
+        finally:
+            hal.time_ns = batch_end
 
 
 class Thread:
@@ -336,12 +359,14 @@ class Component:
         return self._add(Function(self._function_name(short), run, self))
 
     def export_c(self, short: str, funct: str, arg, prepare: Optional[Callable[[int], None]] = None,
-                 explain: Optional[Callable[[int], str]] = None) -> Function:
+                 explain: Optional[Callable[[int], str]] = None,
+                 retry: Optional[Callable[[int], bool]] = None) -> Function:
         """A C function of csrc/ (``funct``, a dk_hal_funct of the library) on ``arg``
-        (a pointer to the component's struct, kept alive by the component)."""
+        (a pointer to the component's struct, kept alive by the component); prepare,
+        explain and retry as Function's."""
         name = self._function_name(short)
         c_call = (ffi.addressof(lib, funct), ffi.cast("void *", arg))
-        f = Function(name, lambda period: None, self, c_call, prepare, explain)
+        f = Function(name, lambda period: None, self, c_call, prepare, explain, retry)
         one = _CRun([f])
         f.run = lambda period: one.run(self.hal, self.hal.time_ns, 1, period) and None
         return self._add(f)

@@ -10,150 +10,197 @@ each period, LinuxCNC's names:
 * ``axis.x.pos-cmd`` .. ``axis.a.pos-cmd`` (the commanded tool point),
   ``motion.program-line``, ``motion.current-vel``, ``motion.in-position``,
   ``motion.digital-out-NN`` (M62-M65), ``motion.enable`` (in).
+
+motion-controller is C (csrc/dk_motion.c), so that a servo thread of C functions runs
+its ticks without Python.  Python feeds it the trajectory a block at a time: the C
+function asks for the next block when it has used up the current one, and for its
+trace to be emptied when it is full (it fails before changing anything, the HAL's
+retry runs this module's loader, and the tick runs again).  The trace is a row per
+tick that commanded a sample: what was commanded and what came back (``trace()``).
 """
 from __future__ import annotations
-
-import math
 
 from typing import Iterator, List, Optional, Tuple
 
 import numpy as np
 
-from .core import BIT, FLOAT, IN, OUT, S32, Component, Hal
+from .._kinematics import ffi, lib
+from .core import BIT, FLOAT, IN, OUT, S32, Component, Hal, HalError
 
 AXES = ("x", "y", "z", "a")
 OUTPUTS = 4
+TRACE_ROWS = 4096  # rows of the C trace between two drains into Python (~0.5 MB)
+
+_JOINT_PINS = (("pos-cmd", FLOAT, OUT), ("motor-pos-cmd", FLOAT, OUT),
+               ("motor-pos-fb", FLOAT, IN), ("f-error", FLOAT, OUT),
+               ("amp-enable-out", BIT, OUT), ("f-error-lim", FLOAT, OUT),
+               ("f-errored", BIT, OUT))
+_S32 = (-2**31, 2**31 - 1)
 
 
 class Motion:
     def __init__(self, hal: Hal, blocks: Iterator, joints: int = 4,
-                 ferror: Optional[List[Tuple[float, float, float]]] = None):
+                 ferror: Optional[List[Tuple[float, float, float]]] = None,
+                 record: bool = True, trace_capacity: int = TRACE_ROWS):
         """``ferror``: per joint (FERROR, MIN_FERROR, MAX_VELOCITY) as LinuxCNC's INI has
-        them; a following error beyond the limit aborts the program (None: unchecked)."""
+        them; a following error beyond the limit aborts the program (None: unchecked).
+        ``record``: keep the trace (``trace()``); ``trace_capacity``: its rows in C
+        between two drains into Python."""
+        if joints < 0:
+            raise HalError(f"motmod: {joints} joints")
+        if ferror is not None and len(ferror) < joints:
+            raise HalError(f"motmod: following-error limits for {len(ferror)} joints, "
+                           f"not {joints}")
+        if trace_capacity < 1:
+            raise HalError(f"motmod: a trace of {trace_capacity} rows")
         self.hal = hal
         self.comp = c = Component(hal, "motmod", prefix="")
         self.ferror = ferror
         self.joints = joints
+        self._cjoints = ffi.new("dk_motion_joint[]", max(joints, 1))
+        self._c = m = ffi.new("dk_motion *")
+        m.n_joints, m.joints = joints, self._cjoints
         for n in range(joints):
-            for name, kind, d in (("pos-cmd", FLOAT, OUT), ("motor-pos-cmd", FLOAT, OUT),
-                                  ("motor-pos-fb", FLOAT, IN), ("f-error", FLOAT, OUT),
-                                  ("amp-enable-out", BIT, OUT), ("f-error-lim", FLOAT, OUT),
-                                  ("f-errored", BIT, OUT)):
-                c.newpin(f"joint.{n}.{name}", kind, d)
-        for a in AXES:
-            c.newpin(f"axis.{a}.pos-cmd", FLOAT, OUT)
-        c.newpin("motion.program-line", S32, OUT)
-        c.newpin("motion.current-vel", FLOAT, OUT)
-        c.newpin("motion.in-position", BIT, OUT)
-        c.newpin("motion.enable", BIT, IN).value = True
+            j = self._cjoints + n
+            for name, kind, d in _JOINT_PINS:
+                c.newpin(f"joint.{n}.{name}", kind, d, ffi.addressof(j, name.replace("-", "_")))
+            if ferror is not None:
+                j.ferror, j.min_ferror, j.max_velocity = ferror[n]
+        m.check_ferror = ferror is not None
+        for k, a in enumerate(AXES):
+            c.newpin(f"axis.{a}.pos-cmd", FLOAT, OUT, m.axis + k)
+        c.newpin("motion.program-line", S32, OUT, ffi.addressof(m, "program_line"))
+        c.newpin("motion.current-vel", FLOAT, OUT, ffi.addressof(m, "current_vel"))
+        c.newpin("motion.in-position", BIT, OUT, ffi.addressof(m, "in_position"))
+        c.newpin("motion.enable", BIT, IN, ffi.addressof(m, "enable")).value = True
         for k in range(OUTPUTS):
             c.newpin(f"motion.digital-out-{k:02d}", BIT, OUT)
-        c.export("motion-controller", self.tick)
+        # the trace's C buffer, emptied into _chunks whenever it is full and by trace()
+        self._trace = (np.zeros(trace_capacity), np.zeros((trace_capacity, 4)),
+                       np.zeros((trace_capacity, 4)), np.zeros((trace_capacity, 4)),
+                       np.zeros(trace_capacity, np.int32))
+        m.trace_t, m.trace_cmd, m.trace_fb, m.trace_point = (
+            ffi.from_buffer("double[]", a) for a in self._trace[:4])
+        m.trace_line = ffi.from_buffer("int32_t[]", self._trace[4])
+        m.trace_capacity, m.record = trace_capacity, record
+        self._chunks: list = []
+        self._function = c.export_c("motion-controller", "dk_motion_funct", m,
+                                    explain=self._why, retry=self._retry)
         c.ready()
         self.pins = c.pins
         self._blocks = blocks
-        self._block = None
-        self._k = 0
-        self.done = False
-        self.time = 0.0
-        self.last: Optional[np.ndarray] = None
-        self._max_ferror = [0.0] * joints
-        self._vel_cmd = [0.0] * joints  # deg/s, of the last command
-        self._rows: list = []
-        self._bind()
+        self._block = None  # the block in C, and its arrays (alive while C reads them)
+        self._arrays: tuple = ()
         self.events: List = []
-        self.aborted: Optional[str] = None  # why the program stopped early
 
-    def _bind(self) -> None:
-        """The cells behind the pins each tick touches, looked up once per wiring (a
-        pin's cell is the signal's once linked): a name lookup and a property per pin
-        and tick would be most of the tick."""
-        p = self.pins
-        self._joint_cells = [tuple(p[f"joint.{n}.{name}"]._cell for name in
-                                   ("amp-enable-out", "motor-pos-cmd", "motor-pos-fb", "f-error",
-                                    "pos-cmd", "f-error-lim", "f-errored"))
-                             for n in range(self.joints)]
-        self._axis_cells = [p[f"axis.{a}.pos-cmd"]._cell for a in AXES]
-        self._enable, self._vel, self._line, self._inpos = (
-            p[name]._cell for name in ("motion.enable", "motion.current-vel",
-                                       "motion.program-line", "motion.in-position"))
-        self._wiring = self.hal.wiring
+    # -- the C state -----------------------------------------------------------------
+
+    @property
+    def done(self) -> bool:
+        """The program is over: ended, or aborted."""
+        return bool(self._c.done)
+
+    @done.setter
+    def done(self, value: bool) -> None:
+        self._c.done = bool(value)
+
+    @property
+    def time(self) -> float:
+        """s: the time of the last sample commanded."""
+        return self._c.time
+
+    @property
+    def last(self) -> Optional[List[float]]:
+        """The last point commanded (x, y, z, a), None before the first."""
+        return list(self._c.last) if self._c.has_last else None
 
     @property
     def max_ferror(self) -> np.ndarray:
         """The largest |following error| of each joint so far, deg."""
-        return np.array(self._max_ferror)
+        return np.array([self._cjoints[n].max_ferror for n in range(self.joints)])
 
-    def _next_sample(self):
-        while self._block is None or self._k >= len(self._rows):
-            try:
-                self._block = next(self._blocks)
-            except StopIteration:
-                return None
-            self._k = 0
-            b = self._block
-            # Python floats, row by row: indexing numpy arrays per tick costs more
-            self._rows = list(zip(b.t.tolist(), b.points.tolist(), b.joints.tolist(),
-                                  np.asarray(b.lines).tolist()))
-            for e in b.events:
-                self.events.append(e)
-                if e.kind == "output" and e.detail[0] < OUTPUTS:
-                    self.pins[f"motion.digital-out-{e.detail[0]:02d}"].value = bool(e.detail[1])
-        row = self._rows[self._k]
-        self._k += 1
-        return row
+    @property
+    def aborted(self) -> Optional[str]:
+        """Why the program stopped early (None: it has not)."""
+        m = self._c
+        if m.abort == lib.DK_MOTION_ENABLE_LOST:
+            return f"motion.enable went false at t = {m.abort_time:.3f} s"
+        if m.abort == lib.DK_MOTION_FERROR:
+            return (f"joint {m.abort_joint} following error: {m.abort_ferror:.4f} deg, beyond its "
+                    f"limit {m.abort_limit:.4f} deg, at t = {m.abort_time:.3f} s")
+        return None
+
+    @property
+    def recording(self) -> bool:
+        """Ticks that command a sample add a row to the trace."""
+        return bool(self._c.record)
+
+    @recording.setter
+    def recording(self, value: bool) -> None:
+        self._c.record = bool(value)
+
+    # -- running -----------------------------------------------------------------------
 
     def tick(self, period: int) -> None:
-        if self._wiring != self.hal.wiring:
-            self._bind()
-        enabled = self._enable[0]
-        worst = self._max_ferror
-        checked = self.ferror is not None and not self.done
-        for n, (amp, cmd, fb, ferr, _, lim, errored) in enumerate(self._joint_cells):
-            amp[0] = enabled
-            fe = cmd[0] - fb[0]
-            ferr[0] = fe
-            if abs(fe) > worst[n]:
-                worst[n] = abs(fe)
-            if checked:
-                # LinuxCNC's rule: the limit grows with the commanded speed, from
-                # MIN_FERROR at rest to FERROR at MAX_VELOCITY
-                most, least, vmax = self.ferror[n]
-                limit = max(least, most * abs(self._vel_cmd[n]) / vmax if vmax > 0 else most)
-                lim[0] = limit
-                if abs(fe) > limit:
-                    errored[0] = True
-                    self.aborted = (f"joint {n} following error: {fe:.4f} deg, beyond its limit "
-                                    f"{limit:.4f} deg, at t = {self.time:.3f} s")
-                    self.done = True
-        if self.done:
+        """motion-controller once, at the HAL's time."""
+        self._function.run(period)
+
+    def trace(self) -> Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The rows recorded so far: (t[n], cmd[n, 4], fb[n, 4], point[n, 4], line[n]):
+        the sample's time, joint.N.pos-cmd and joint.N.motor-pos-fb of joints 0-3 (NaN
+        for a joint the module does not have), axis.x..a.pos-cmd and program-line, as
+        the pins were at the end of the tick (a feedback looped back to motor-pos-cmd
+        reads the new command)."""
+        self._drain()
+        if len(self._chunks) != 1:
+            parts = self._chunks or [tuple(a[:0].copy() for a in self._trace)]
+            self._chunks = [tuple(np.concatenate(column) for column in zip(*parts))]
+        return tuple(a.copy() for a in self._chunks[0])  # type: ignore[return-value]
+
+    def _drain(self) -> None:
+        m = self._c
+        if m.trace_len:
+            self._chunks.append(tuple(a[:m.trace_len].copy() for a in self._trace))
+            m.trace_len = 0
+
+    def _retry(self, status: int) -> bool:
+        if status == -lib.DK_MOTION_STARVED:
+            self._next_block()
+            return True
+        if status == -lib.DK_MOTION_TRACE_FULL:
+            self._drain()
+            return True
+        return False
+
+    def _why(self, status: int) -> str:
+        return f"bad motion state (status {status})"
+
+    def _next_block(self) -> None:
+        """The next block into C (its events out, its digital outputs set), or the
+        end of the program when there is none."""
+        m = self._c
+        try:
+            b = next(self._blocks)
+        except StopIteration:
+            m.ended = True
             return
-        if not enabled:
-            # as LinuxCNC's motion when the machine goes off or e-stop opens: the
-            # program is aborted, the joints hold where they are
-            self.aborted = f"motion.enable went false at t = {self.time:.3f} s"
-            self.done = True
-            self._vel[0] = 0.0
-            return
-        sample = self._next_sample()
-        if sample is None:
-            self.done = True
-            self._inpos[0] = True
-            self._vel[0] = 0.0
-            return
-        t, point, joints, line = sample
-        dt = t - self.time
-        moving = dt > 0 and self.last is not None
-        vel_cmd = self._vel_cmd
-        for n, (_, cmd, _, _, pos, _, _) in enumerate(self._joint_cells):
-            value = joints[n] if n < 3 else point[3]
-            if moving:
-                vel_cmd[n] = (value - cmd[0]) / dt
-            pos[0] = cmd[0] = value
-        for cell, v in zip(self._axis_cells, point):
-            cell[0] = v
-        if moving:
-            self._vel[0] = math.dist(point[:3], self.last[:3]) / dt
-        self._line[0] = line
-        self._inpos[0] = False
-        self.last, self.time = point, t
+        # C's layout: float64 rows, x y z a and joints 0-2 (joint 3 is the point's a)
+        t = np.ascontiguousarray(b.t, dtype=np.float64)
+        points = np.ascontiguousarray(np.asarray(b.points, dtype=np.float64)[:, :4])
+        joints = np.ascontiguousarray(np.asarray(b.joints, dtype=np.float64)[:, :3])
+        lines = np.asarray(b.lines)
+        if t.ndim != 1 or points.ndim != 2 or points.shape[1] < 4 or joints.shape[1] < 3:
+            raise HalError(f"motmod: a block of t {t.shape}, points {points.shape}, joints "
+                           f"{joints.shape}: samples need x y z a and joints 0-2")
+        if len(lines) and (lines.min() < _S32[0] or lines.max() > _S32[1]):
+            raise HalError(f"motion.program-line: line {lines.max()} out of range for s32")
+        lines = np.ascontiguousarray(lines, dtype=np.int32)
+        n = min(len(t), len(points), len(joints), len(lines))
+        self._block, self._arrays = b, (t, points, joints, lines)
+        m.t, m.points, m.joint_samples = (ffi.from_buffer("double[]", a) for a in (t, points, joints))
+        m.lines = ffi.from_buffer("int32_t[]", lines)
+        m.n_samples, m.next_sample = n, 0
+        for e in b.events:
+            self.events.append(e)
+            if e.kind == "output" and e.detail[0] < OUTPUTS:
+                self.pins[f"motion.digital-out-{e.detail[0]:02d}"].value = bool(e.detail[1])

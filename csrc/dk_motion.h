@@ -1,0 +1,130 @@
+/*
+ * dk_motion.h - the motion module's servo-rate function (LinuxCNC's motmod, fed by the
+ * planner's trajectory) in C: src/deltakins/hal/motion.py holds the pins and feeds it
+ * the trajectory block by block.
+ *
+ * What the function does each servo tick, in this order (the Python motion module did
+ * the same, and these results are bit for bit its):
+ *   1. every joint: amp-enable-out = motion.enable; f-error = motor-pos-cmd -
+ *      motor-pos-fb (the command of the previous tick against the feedback now); the
+ *      largest |f-error| so far; with the limits checked and the program not over,
+ *      f-error-lim = max(MIN_FERROR, FERROR * |commanded velocity| / MAX_VELOCITY)
+ *      (FERROR when MAX_VELOCITY <= 0), and beyond it f-errored and the program
+ *      aborts (the last joint over its limit in that tick is the one reported);
+ *   2. over (ended, aborted): nothing more;  motion.enable false: the program aborts,
+ *      current-vel 0, the joints hold;  no sample left and the caller has said the
+ *      program ended: done, in-position, current-vel 0;
+ *   3. else the next sample: joints 0-2 from the sample's joints, joint 3 (and any
+ *      after it) from the point's A; the commanded velocities (value - previous
+ *      command) / dt and current-vel = |point - last point| (x y z, as Python's
+ *      math.dist computes it) / dt when time moved on since the last sample;
+ *      axis.*.pos-cmd, program-line; in-position false; one trace row.
+ * Pins are pointers, as a C HAL component's are (see dk_hal_funct in deltakins.h).
+ */
+#ifndef DK_MOTION_H
+#define DK_MOTION_H
+
+#include "deltakins.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* cdef-begin: the text from here to cdef-end is also cffi's cdef (no preprocessor
+   directives but integer #defines, no macros in declarations). */
+
+/* dk_motion_funct's statuses besides DK_OK and -DK_BAD_ARGUMENT, returned negated
+   before the tick has changed anything: the caller fixes the cause and runs the same
+   tick again. */
+#define DK_MOTION_STARVED 16     /* a sample is needed and the block has none left:
+                                    load the next block (or set 'ended') */
+#define DK_MOTION_TRACE_FULL 17  /* a row is to be recorded and the trace is full:
+                                    empty it (trace_len = 0) */
+
+/* Why the program stopped early (dk_motion.abort). */
+#define DK_MOTION_RUNNING 0        /* not aborted (running, or ended normally) */
+#define DK_MOTION_ENABLE_LOST 1    /* motion.enable went false */
+#define DK_MOTION_FERROR 2         /* a joint's following error beyond its limit */
+
+/* Columns of the trace's cmd and fb rows: joints 0-3 (NaN for a joint not there). */
+#define DK_MOTION_TRACE_JOINTS 4
+#define DK_MOTION_AXES 4           /* x y z a */
+
+typedef struct dk_motion_joint {
+    /* pins (joint.N.*) */
+    _Bool *amp_enable_out;
+    double *pos_cmd;
+    double *motor_pos_cmd;
+    double *motor_pos_fb;    /* in */
+    double *f_error;
+    double *f_error_lim;
+    _Bool *f_errored;
+    /* the INI's following-error limits (deg, deg, deg/s); used with check_ferror */
+    double ferror, min_ferror, max_velocity;
+    /* state */
+    double vel_cmd;          /* deg/s: of the last command (0 until time has moved) */
+    double max_ferror;       /* deg: the largest |f-error| so far */
+} dk_motion_joint;
+
+typedef struct dk_motion {
+    ptrdiff_t n_joints;
+    dk_motion_joint *joints;
+    /* pins */
+    double *axis[DK_MOTION_AXES];  /* axis.x/y/z/a.pos-cmd */
+    int32_t *program_line;         /* motion.program-line */
+    double *current_vel;           /* motion.current-vel */
+    _Bool *in_position;            /* motion.in-position */
+    _Bool *enable;                 /* motion.enable (in) */
+    _Bool check_ferror;            /* the joints' following-error limits apply */
+    /* the current block (arrays the caller owns and keeps alive): sample k is at
+       time t[k] (s), point points[4k..4k+3] (x y z mm, a deg), joints
+       joint_samples[3k..3k+2] (deg), from program line lines[k]; next_sample is the
+       one the next tick commands */
+    ptrdiff_t n_samples, next_sample;
+    const double *t;
+    const double *points;
+    const double *joint_samples;
+    const int32_t *lines;
+    _Bool ended;                   /* set by the caller: there is no block after this one */
+    /* state */
+    double time;                   /* s: the time of the last sample commanded */
+    double last[DK_MOTION_AXES];   /* the last point commanded, when has_last */
+    _Bool has_last;
+    _Bool done;                    /* the program is over (ended or aborted) */
+    int32_t abort;                 /* DK_MOTION_RUNNING, _ENABLE_LOST or _FERROR */
+    ptrdiff_t abort_joint;         /* DK_MOTION_FERROR: the joint, its f-error and limit */
+    double abort_ferror, abort_limit;
+    double abort_time;             /* s: 'time' when it aborted */
+    /* the trace: a row per tick that commanded a sample, as the pins are at the end
+       of the tick: time, joint.N.pos-cmd and joint.N.motor-pos-fb (N = 0..3),
+       axis.*.pos-cmd, program-line.  Row r is trace_t[r], trace_cmd[4r..4r+3],
+       trace_fb[4r..], trace_point[4r..], trace_line[r]; the caller empties it. */
+    _Bool record;                  /* 0: no trace (the arrays may then be NULL) */
+    ptrdiff_t trace_len, trace_capacity;  /* rows */
+    double *trace_t;
+    double *trace_cmd;
+    double *trace_fb;
+    double *trace_point;
+    int32_t *trace_line;
+} dk_motion;
+
+/* motion-controller, arg a dk_motion (now_ns and period_ns are not used: the
+   trajectory has its own clock, the samples' times).  Returns DK_OK,
+   -DK_MOTION_STARVED or -DK_MOTION_TRACE_FULL (nothing changed: fix and call again),
+   or -DK_BAD_ARGUMENT (NULL arg or pin, a count out of range, a block or trace array
+   missing, a trace with no room at all). */
+int dk_motion_funct(void *arg, int64_t now_ns, int64_t period_ns);
+
+/* The distance between two points of n coordinates as Python's math.dist computes it
+   (CPython 3.11's vector_norm: scaled, exactly squared, compensated sum, corrected
+   square root), so that current-vel is what the Python motion module gave, to the
+   bit.  Returns DK_OK or -DK_BAD_ARGUMENT (NULL pointer, n < 0). */
+int dk_motion_dist(ptrdiff_t n, const double *p, const double *q, double *out);
+
+/* cdef-end */
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* DK_MOTION_H */
