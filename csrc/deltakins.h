@@ -321,6 +321,41 @@ int dk_hal_run_from(const dk_hal_call *calls, ptrdiff_t n_calls, ptrdiff_t n_tic
                     ptrdiff_t first_call, int64_t first_ns, int64_t period_ns,
                     ptrdiff_t *failed);
 
+/* Threads of C functions run together, as the HAL's simulated time runs them: every
+   tick due by end_ns in time order, at a shared instant the thread of lower index
+   first (the caller orders them fastest first).  A thread's next_ns is its next
+   tick's time and ticks its count, both updated.  On the first call that fails, the
+   run stops with *failed_thread, *failed_call; that tick stays due (next_ns, ticks
+   unchanged, the calls before the failed one have run), and when its cause is fixed
+   the run goes on with resume_thread, resume_call = those two (-1: a fresh start).
+   Returns DK_OK, -DK_BAD_ARGUMENT, or the failed call's status. */
+typedef struct dk_hal_thread {
+    const dk_hal_call *calls;
+    ptrdiff_t n_calls;
+    int64_t period_ns;
+    int64_t next_ns;
+    int64_t ticks;
+} dk_hal_thread;
+
+int dk_hal_run_threads(dk_hal_thread *threads, ptrdiff_t n_threads, int64_t end_ns,
+                       ptrdiff_t resume_thread, ptrdiff_t resume_call,
+                       ptrdiff_t *failed_thread, ptrdiff_t *failed_call);
+
+/* A probe: a HAL function that only notes when it ran, (now_ns, tag) pairs in a log
+   that probes may share; it fails (-DK_BAD_ARGUMENT) when the log is full.  What the
+   order of ticks and threads is checked with. */
+typedef struct dk_hal_probe_log {
+    int64_t *entries;         /* 2 * capacity */
+    ptrdiff_t len, capacity;
+} dk_hal_probe_log;
+
+typedef struct dk_hal_probe {
+    dk_hal_probe_log *log;
+    int64_t tag;
+} dk_hal_probe;
+
+int dk_hal_probe_funct(void *arg, int64_t now_ns, int64_t period_ns);
+
 /* stepgen as HAL functions: one call runs every channel. */
 typedef struct dk_stepgen_pins {
     _Bool *enable;

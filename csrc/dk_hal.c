@@ -44,3 +44,74 @@ int dk_hal_run(const dk_hal_call *calls, ptrdiff_t n_calls, ptrdiff_t n_ticks,
 {
     return dk_hal_run_from(calls, n_calls, n_ticks, 0, first_ns, period_ns, failed);
 }
+
+/* The thread whose tick comes next: the earliest, the faster (lower index) first at a
+   shared instant; -1 when none is due by end_ns. */
+static ptrdiff_t next_thread(const dk_hal_thread *threads, ptrdiff_t n, int64_t end_ns)
+{
+    ptrdiff_t best = -1;
+    for (ptrdiff_t r = 0; r < n; r++) {
+        if (threads[r].next_ns <= end_ns && (best < 0 || threads[r].next_ns < threads[best].next_ns))
+            best = r;
+    }
+    return best;
+}
+
+int dk_hal_run_threads(dk_hal_thread *threads, ptrdiff_t n_threads, int64_t end_ns,
+                       ptrdiff_t resume_thread, ptrdiff_t resume_call,
+                       ptrdiff_t *failed_thread, ptrdiff_t *failed_call)
+{
+    if (threads == NULL || n_threads <= 0 || failed_thread == NULL || failed_call == NULL)
+        return -DK_BAD_ARGUMENT;
+    for (ptrdiff_t r = 0; r < n_threads; r++) {
+        const dk_hal_thread *t = &threads[r];
+        if (t->period_ns <= 0 || t->n_calls < 0 || (t->calls == NULL && t->n_calls > 0))
+            return -DK_BAD_ARGUMENT;
+        for (ptrdiff_t c = 0; c < t->n_calls; c++) {
+            if (t->calls[c].funct == NULL)
+                return -DK_BAD_ARGUMENT;
+        }
+    }
+    if (resume_thread >= n_threads || (resume_thread >= 0 && (resume_call < 0
+        || resume_call >= threads[resume_thread].n_calls)))
+        return -DK_BAD_ARGUMENT;
+    *failed_thread = *failed_call = -1;
+    for (;;) {
+        ptrdiff_t r = next_thread(threads, n_threads, end_ns);
+        if (r < 0)
+            return DK_OK;
+        dk_hal_thread *t = &threads[r];
+        ptrdiff_t from = 0;
+        if (resume_thread >= 0) {
+            /* the tick a fixed failure stopped: it must be the one due now */
+            if (r != resume_thread)
+                return -DK_BAD_ARGUMENT;
+            from = resume_call;
+            resume_thread = -1;
+        }
+        for (ptrdiff_t c = from; c < t->n_calls; c++) {
+            int rc = t->calls[c].funct(t->calls[c].arg, t->next_ns, t->period_ns);
+            if (rc < 0) {
+                /* the tick stays due: next_ns and ticks are those of the failed tick */
+                *failed_thread = r;
+                *failed_call = c;
+                return rc;
+            }
+        }
+        t->ticks++;
+        t->next_ns += t->period_ns;
+    }
+}
+
+int dk_hal_probe_funct(void *arg, int64_t now_ns, int64_t period_ns)
+{
+    dk_hal_probe *probe = arg;
+    (void)period_ns;
+    if (probe == NULL || probe->log == NULL || probe->log->entries == NULL
+        || probe->log->len < 0 || probe->log->len >= probe->log->capacity)
+        return -DK_BAD_ARGUMENT;
+    int64_t *e = probe->log->entries + 2 * probe->log->len++;
+    e[0] = now_ns;
+    e[1] = probe->tag;
+    return DK_OK;
+}

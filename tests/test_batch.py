@@ -41,6 +41,17 @@ STANDARD = ("addf parport.0.read base-thread\naddf stepgen.make-pulses base-thre
             "addf parport.0.write base-thread\naddf parport.0.reset base-thread")
 
 
+def count_batches(monkeypatch, batches):
+    """Record every run of many ticks in one C call: a thread's (Thread.run_ticks, k
+    its ticks) or all threads' at once (Hal._run_c_threads, k their stretch in ns)."""
+    ticks, together = core.Thread.run_ticks, core.Hal._run_c_threads
+    monkeypatch.setattr(core.Thread, "run_ticks",
+                        lambda self, start, k: batches.append(k) or ticks(self, start, k))
+    monkeypatch.setattr(core.Hal, "_run_c_threads",
+                        lambda self, threads, due, end: batches.append(end - self.time_ns)
+                        or together(self, threads, due, end))
+
+
 def machine(batch, base=STANDARD, extra="", setup=None):
     cmd = Halcmd(out=lambda s: None)
     cmd.hal.batch = batch
@@ -81,9 +92,7 @@ def state(hal):
 
 def run_both(monkeypatch, **wiring):
     batches = []
-    real = core.Thread.run_ticks
-    monkeypatch.setattr(core.Thread, "run_ticks",
-                        lambda self, start, k: batches.append(k) or real(self, start, k))
+    count_batches(monkeypatch, batches)
     on, off = machine(True, **wiring), machine(False, **wiring)
     on_states = drive(on)
     used = len(batches)
@@ -136,26 +145,80 @@ def test_a_reader_before_its_writer_in_a_batch(monkeypatch):
     assert used > 100
 
 
-def order_log(batch, seconds):
-    """(time, base ticks so far) at each servo tick, over two advances."""
-    hal = machine(batch)
-    log = []
-    base, servo = hal.threads["base-thread"], hal.threads["servo-thread"]
-    capture = hal.functions["stepgen.capture-position"]
-    real = capture.run
-    capture.run = lambda period: log.append((hal.time_ns, base.ticks)) or real(period)
+def probes(batch, capacity=100_000, emptied=None):
+    """A base and a servo thread, each with a C probe noting (time, thread) in one log;
+    with ``emptied`` (a list), a full log is emptied into it by the probes' retry."""
+    from deltakins._kinematics import ffi
+    hal = core.Hal()
+    hal.batch = batch
+    log = ffi.new("dk_hal_probe_log *")
+    entries = ffi.new("int64_t[]", 2 * capacity)
+    log.entries, log.capacity = entries, capacity
+    comp = core.Component(hal, "probe")
+    keep = [log, entries]
+    for tag, (name, period) in enumerate((("base-thread", 20000), ("servo-thread", 1000000))):
+        probe = ffi.new("dk_hal_probe *", {"log": log, "tag": tag})
+        keep.append(probe)
+        retry = None
+        if emptied is not None:
+            def retry(status):
+                emptied.extend(ffi.unpack(entries, 2 * log.len))
+                log.len = 0
+                return True
+        comp.export_c(f"p{tag}", "dk_hal_probe_funct", probe, retry=retry)
+        hal.newthread(name, period)
+        hal.addf(f"probe.p{tag}", name)
+    comp.keep = keep
     hal.start()
+    return hal, log, entries
+
+
+def order_log(batch, seconds):
+    from deltakins._kinematics import ffi
+    hal, log, entries = probes(batch)
     hal.advance(seconds)
     hal.advance(seconds)
-    return log, base.ticks, servo.ticks, hal.time_ns
+    flat = ffi.unpack(entries, 2 * log.len)
+    ticks = {name: t.ticks for name, t in hal.threads.items()}
+    return list(zip(flat[::2], flat[1::2])), ticks, hal.time_ns
 
 
 @pytest.mark.parametrize("seconds", [0.00002, 0.000999, 0.001, 0.00102, 0.0105])
-def test_thread_order_at_shared_instants(seconds):
-    """The servo thread sees the base thread's tick of the same instant in both modes."""
-    log, base_ticks, servo_ticks, end = order_log(True, seconds)
-    assert (log, base_ticks, servo_ticks, end) == order_log(False, seconds)
-    assert all(base == time // 20000 for time, base in log)  # the base tick came first
+def test_thread_order_at_shared_instants(seconds, monkeypatch):
+    """All threads in C (dk_hal_run_threads) tick in the order of the tick-by-tick loop:
+    time order, the faster thread first at a shared instant."""
+    batches = []
+    count_batches(monkeypatch, batches)
+    log, ticks, end = order_log(True, seconds)
+    assert batches  # the threads ran together in C
+    assert (log, ticks, end) == order_log(False, seconds)
+    assert [t for t, _ in log] == sorted(t for t, _ in log)
+    servo = [t for t, tag in log if tag == 1]
+    assert len(servo) == ticks["servo-thread"] == int(2 * seconds * 1000 + 1e-9)
+    for t in servo:  # the base tick of the same instant came first
+        k = log.index((t, 1))
+        assert log[k - 1] == (t, 0)
+
+
+def test_a_failing_c_function_stops_the_threads_at_its_tick():
+    # a log with room for 7 notes: the 8th call fails, at the base thread's 8th tick
+    hal, log, _ = probes(True, capacity=7)
+    with pytest.raises(core.HalError, match="probe.p0: failed with status"):
+        hal.advance(0.001)
+    assert hal.time_ns == 8 * 20000 and hal.threads["base-thread"].ticks == 7
+
+
+def test_a_retried_failure_goes_on_from_the_same_call():
+    # the servo probe's retry empties the full log: nothing is lost or repeated
+    from deltakins._kinematics import ffi
+    seen = []
+    hal, log, entries = probes(True, capacity=64, emptied=seen)
+    reference, _, _ = order_log(False, 0.0105)
+    hal.advance(0.0105)
+    hal.advance(0.0105)
+    assert len(seen) > 10 * 2 * 64  # it was full many times
+    flat = seen + ffi.unpack(entries, 2 * log.len)
+    assert list(zip(flat[::2], flat[1::2])) == reference
 
 
 def test_parameters_changed_between_batches_are_followed(monkeypatch):
@@ -186,9 +249,31 @@ def test_parameters_changed_between_batches_are_followed(monkeypatch):
         return snapshots, hal.parports[0].regs.writes
 
     batches = []
-    real = core.Thread.run_ticks
-    monkeypatch.setattr(core.Thread, "run_ticks",
-                        lambda self, start, k: batches.append(k) or real(self, start, k))
+    count_batches(monkeypatch, batches)
     on = run(True)
-    assert len(batches) > 50
+    assert len(batches) >= 40  # every advance batched
     assert on == run(False)
+
+
+def test_run_threads_checks_its_arguments():
+    from deltakins._kinematics import ffi, lib
+    bad = -lib.DK_BAD_ARGUMENT
+    threads = ffi.new("dk_hal_thread[2]")
+    failed = ffi.new("ptrdiff_t[2]")
+    for row, period in zip(threads, (20000, 1000000)):
+        row.period_ns, row.next_ns = period, period
+    assert lib.dk_hal_run_threads(threads, 2, 0, -1, -1, failed, failed + 1) == lib.DK_OK
+    assert lib.dk_hal_run_threads(ffi.NULL, 2, 0, -1, -1, failed, failed + 1) == bad
+    assert lib.dk_hal_run_threads(threads, 0, 0, -1, -1, failed, failed + 1) == bad
+    assert lib.dk_hal_run_threads(threads, 2, 0, -1, -1, ffi.NULL, failed) == bad
+    assert lib.dk_hal_run_threads(threads, 2, 0, 2, 0, failed, failed + 1) == bad   # no thread 2
+    assert lib.dk_hal_run_threads(threads, 2, 0, 0, 0, failed, failed + 1) == bad   # no call 0
+    threads[1].n_calls = 1  # a call without its array
+    assert lib.dk_hal_run_threads(threads, 2, 0, -1, -1, failed, failed + 1) == bad
+    threads[1].n_calls, threads[0].period_ns = 0, 0
+    assert lib.dk_hal_run_threads(threads, 2, 0, -1, -1, failed, failed + 1) == bad
+    # empty threads tick (nothing to call) up to the end, in order
+    threads[0].period_ns = 20000
+    assert lib.dk_hal_run_threads(threads, 2, 2_000_000, -1, -1, failed, failed + 1) == lib.DK_OK
+    assert (threads[0].ticks, threads[1].ticks) == (100, 2)
+    assert threads[0].next_ns == 2_020_000 and threads[1].next_ns == 3_000_000

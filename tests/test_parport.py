@@ -159,11 +159,9 @@ def _port_run(batch, cfg, functions, lines):
      ["net a wave.out0 => parport.0.pin-03-out", "setp parport.0.pin-03-out-reset 1"]),
 ])
 def test_batched_writes_match_tick_by_tick(cfg, functions, lines, monkeypatch):
-    from deltakins.hal import core
+    from test_batch import count_batches
     batches = []
-    real = core.Thread.run_ticks
-    monkeypatch.setattr(core.Thread, "run_ticks",
-                        lambda self, start, k: batches.append(k) or real(self, start, k))
+    count_batches(monkeypatch, batches)
     writes, states = _port_run(True, cfg, functions, lines)
     assert len(batches) > 10
     assert (writes, states) == _port_run(False, cfg, functions, lines)

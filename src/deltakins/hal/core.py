@@ -305,6 +305,10 @@ class Thread:
                 step.run(period)
         self.ticks += 1
 
+    def all_c(self) -> bool:
+        """Every function (if any) is C: the thread can run in C with others."""
+        return all(step.__class__ is _CRun for step in self._steps())
+
     def batchable(self) -> bool:
         """Every function is C: k ticks can run in one dk_hal_run call."""
         steps = self._steps()
@@ -418,6 +422,7 @@ class Hal:
         self.batch = True  # False: every tick on its own (the reference for batching)
         self.wiring = 0  # counts links and unlinks (for caches of what is wired to what)
         self.users: list = []  # user components (hal.user.UserComponent), loadusr order
+        self._c_threads = None  # (threads and functions, dk_hal_thread table, runs, failed)
 
     def close(self) -> None:
         """Stop the user components (their sleep raises KeyboardInterrupt)."""
@@ -626,6 +631,10 @@ class Hal:
         threads = sorted(self.threads.values(), key=lambda t: t.period)
         # ticks are events ordered by (time, rank): rank puts the faster thread first
         due = [(self.time_ns // t.period + 1) * t.period for t in threads]
+        if self.batch and all(t.all_c() for t in threads):
+            self._run_c_threads(threads, due, end)
+            self.time_ns = end
+            return
         while True:
             rank = min(range(len(threads)), key=lambda r: (due[r], r))
             if due[rank] > end:
@@ -641,6 +650,42 @@ class Hal:
                 t.run(due[rank])
             due[rank] += k * t.period
         self.time_ns = end
+
+    def _run_c_threads(self, threads: List[Thread], due: List[int], end: int) -> None:
+        """Every thread all C: the whole stretch in dk_hal_run_threads, the same ticks
+        in the same order as the loop of _run_threads makes them."""
+        key = tuple((t, tuple(t.functions)) for t in threads)
+        if self._c_threads is None or self._c_threads[0] != key:
+            runs = [_CRun(t.functions) for t in threads]
+            table = ffi.new("dk_hal_thread[]", len(threads))
+            for row, t, run in zip(table, threads, runs):
+                row.calls, row.n_calls, row.period_ns = run.calls, len(run.functions), t.period
+            self._c_threads = (key, table, runs, ffi.new("ptrdiff_t[2]"))
+        _, table, runs, failed = self._c_threads
+        for row, t, when in zip(table, threads, due):
+            row.next_ns, row.ticks = when, t.ticks
+            k = max((end - when) // t.period + 1, 0)  # its ticks in this stretch
+            for f in t.functions:
+                if f.prepare is not None:
+                    f.prepare(k)
+        resume = (-1, -1)
+        while True:
+            rc = lib.dk_hal_run_threads(table, len(threads), end, resume[0], resume[1],
+                                        failed, failed + 1)
+            for row, t in zip(table, threads):
+                t.ticks = row.ticks
+            if rc >= 0:
+                return
+            r, c = failed[0], failed[1]
+            if r < 0:
+                raise HalError(f"threads {', '.join(t.name for t in threads)}: bad call ({rc})")
+            f, now = runs[r].functions[c], table[r].next_ns
+            if f.retry is not None and _CRun._retry(f, rc, self, now):
+                resume = (r, c)
+                continue
+            self.time_ns = now
+            why = f.explain(rc) if f.explain is not None else f"failed with status {rc}"
+            raise HalError(f"{f.name}: {why}")
 
     @staticmethod
     def _run_length(threads: List[Thread], due: List[int], rank: int, end: int) -> int:
