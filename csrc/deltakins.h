@@ -226,7 +226,8 @@ ptrdiff_t dk_topp(ptrdiff_t n, const double *s, const double *a, const double *b
 /* A short English description of a status code. */
 const char *dk_status_message(int32_t status);
 
-/* Software step generator: LinuxCNC's stepgen, step type 0 (step/dir), position mode.
+/* Software step generator: LinuxCNC's stepgen in position mode, step types 0
+   (step/dir), 1 (up/down) and 2 (quadrature), each channel its own.
    The position is a DDS accumulator: 'accum' holds counts in fixed point with
    DK_STEPGEN_PICKOFF fraction bits and a half-count offset, so steps fall half-way
    between integer counts; every base period 'addval' is added and a step is made
@@ -236,17 +237,25 @@ const char *dk_status_message(int32_t status);
    from LinuxCNC: after the dir pin changes, the accumulator waits dirsetup before it
    may step (LinuxCNC can step in the period of the change when a reversal starts long
    after the last step, or soon after it when the reversal starts late in the
-   dirhold+dirsetup window); otherwise the counts are LinuxCNC's. */
+   dirhold+dirsetup window); otherwise the counts are LinuxCNC's.
+   The step types (dk_stepgen_init_type) differ in the two output pins, 'step' and
+   'dir' below: step/dir for type 0; up/down for type 1 (each step a steplen pulse on
+   up when forward, on down when back); phase-A/phase-B for type 2 (the Gray code
+   A B = 10, 11, 01, 00 forward, one state a step: state = counts mod 4, each lasting
+   at least steplen).  Types 1 and 2 have no dirsetup and type 2 no stepspace (held at
+   0); their dirhold is LinuxCNC's 'dirdelay': a step the other way comes at least
+   steplen + dirdelay after the last step (0 allowed for type 2 only).  Without a
+   dirsetup, types 1 and 2 are LinuxCNC's exactly. */
 #define DK_STEPGEN_PICKOFF 28
 
 typedef struct dk_stepgen_params {  /* the HAL parameters; in/out: clamped as LinuxCNC */
     double position_scale;   /* steps per unit; |scale| < 1e-20 is replaced by 1 */
     double maxvel;           /* units/s; 0 = only the step-rate ceiling; clamped to it */
     double maxaccel;         /* units/s^2; 0 = one servo period to full speed */
-    uint32_t steplen;        /* ns, step high; 0 becomes one base period */
-    uint32_t stepspace;      /* ns, step low between steps */
-    uint32_t dirsetup;       /* ns, dir change to step rising edge */
-    uint32_t dirhold;        /* ns, step falling edge to dir change */
+    uint32_t steplen;        /* ns, step high (type 2: a state); 0 is one base period */
+    uint32_t stepspace;      /* ns, step low between steps (type 2: held at 0) */
+    uint32_t dirsetup;       /* ns, dir change to step rising edge (types 1, 2: 0) */
+    uint32_t dirhold;        /* ns, step fall to dir change (types 1, 2: dirdelay) */
 } dk_stepgen_params;
 
 typedef struct dk_stepgen {
@@ -268,22 +277,29 @@ typedef struct dk_stepgen {
     int32_t curr_dir;        /* +1, -1, or 0 before the first move */
     int32_t enable;          /* the enable pin, copied in by the caller */
     int32_t rawcount;        /* accum >> PICKOFF, as s32 */
-    uint8_t step, dir;       /* the output pins */
+    int32_t step_type;       /* 0 step/dir, 1 up/down, 2 quadrature */
+    int32_t state;           /* the quadrature state 0..3 (counts mod 4) */
+    uint8_t step, dir;       /* the output pins: step/dir, up/down or phase-A/phase-B */
 } dk_stepgen;
 
-/* A channel at rest at count 0, with LinuxCNC's initial values in *params (which
-   may be NULL).  Returns DK_OK or -DK_BAD_ARGUMENT. */
+/* A channel of step type 0, 1 or 2 at rest at count 0, with LinuxCNC's initial
+   values for that type in *params (which may be NULL).  Returns DK_OK or
+   -DK_BAD_ARGUMENT (sg NULL, another step type). */
+int dk_stepgen_init_type(dk_stepgen *sg, dk_stepgen_params *params, int step_type);
+/* dk_stepgen_init_type of step type 0. */
 int dk_stepgen_init(dk_stepgen *sg, dk_stepgen_params *params);
 
 /* Servo rate: round the timing parameters, clamp maxvel/maxaccel, and choose the
    frequency that follows position_cmd (units) with the limits.  servo_period_ns > 0.
-   Returns DK_OK or -DK_BAD_ARGUMENT (NULL, bad period, NaN command). */
+   Returns DK_OK or -DK_BAD_ARGUMENT (NULL, bad period, NaN command, step_type not
+   0-2). */
 int dk_stepgen_update_freq(dk_stepgen *sg, dk_stepgen_params *params, double position_cmd,
                            int enable, int64_t servo_period_ns);
 
 /* Base rate: n_base_periods periods of base_period_ns for n_channels channels; the
-   step and dir pins of period k, channel c go to out_step/out_dir[k * n_channels + c]
-   (either may be NULL).  Returns DK_OK or -DK_BAD_ARGUMENT. */
+   two output pins (step and dir, up and down, or phase-A and phase-B) of period k,
+   channel c go to out_step/out_dir[k * n_channels + c] (either may be NULL).  Returns
+   DK_OK or -DK_BAD_ARGUMENT (a channel's step_type not 0-2: nothing is run). */
 int dk_stepgen_make_pulses(dk_stepgen *channels, ptrdiff_t n_channels,
                            ptrdiff_t n_base_periods, int64_t base_period_ns,
                            uint8_t *out_step, uint8_t *out_dir);
@@ -362,8 +378,8 @@ typedef struct dk_stepgen_pins {
     double *position_cmd;
     double *position_fb;
     int32_t *counts;
-    _Bool *step;
-    _Bool *dir;
+    _Bool *step;             /* the two output pins, as LinuxCNC's phase[0] and [1]: */
+    _Bool *dir;              /* step/dir, up/down or phase-A/phase-B by the step type */
 } dk_stepgen_pins;
 
 typedef struct dk_stepgen_hal {

@@ -1,13 +1,20 @@
 /*
- * dk_stepgen.c - software step generation: LinuxCNC's stepgen, step type 0 (step/dir)
- * in position mode, with its arithmetic (so counts match LinuxCNC's exactly).
+ * dk_stepgen.c - software step generation: LinuxCNC's stepgen in position mode, step
+ * types 0 (step/dir), 1 (up/down) and 2 (quadrature), with its arithmetic (so counts
+ * match LinuxCNC's exactly).
  *
  * Two rates, as in LinuxCNC: dk_stepgen_update_freq runs once per servo period and
  * turns the position command into a target accumulator increment; make_pulses runs
  * every base period, ramps the increment, advances the accumulator and shapes the
- * step/dir pins with three timers (pulse end, dir hold, reversal).  Timers count base
+ * output pins with three timers (pulse end, dir hold, reversal).  Timers count base
  * periods: the timing parameters are rounded up to whole base periods first, as
  * LinuxCNC's ns timers effectively are.
+ *
+ * The step types differ only in the parameters they have and in what the two output
+ * pins show: type 0 the step pulse and the direction; type 1 the step pulse on 'up'
+ * or on 'down' by the direction; type 2 the quadrature state, which a step moves one
+ * place along the Gray code.  Types 1 and 2 have no dirsetup (held at 0, so the
+ * reversal wait is steplen + dirhold, LinuxCNC's 'dirdelay'), type 2 no stepspace.
  *
  * The results depend on each double operation being rounded as LinuxCNC's are, so
  * nothing here may be fused into an FMA (the build targets baseline x86-64, which has
@@ -39,20 +46,28 @@ static int32_t wrap_s32(int64_t v)
     return (int32_t)(u - 0x80000000u) - 0x7FFFFFFF - 1;
 }
 
-int dk_stepgen_init(dk_stepgen *sg, dk_stepgen_params *params)
+int dk_stepgen_init_type(dk_stepgen *sg, dk_stepgen_params *params, int step_type)
 {
-    if (sg == NULL)
+    if (sg == NULL || step_type < 0 || step_type > 2)
         return -DK_BAD_ARGUMENT;
     *sg = (dk_stepgen){0};
+    sg->step_type = step_type;
     /* the half-count offset puts the steps half-way between integer counts */
     sg->accum = HALF_COUNT;
     sg->base_period_ns = INITIAL_BASE_NS;
     sg->rounded_for_ns = INITIAL_BASE_NS;
     sg->old_steplen = sg->old_stepspace = sg->old_dirsetup = sg->old_dirhold = UNSEEN;
     sg->step_len = sg->step_space = sg->dir_setup = sg->dir_hold = 1;
-    if (params != NULL)
-        *params = (dk_stepgen_params){1.0, 0.0, 0.0, 1, 1, 1, 1};
+    if (params != NULL) {
+        /* LinuxCNC's defaults: 1 ns for each parameter the type has, 0 for the others */
+        *params = (dk_stepgen_params){1.0, 0.0, 0.0, 1, step_type < 2, step_type == 0, 1};
+    }
     return DK_OK;
+}
+
+int dk_stepgen_init(dk_stepgen *sg, dk_stepgen_params *params)
+{
+    return dk_stepgen_init_type(sg, params, 0);
 }
 
 /* The smallest multiple of period_ns >= ns, truncated to u32 as LinuxCNC's HAL
@@ -81,13 +96,20 @@ static void round_timing(dk_stepgen *sg, dk_stepgen_params *p)
         sg->rounded_for_ns = period;
         sg->old_steplen = sg->old_stepspace = sg->old_dirsetup = sg->old_dirhold = UNSEEN;
     }
+    if (sg->step_type != 0) {
+        p->dirsetup = 0;       /* not a parameter of types 1 and 2 */
+        if (sg->step_type == 2)
+            p->stepspace = 0;  /* nor stepspace of type 2 */
+    }
     if (p->steplen != sg->old_steplen && p->steplen == 0)
         p->steplen = 1;  /* a step must be high for at least one period */
     take_timing(&p->steplen, &sg->old_steplen, &sg->step_len, period);
     take_timing(&p->stepspace, &sg->old_stepspace, &sg->step_space, period);
     take_timing(&p->dirsetup, &sg->old_dirsetup, &sg->dir_setup, period);
-    /* a reversal needs a gap: dirhold + dirsetup may not both be zero */
-    if (p->dirhold != sg->old_dirhold && (uint32_t)(p->dirhold + p->dirsetup) == 0)
+    /* a reversal of step/dir or up/down needs a gap: dirhold + dirsetup may not both be
+       zero (type 2 may reverse as soon as the state has lasted steplen) */
+    if (p->dirhold != sg->old_dirhold && (uint32_t)(p->dirhold + p->dirsetup) == 0
+        && sg->step_type < 2)
         p->dirhold = 1;
     take_timing(&p->dirhold, &sg->old_dirhold, &sg->dir_hold, period);
 }
@@ -173,7 +195,7 @@ int dk_stepgen_update_freq(dk_stepgen *sg, dk_stepgen_params *params, double pos
                            int enable, int64_t servo_period_ns)
 {
     if (sg == NULL || params == NULL || servo_period_ns <= 0 || !isfinite(position_cmd)
-        || sg->base_period_ns <= 0)
+        || sg->base_period_ns <= 0 || sg->step_type < 0 || sg->step_type > 2)
         return -DK_BAD_ARGUMENT;
     double dt = (double)servo_period_ns * 0.000000001;
     double recip_dt = 1.0 / dt;
@@ -232,6 +254,19 @@ static void follow_direction(dk_stepgen *sg)
     sg->curr_dir = dir;
 }
 
+/* The output pins of types 1 and 2, from those of type 0 (step, dir) and the state. */
+static void other_outputs(dk_stepgen *sg)
+{
+    if (sg->step_type == 1) {  /* up/down: the step pulse on the pin of its direction */
+        sg->dir &= sg->step;
+        sg->step &= !sg->dir;
+    } else {  /* quadrature: A B = 10, 11, 01, 00 for states 0..3 */
+        uint32_t s = (uint32_t)sg->state;
+        sg->step = (uint8_t)((s >> 1) ^ 1u);
+        sg->dir = (uint8_t)(((s + 1u) >> 1) & 1u);
+    }
+}
+
 /* One base period of one channel. */
 static void pulse_period(dk_stepgen *sg)
 {
@@ -257,9 +292,13 @@ static void pulse_period(dk_stepgen *sg)
         sg->timer_step = sg->step_len;
         sg->timer_dir = sg->step_len + sg->dir_hold;
         sg->timer_reverse = sg->timer_dir + sg->dir_setup;
+        /* the quadrature state: counts mod 4 (a step is one count in curr_dir) */
+        sg->state = (int32_t)((uint32_t)(sg->state + sg->curr_dir) & 3u);
     }
     sg->step = sg->timer_step != 0;
     sg->dir = sg->curr_dir < 0;
+    if (sg->step_type != 0)  /* type 0 tests this alone */
+        other_outputs(sg);
 }
 
 int dk_stepgen_make_pulses(dk_stepgen *channels, ptrdiff_t n_channels,
@@ -268,6 +307,10 @@ int dk_stepgen_make_pulses(dk_stepgen *channels, ptrdiff_t n_channels,
 {
     if (channels == NULL || n_channels < 0 || n_base_periods < 0 || base_period_ns <= 0)
         return -DK_BAD_ARGUMENT;
+    for (ptrdiff_t c = 0; c < n_channels; c++) {
+        if (channels[c].step_type < 0 || channels[c].step_type > 2)
+            return -DK_BAD_ARGUMENT;
+    }
     for (ptrdiff_t c = 0; c < n_channels; c++)
         channels[c].base_period_ns = base_period_ns;  /* update_freq scales by it */
     for (ptrdiff_t k = 0; k < n_base_periods; k++) {
@@ -326,7 +369,7 @@ int dk_stepgen_make_pulses_funct(void *arg, int64_t now_ns, int64_t period_ns)
         sg->base_period_ns = period_ns;  /* update_freq scales by it */
         sg->enable = *p->enable;
         pulse_period(sg);
-        *p->step = sg->step;
+        *p->step = sg->step;  /* or up/down, phase-A/phase-B */
         *p->dir = sg->dir;
     }
     return DK_OK;

@@ -1,4 +1,5 @@
 """Running .hal files under LinuxCNC's halrun, and reading halcmd's show tables."""
+import fcntl
 import os
 import re
 import shutil
@@ -16,8 +17,12 @@ def halrun(path, cwd=None) -> subprocess.CompletedProcess:
     os.chmod(fifo, 0o777)
     env = dict(os.environ, RTAPI_UID="65534", RTAPI_FIFO_PATH=os.path.join(fifo, "fifo"),
                PATH="/usr/bin:" + os.environ.get("PATH", ""))
-    return subprocess.run([HALRUN, "-f", str(path)], capture_output=True, text=True, env=env,
-                          timeout=120, cwd=cwd)
+    # one LinuxCNC session on the machine at a time: a second halrun finds the first's
+    # shared memory ("Realtime already running"), so runs from parallel test sessions queue
+    with open("/tmp/deltakins-halrun.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        return subprocess.run([HALRUN, "-f", str(path)], capture_output=True, text=True, env=env,
+                              timeout=120, cwd=cwd)
 
 
 _ROW = re.compile(r"^\s*\d+\s+(bit|float|s32|u32|s64|u64)\s+(IN|OUT|IO|RO|RW)\s+(\S+)\s+(\S+)", re.M)

@@ -128,7 +128,7 @@ def test_functions_and_channels():
 
 
 @pytest.mark.parametrize("args, message", [
-    ("step_type=0,1", "step type 1"), ("step_type=2", "step type 2"),
+    ("step_type=0,3", "step type 3"), ("step_type=16", "bad stepping type"),
     ("", "no channels"), ("step_type=0 ctrl_type=v", "ctrl_type 'v'")])
 def test_unsupported_configurations_are_refused(args, message):
     with pytest.raises(HalFileError, match=message):

@@ -63,11 +63,13 @@ def step_channels(hal: Hal) -> List[StepChannel]:
 
 def step_rate_ceiling(hal: Hal, channel: int, base_ns: int) -> float:
     """stepgen's own limit, steps/s: 1/(steplen + stepspace), each rounded up to whole
-    base periods (a steplen of 0 is one period), as update-freq rounds them."""
+    base periods (a steplen of 0 is one period), as update-freq rounds them; step type
+    2 (quadrature) has no stepspace: 1/steplen."""
     def periods(ns: int, least: int) -> int:
         return max(-(-int(ns) // base_ns), least)
     steplen = periods(hal.getp(f"stepgen.{channel}.steplen"), 1)
-    stepspace = periods(hal.getp(f"stepgen.{channel}.stepspace"), 0)
+    space = f"stepgen.{channel}.stepspace"
+    stepspace = periods(hal.getp(space), 0) if space in hal.params else 0
     return 1e9 / ((steplen + stepspace) * base_ns)
 
 
@@ -88,9 +90,14 @@ def check_step_rates(ini: Ini, hal: Hal) -> None:
                               f"{vmax * scale:.0f} steps/s is more than stepgen.{ch.stepgen} can "
                               f"make: {ceiling:.0f} steps/s = 1/(steplen + stepspace) with "
                               f"steplen {hal.getp(f'stepgen.{ch.stepgen}.steplen')} ns and "
-                              f"stepspace {hal.getp(f'stepgen.{ch.stepgen}.stepspace')} ns rounded "
-                              f"up to base periods of {base_ns} ns (lower MAX_VELOCITY or SCALE, or "
-                              "shorten the base period)")
+                              f"stepspace {_stepspace(hal, ch.stepgen)} ns rounded up to base "
+                              f"periods of {base_ns} ns (lower MAX_VELOCITY or SCALE, or shorten "
+                              "the base period)")
+
+
+def _stepspace(hal: Hal, channel: int) -> int:
+    name = f"stepgen.{channel}.stepspace"
+    return int(hal.getp(name)) if name in hal.params else 0
 
 
 # -- the waveform on the connector ---------------------------------------------------

@@ -1,13 +1,17 @@
-"""LinuxCNC's ``stepgen`` HAL component: software step/dir generation (step type 0) in
-position mode, on the C core of csrc/dk_stepgen.c.
+"""LinuxCNC's ``stepgen`` HAL component: software step generation in position mode,
+step types 0 (step/dir), 1 (up/down) and 2 (quadrature), on the C core of
+csrc/dk_stepgen.c.
 
-``loadrt stepgen step_type=0,0,0`` makes channels stepgen.0 .. stepgen.2 in one
-component, with LinuxCNC 2.9's pins and parameters (names, types, directions,
-defaults) and its three functions for all channels: ``stepgen.make-pulses`` (base
-thread), ``stepgen.update-freq`` and ``stepgen.capture-position`` (servo thread).
-Timing parameters are in ns and are rounded up to whole base periods by update-freq;
-a maxvel above the step-rate ceiling 1/(steplen+stepspace) is clamped, not refused,
-as LinuxCNC does.
+``loadrt stepgen step_type=0,1,2`` makes channels stepgen.0 .. stepgen.2 in one
+component, with LinuxCNC 2.9's pins and parameters for each channel's type (names,
+types, directions, defaults) and its three functions for all channels:
+``stepgen.make-pulses`` (base thread), ``stepgen.update-freq`` and
+``stepgen.capture-position`` (servo thread).  The output pins are step/dir (type 0),
+up/down (type 1) or phase-A/phase-B (type 2); the timing parameters steplen,
+stepspace, dirsetup, dirhold (type 0), steplen, stepspace, dirdelay (type 1) or
+steplen, dirdelay (type 2).  They are in ns and are rounded up to whole base periods
+by update-freq; a maxvel above the step-rate ceiling 1/(steplen+stepspace) (type 2:
+1/steplen) is clamped, not refused, as LinuxCNC does.
 """
 from __future__ import annotations
 
@@ -17,15 +21,23 @@ from typing import Dict, List
 from .._kinematics import ffi, lib
 from .core import BIT, FLOAT, IN, OUT, RO, RW, S32, U32, Component, Hal, HalError
 
-_PINS = (("counts", S32, OUT), ("dir", BIT, OUT), ("enable", BIT, IN),
-         ("position-cmd", FLOAT, IN), ("position-fb", FLOAT, OUT), ("step", BIT, OUT))
-# HAL parameter -> field of dk_stepgen_params (the ones update-freq may rewrite)
-_TUNABLE = {"position-scale": "position_scale", "maxvel": "maxvel", "maxaccel": "maxaccel",
-            "steplen": "steplen", "stepspace": "stepspace", "dirsetup": "dirsetup",
-            "dirhold": "dirhold"}
-_PARAM_TYPES = {"position-scale": FLOAT, "maxvel": FLOAT, "maxaccel": FLOAT, "steplen": U32,
-                "stepspace": U32, "dirsetup": U32, "dirhold": U32}
+_PINS = (("counts", S32, OUT), ("enable", BIT, IN), ("position-cmd", FLOAT, IN),
+         ("position-fb", FLOAT, OUT))
+# per step type: the HAL names of its two output pins, dk_stepgen_pins' 'step' and
+# 'dir' (LinuxCNC's phase[0] and phase[1])
+_OUTPUTS = {0: ("step", "dir"), 1: ("up", "down"), 2: ("phase-A", "phase-B")}
+# HAL parameter -> field of dk_stepgen_params (the ones update-freq may rewrite), per
+# step type: types 1 and 2 call dirhold 'dirdelay' and have no dirsetup, type 2 no
+# stepspace either (their fields are held at 0)
+_COMMON = {"position-scale": "position_scale", "maxvel": "maxvel", "maxaccel": "maxaccel",
+           "steplen": "steplen"}
+_TUNABLE = {0: dict(_COMMON, stepspace="stepspace", dirsetup="dirsetup", dirhold="dirhold"),
+            1: dict(_COMMON, stepspace="stepspace", dirdelay="dirhold"),
+            2: dict(_COMMON, dirdelay="dirhold")}
+_FLOATS = {"position-scale", "maxvel", "maxaccel"}  # the others are u32 (ns)
+STEP_TYPES = {0: "step/dir", 1: "up/down", 2: "quadrature"}
 MAX_CHANNELS = 16  # LinuxCNC's MAX_CHAN
+MAX_STEP_TYPE = 15  # LinuxCNC's: 3..14 phase patterns, 15 user_step_type
 
 
 def parse_options(options: Dict[str, str]) -> List[int]:
@@ -42,10 +54,16 @@ def parse_options(options: Dict[str, str]) -> List[int]:
         raise HalError(f"STEPGEN: ERROR: bad step_type '{text}'") from None
     if len(types) > MAX_CHANNELS:
         raise HalError(f"STEPGEN: ERROR: at most {MAX_CHANNELS} channels")
+    if -1 in types:  # LinuxCNC's end of the list
+        types = types[:types.index(-1)]
+        if not types:
+            raise HalError("STEPGEN: ERROR: no channels configured")
     for n, t in enumerate(types):
-        if t != 0:
+        if not 0 <= t <= MAX_STEP_TYPE:
+            raise HalError(f"STEPGEN: ERROR: bad stepping type '{t}', axis {n}")
+        if t not in STEP_TYPES:
             raise HalError(f"stepgen: step type {t} for channel {n} is not supported "
-                           "(only step_type=0, step/dir)")
+                           "(only step_type 0 step/dir, 1 up/down and 2 quadrature)")
     ctrl = options.get("ctrl_type", "")
     for n, c in enumerate(ctrl.split(",") if ctrl else []):
         if c not in ("", "p", "P"):
@@ -59,16 +77,17 @@ class Stepgen:
     parameters in it (pins as pointers, parameters as the struct's fields: what
     update-freq rounds or clamps is what getp shows)."""
 
-    def __init__(self, hal: Hal, n: int):
+    def __init__(self, hal: Hal, types: List[int]):
         self.comp = Component(hal, "stepgen")
-        self.n = n
+        self.types = list(types)
+        self.n = n = len(types)
         self.chans = ffi.new("dk_stepgen[]", n)
         self.cparams = ffi.new("dk_stepgen_params[]", n)
         self.cpins = ffi.new("dk_stepgen_pins[]", n)
         self.state = ffi.new("dk_stepgen_hal *", {"n_channels": n, "channels": self.chans,
                                                   "params": self.cparams, "pins": self.cpins})
         for i in range(n):
-            if lib.dk_stepgen_init(self.chans + i, self.cparams + i) < 0:
+            if lib.dk_stepgen_init_type(self.chans + i, self.cparams + i, types[i]) < 0:
                 raise HalError(f"stepgen: cannot initialise channel {i}")
         self.pins = [self._pins(i) for i in range(n)]
         self.params = [self._params(i) for i in range(n)]
@@ -81,9 +100,11 @@ class Stepgen:
 
     def _pins(self, i: int) -> dict:
         slots = self.cpins + i
-        return {name: self.comp.newpin(f"{i}.{name}", kind, d,
-                                       ffi.addressof(slots, name.replace("-", "_")))
-                for name, kind, d in _PINS}
+        pins = [(name, kind, d, name.replace("-", "_")) for name, kind, d in _PINS]
+        pins += [(name, BIT, OUT, field) for name, field in zip(_OUTPUTS[self.types[i]],
+                                                                ("step", "dir"))]
+        return {name: self.comp.newpin(f"{i}.{name}", kind, d, ffi.addressof(slots, field))
+                for name, kind, d, field in sorted(pins)}
 
     def _params(self, i: int) -> dict:
         chan, params = self.chans + i, self.cparams + i
@@ -91,9 +112,9 @@ class Stepgen:
                                                ffi.addressof(chan, "freq")),
                "rawcounts": self.comp.newparam(f"{i}.rawcounts", S32, RO,
                                                ffi.addressof(chan, "rawcount"))}
-        for name, field in _TUNABLE.items():  # the C defaults are LinuxCNC's
-            out[name] = self.comp.newparam(f"{i}.{name}", _PARAM_TYPES[name], RW,
-                                           ffi.addressof(params, field))
+        for name, field in _TUNABLE[self.types[i]].items():  # the C defaults are LinuxCNC's
+            out[name] = self.comp.newparam(f"{i}.{name}", FLOAT if name in _FLOATS else U32,
+                                           RW, ffi.addressof(params, field))
         return out
 
     def _why_not_followed(self, status: int) -> str:
@@ -108,4 +129,4 @@ def load(hal: Hal, options: Dict[str, str]) -> Stepgen:
     """``loadrt stepgen step_type=...``."""
     if "stepgen" in hal.components:
         raise HalError("stepgen: module already loaded")
-    return Stepgen(hal, len(parse_options(options)))
+    return Stepgen(hal, parse_options(options))
