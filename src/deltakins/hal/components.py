@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 from typing import Callable, Dict
 
-from . import parport, stepdriver, stepgen
+from . import parport, sampler, stepdriver, stepgen
 from .core import BIT, FLOAT, IN, OUT, RW, S32, U32, Component, Hal, HalError
 
 
@@ -217,6 +217,7 @@ OPTION_MODULES: Dict[str, Callable[[Hal, Dict[str, str]], object]] = {
     "stepgen": stepgen.load,
     "hal_parport": lambda hal, options: parport.load_parport(hal, options.get("cfg", "")),
     "stepdriver": stepdriver.load,
+    "sampler": sampler.load,
 }
 
 

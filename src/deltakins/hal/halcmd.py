@@ -133,7 +133,7 @@ class Halcmd:
         if words[:1] == ["sleep"] and len(words) == 2:
             self.hal.advance(float(words[1]))
             return
-        user.loadusr(self.hal, args, os.path.dirname(os.path.abspath(self.path)))
+        user.loadusr(self.hal, args, os.path.dirname(os.path.abspath(self.path)), out=self.out)
 
     def cmd_unloadusr(self, args: List[str]) -> None:
         if len(args) != 1:

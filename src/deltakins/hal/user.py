@@ -30,6 +30,13 @@ from .core import Hal, HalError
 
 _real_sleep = time.sleep
 _running: Dict[int, "UserComponent"] = {}  # thread ident -> the component it runs
+# LinuxCNC's own user programs that deltakins has, run as scripts: name -> the script
+BUILTIN = {"halsampler": os.path.join(os.path.dirname(os.path.abspath(__file__)), "halsampler.py")}
+
+
+def current() -> Optional["UserComponent"]:
+    """The user component whose script is running in this thread (None elsewhere)."""
+    return _running.get(threading.get_ident())
 
 
 def _sleep(seconds: float) -> None:
@@ -57,8 +64,11 @@ def _hal_module(hal: Hal) -> types.ModuleType:
 class UserComponent:
     """One ``loadusr`` script: its thread and its place in simulated time."""
 
-    def __init__(self, hal: Hal, path: str, argv: List[str], name: Optional[str] = None):
+    def __init__(self, hal: Hal, path: str, argv: List[str], name: Optional[str] = None,
+                 out=None):
         self.hal, self.path = hal, path
+        self.out = out if out is not None else print  # where it prints (halcmd's output)
+        self.waited_for = False  # loadusr -w waits for it to end
         self.name = name or os.path.splitext(os.path.basename(path))[0]
         self.argv = [path] + list(argv)
         self.wake_ns: Optional[int] = None  # when its sleep ends; None: not sleeping
@@ -141,10 +151,12 @@ class UserComponent:
             raise HalError(f"user component '{self.name}' ({self.path}): {error}")
 
 
-def loadusr(hal: Hal, args: List[str], base_dir: str = ".") -> Optional[UserComponent]:
+def loadusr(hal: Hal, args: List[str], base_dir: str = ".", out=None) -> Optional[UserComponent]:
     """``loadusr [-W] [-Wn NAME] [-w] [-i] PROGRAM ARGS``: PROGRAM a Python script
-    (FILE.py, or python/python3 FILE.py), found beside the .hal file or on PATH.  -W
-    and -Wn wait until the component is ready; -w waits until the script ends."""
+    (FILE.py, or python/python3 FILE.py), found beside the .hal file or on PATH, or
+    one of LinuxCNC's programs in BUILTIN (halsampler).  -W and -Wn wait until the
+    component is ready; -w waits until the script ends.  ``out`` is where the script's
+    print-like output goes (halcmd's)."""
     wait_ready, wait_end, name = False, False, None
     words = list(args)
     while words and words[0].startswith("-"):
@@ -163,10 +175,11 @@ def loadusr(hal: Hal, args: List[str], base_dir: str = ".") -> Optional[UserComp
         words = words[1:]
     if not words:
         raise HalError("loadusr needs a program")
-    path = _find(words[0], base_dir)
+    path = BUILTIN.get(words[0]) or _find(words[0], base_dir)
     if path is None:
         raise HalError(f"loadusr: no user component '{words[0]}' (a Python script: FILE.py)")
-    user = UserComponent(hal, path, words[1:], name)
+    user = UserComponent(hal, path, words[1:], name, out)
+    user.waited_for = wait_end
     hal.users.append(user)
     user.start()
     if wait_ready and not (user.name in hal.components and hal.components[user.name].is_ready):
