@@ -146,7 +146,8 @@ def cmd_run(args) -> int:
     config = args.config or str(_default_config())
     try:
         s = run_program(args.program, config, trace=args.trace, realtime=args.realtime,
-                        vcd=args.vcd)
+                        vcd=args.vcd, rrd=args.rrd, viewer=args.viewer,
+                        say=lambda text: print(f"{args.program}: {text}", file=sys.stderr))
     except (GCodeError, HalFileError, ConfigError, ImportError) as exc:
         print(str(exc), file=sys.stderr)
         return EXIT_BAD_INPUT
@@ -182,6 +183,8 @@ def cmd_run(args) -> int:
         print("  steps (stepgen counts at the end): " + ", ".join(str(v) for v in s.steps))
     if s.vcd:
         print(f"  waveform: {s.vcd} (GTKWave: {os.path.splitext(s.vcd)[0]}.gtkw)")
+    if args.rrd:
+        print(f"  recording: {args.rrd} (rerun {args.rrd})")
     if args.realtime:
         print(f"  timing: {s.overruns} overruns, servo jitter p99 {s.servo_jitter_p99:.1f} µs, "
               f"max {s.servo_jitter_max:.1f} µs")
@@ -331,6 +334,11 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--trace", metavar="OUT.csv", help="write the servo-period trace")
     run.add_argument("--vcd", metavar="OUT.vcd",
                      help="write the parallel port's output pins as a waveform (and OUT.gtkw)")
+    run.add_argument("--rrd", metavar="OUT.rrd",
+                     help="record the virtual robot, its paths and plots for the rerun viewer")
+    run.add_argument("--viewer", action="store_true",
+                     help="show the virtual robot live in a spawned rerun viewer (with "
+                     "--realtime, at real speed)")
     run.add_argument("--realtime", action="store_true",
                      help="pace the HAL threads to the wall clock and report their timing")
     run.set_defaults(func=cmd_run)

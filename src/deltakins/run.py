@@ -81,10 +81,13 @@ def ferror_limits(ini: Ini) -> Optional[List[tuple]]:
              ini.number(f"JOINT_{j}", "MAX_VELOCITY")) for j in range(4)]
 
 
-def wire(ini: Ini, blocks, ferror=None):
+def wire(ini: Ini, blocks, ferror=None, options: Optional[dict] = None):
     """(hal, motion): the machine of the config's [HAL]HALFILE files, its motion module
-    fed ``blocks``."""
+    fed ``blocks``; ``options``: what the run asks of its user components (the virtual
+    robot's rrd, viewer), as ``hal.run_options`` before the files are run."""
     hal = Hal()
+    hal.run_options.update(options or {})
+    hal.run_options.setdefault("ini", ini.path)
     holder = {}
 
     def motmod(h):
@@ -101,11 +104,14 @@ def wire(ini: Ini, blocks, ferror=None):
 
 
 def run_program(program, config, trace: Optional[str] = None, realtime: bool = False,
-                vcd: Optional[str] = None) -> RunSummary:
+                vcd: Optional[str] = None, rrd: Optional[str] = None, viewer: bool = False,
+                say=None) -> RunSummary:
     """``realtime``: pace the HAL threads to the wall clock (hal.realtime) instead of
     running simulated time as fast as it computes; the summary then has the timing.
     ``vcd``: write the parallel port's output pins as a waveform (and a GTKWave save
-    file beside it, .gtkw)."""
+    file beside it, .gtkw).  ``rrd`` / ``viewer``: the virtual robot (the config's
+    vrobot user component) records the run to a rerun file / shows it in a spawned
+    viewer; ``say`` receives what it has to say (no display, say)."""
     ini = Ini.read(config)
     robot = Delta.from_ini(ini)
     limits = limits_from_ini(ini)
@@ -123,7 +129,15 @@ def run_program(program, config, trace: Optional[str] = None, realtime: bool = F
         # LinuxCNC plans outside the RT thread, here it is all done before the first tick
         blocks = iter(list(blocks))
     # following-error limits where the config gives them (a stepper machine's do)
-    hal, motion = wire(ini, blocks, ferror_limits(ini))
+    if rrd or viewer:
+        from .virtual.recorder import require_rerun
+        require_rerun()
+    hal, motion = wire(ini, blocks, ferror_limits(ini),
+                       {"rrd": rrd, "viewer": viewer, "say": say or print})
+    if (rrd or viewer) and "vrobot" not in hal.components:
+        raise ConfigError(ini.path, ini.line_of("HAL", "HALFILE"),
+                          "--rrd/--viewer: the HAL files load no virtual robot (loadusr ... "
+                          "deltakins.virtual.vrobot, as hal/sim.hal does)")
     stepdir.check_step_rates(ini, hal)  # before any step: a config the stepgens cannot follow
     if vcd:
         stepdir.require_pyvcd()
@@ -147,8 +161,11 @@ def run_program(program, config, trace: Optional[str] = None, realtime: bool = F
             while not motion.done:
                 hal.advance(100 * period)  # in short steps: the run ends soon after motion
     finally:
-        hal.close()  # user components stop with the run
+        hal.close()  # user components stop with the run (the virtual robot's last rows)
     t, cmd_j, fb_j, pts, rec_line = motion.trace()
+    recorder = hal.run_options.get("recorder")
+    if recorder is not None:
+        recorder.close(aborted=motion.aborted, t_end=float(t[-1]) if len(t) else 0.0)
     rec_line = rec_line.tolist()
     fb_xyz = robot.forward(fb_j[:, :3]) if len(fb_j) else np.zeros((0, 3))
     if trace:

@@ -423,6 +423,9 @@ class Hal:
         self.wiring = 0  # counts links and unlinks (for caches of what is wired to what)
         self.users: list = []  # user components (hal.user.UserComponent), loadusr order
         self._c_threads = None  # (threads and functions, dk_hal_thread table, runs, failed)
+        # what a run asks of its user components (deltakins run's --rrd, --viewer, the
+        # INI): user components read it as `hal.run_options` (not in LinuxCNC's module)
+        self.run_options: dict = {}
 
     def close(self) -> None:
         """Stop the user components (their sleep raises KeyboardInterrupt)."""

@@ -58,6 +58,10 @@ def _hal_module(hal: Hal) -> types.ModuleType:
                  "set_s", "component_exists", "pin_has_writer"):
         module.__dict__[name] = functools.partial(getattr(package, name), hal=hal)
     module.HalError = HalError
+    # deltakins' own, not in LinuxCNC's module: what the run asks of its user components
+    # (deltakins run's --rrd, --viewer, the INI) and the HAL itself (its samplers' FIFOs)
+    module.run_options = hal.run_options
+    module.runtime = hal
     return module
 
 
@@ -71,6 +75,7 @@ class UserComponent:
         self.waited_for = False  # loadusr -w waits for it to end
         self.name = name or os.path.splitext(os.path.basename(path))[0]
         self.argv = [path] + list(argv)
+        self.module: Optional[str] = None  # run as python3 -m MODULE
         self.wake_ns: Optional[int] = None  # when its sleep ends; None: not sleeping
         self.error: Optional[str] = None
         self.alive = False
@@ -121,7 +126,10 @@ class UserComponent:
         argv = sys.argv
         try:
             sys.argv = self.argv
-            runpy.run_path(self.path, run_name="__main__")
+            if self.module is not None:  # python3 -m package.module: its imports as a package's
+                runpy.run_module(self.module, run_name="__main__", alter_sys=False)
+            else:
+                runpy.run_path(self.path, run_name="__main__")
         except (SystemExit, KeyboardInterrupt) as e:
             code = getattr(e, "code", 0)
             if code not in (None, 0) and not self._closing:
@@ -175,10 +183,20 @@ def loadusr(hal: Hal, args: List[str], base_dir: str = ".", out=None) -> Optiona
         words = words[1:]
     if not words:
         raise HalError("loadusr needs a program")
-    path = BUILTIN.get(words[0]) or _find(words[0], base_dir)
+    module = None
+    if words[0] == "-m":  # python3 -m MODULE: a module of an installed package
+        if len(words) < 2:
+            raise HalError("loadusr python3 -m needs a module name")
+        module, words = words[1], words[1:]
+        path = _module_file(module)
+        name = name or module.rsplit(".", 1)[-1]
+    else:
+        path = BUILTIN.get(words[0]) or _find(words[0], base_dir)
     if path is None:
-        raise HalError(f"loadusr: no user component '{words[0]}' (a Python script: FILE.py)")
+        raise HalError(f"loadusr: no user component '{words[0]}' (a Python script: FILE.py, "
+                       "or python3 -m MODULE)")
     user = UserComponent(hal, path, words[1:], name, out)
+    user.module = module
     user.waited_for = wait_end
     hal.users.append(user)
     user.start()
@@ -189,6 +207,15 @@ def loadusr(hal: Hal, args: List[str], base_dir: str = ".", out=None) -> Optiona
         while user.alive and user.wake_ns is not None:
             hal.advance((user.wake_ns - hal.time_ns) * 1e-9)
     return user
+
+
+def _module_file(module: str) -> Optional[str]:
+    import importlib.util
+    try:
+        spec = importlib.util.find_spec(module)
+    except (ImportError, ValueError):
+        return None
+    return spec.origin if spec is not None and spec.origin else None
 
 
 def _find(program: str, base_dir: str) -> Optional[str]:

@@ -1,0 +1,70 @@
+"""The virtual robot as a HAL user component, as LinuxCNC's vismach models are:
+
+    loadrt sampler depth=2000 cfg=ffffffffffffb
+    addf sampler.0 display-thread
+    net j0-pos ... => sampler.0.pin.0          (and the other pins, below)
+    loadusr -Wn vrobot python3 -m deltakins.virtual.vrobot
+
+It reads the robot's state through LinuxCNC's ``sampler`` (the real-time side takes a
+row every period of the thread it is in: the decimation, with each row's exact time)
+and logs it to rerun (deltakins.virtual.recorder), where the run asked for it
+(``deltakins run --rrd OUT.rrd`` / ``--viewer``); otherwise it only says it is ready.
+The sampler's pins, in order: joint.0-3.motor-pos-fb (deg), axis.x/y/z.pos-cmd (mm),
+motion.current-vel (mm/s), joint.0-3.f-error (deg), motion.digital-out-00 (the vacuum).
+
+Arguments: ``[--sampler N]`` (default 0), ``[--every S]`` seconds of simulated time
+between two reads of the FIFO (default 0.25 with a viewer, so it follows the run,
+10 with a file alone, fewer and larger writes).
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+
+import hal
+
+PINS = 13  # the sampler's columns after the sample number
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(prog="vrobot")
+    ap.add_argument("--sampler", type=int, default=0)
+    ap.add_argument("--every", type=float, default=None)
+    args = ap.parse_args(argv)
+    h = hal.component("vrobot")
+    h.ready()
+    options = getattr(hal, "run_options", {}) or {}
+    rrd, viewer = options.get("rrd"), bool(options.get("viewer"))
+    if not (rrd or viewer) or "ini" not in options:
+        return  # nothing to show or record: a component that only exists
+    from .recorder import Recorder
+    recorder = Recorder(options["ini"], rrd=rrd, viewer=viewer, say=options.get("say", print))
+    options["recorder"] = recorder  # the run adds what only it knows (an abort) at the end
+    if not recorder.active:
+        return
+    fifo = hal.runtime.samplers[args.sampler]
+    every = args.every if args.every is not None else (0.25 if recorder.live else 10.0)
+    try:
+        while True:
+            time.sleep(every)
+            _forward(fifo, recorder)
+    except KeyboardInterrupt:
+        _forward(fifo, recorder)  # what came in since the last read
+        raise SystemExit from None
+
+
+def _forward(fifo, recorder) -> None:
+    times_ns, rows = fifo.read(times=True)
+    if len(rows) == 0:
+        return
+    if rows.shape[1] != 1 + PINS:
+        raise ValueError(f"vrobot: the sampler has {rows.shape[1] - 1} pins, {PINS} expected "
+                         "(see deltakins.virtual.vrobot)")
+    values = rows[:, 1:]
+    recorder.add(times_ns * 1e-9, joints=values[:, 0:4], commanded=values[:, 4:7], speed=values[:, 7],
+                 ferror=values[:, 8:12], vacuum=values[:, 12] != 0)
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])
