@@ -25,7 +25,7 @@ def halrun(path, cwd=None) -> subprocess.CompletedProcess:
                               timeout=120, cwd=cwd)
 
 
-_ROW = re.compile(r"^\s*\d+\s+(bit|float|s32|u32|s64|u64)\s+(IN|OUT|IO|RO|RW)\s+(\S+)\s+(\S+)", re.M)
+_ROW = re.compile(r"^\s*\d+\s+(bit|float|s32|u32|s64|u64)\s+(IN|OUT|I/O|RO|RW)\s+(\S+)\s+(\S+)", re.M)
 _FUNCT = re.compile(r"^\s*\d+\s+[0-9a-f]+\s+[0-9a-f]+\s+(?:YES|NO)\s+\d+\s+(\S+)\s*$", re.M)
 TIMING = (".time", ".tmax", ".tmax-increased")  # the functions' own timing: never equal
 

@@ -60,8 +60,8 @@ def shared_dir():
 
 
 def pins(text):
-    """show pin's table; LinuxCNC writes I/O where ours writes IO."""
-    return table(re.sub(r" I/O ", " IO  ", text))
+    """show pin's table (I/O pins included, as both write them)."""
+    return table(text)
 
 
 def sample_lines(output):

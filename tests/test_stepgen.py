@@ -40,7 +40,7 @@ def table(text):
     """name -> (type, dir, value) of every pin and parameter line of 'show'."""
     rows = {}
     for line in text.splitlines():
-        m = re.match(r"\s*\d+\s+(bit|float|s32|u32|s64|u64)\s+(IN|OUT|IO|RO|RW)\s+(\S+)\s+(\S+)$",
+        m = re.match(r"\s*\d+\s+(bit|float|s32|u32|s64|u64)\s+(IN|OUT|I/O|RO|RW)\s+(\S+)\s+(\S+)$",
                      line)
         if m and not m.group(4).endswith((".time", ".tmax", ".tmax-increased")):
             rows[m.group(4)] = (m.group(1), m.group(2), m.group(3))

@@ -18,6 +18,7 @@ from typing import Callable, List, Optional
 from . import components, user
 from .core import TYPES, Hal, HalError, fmt
 
+_DIRECTION = {"in": "IN", "out": "OUT", "io": "I/O"}  # as halcmd's show prints them
 _INI_REF = re.compile(r"\[([^\]]+)\]([A-Za-z0-9_]+)")
 _ENV_REF = re.compile(r"\$(?:\{([A-Za-z_][A-Za-z0-9_]*)\}|([A-Za-z_][A-Za-z0-9_]*))")
 
@@ -237,7 +238,7 @@ class Halcmd:
                 if p.signal is not None:
                     arrow = {"out": "==>", "in": "<==", "io": "<=>"}[p.dir]
                     link = f" {arrow} {p.signal.name}"
-                self.out(f"{_owner(self.hal, p.owner):>6}  {p.type:<5} {p.dir.upper():<3} "
+                self.out(f"{_owner(self.hal, p.owner):>6}  {p.type:<5} {_DIRECTION[p.dir]:<3} "
                          f"{fmt(p.type, p.value):>13}  {name}{link}")
             self.out("")
         if what in ("param", "all"):
