@@ -292,3 +292,39 @@ def test_the_module_api_reads_like_linuxcncs_hal_module():
     hal.disconnect("passthrough.in", hal=h)
     hal.set_p("passthrough.in", 1.0, hal=h)
     assert c["in"] == 1.0
+
+
+SIGGEN = """loadrt threads name1=t period1=1000000
+loadrt siggen
+addf siggen.0.update t
+setp siggen.0.frequency 0.37
+setp siggen.0.amplitude 2.5
+setp siggen.0.offset 0.25
+start
+loadusr -w sleep 0.3
+show pin siggen
+loadusr -w sleep 0.9
+show pin siggen
+"""
+
+
+@pytest.mark.skipif(HALRUN is None, reason="LinuxCNC's halrun is not installed")
+def test_siggen_waves_are_linuxcncs(tmp_path):
+    """halrun's ticks are the wall clock's, so its phase is not ours: from each of its
+    snapshots the phase is read off the sawtooth, and ours, put at that phase, must show
+    the same square, triangle, sine, cosine and clock."""
+    path = tmp_path / "siggen.hal"
+    path.write_text(SIGGEN)
+    snapshots = [table(block) for block in halrun(path).stdout.split("Component Pins:")[1:]]
+    assert len(snapshots) == 2
+    for theirs in snapshots:
+        value = {name.split(".")[-1]: v for name, (_, _, v) in theirs.items()}
+        phase = ((float(value["sawtooth"]) - 0.25) / 2.5 + 1.0) / 2.0
+        h = Hal()
+        Halcmd(h, out=lambda s: None).run_text(
+            "loadrt siggen\nsetp siggen.0.amplitude 2.5\nsetp siggen.0.offset 0.25\n"
+            f"setp siggen.0.frequency {phase * 1000!r}\n")
+        h.functions["siggen.0.update"].run(1000000)  # one tick of 1 ms: the phase
+        for wave in ("square", "triangle", "sine", "cosine", "sawtooth"):
+            assert h.getp(f"siggen.0.{wave}") == pytest.approx(float(value[wave]), abs=2e-5), wave
+        assert h.getp("siggen.0.clock") == (value["clock"] == "TRUE")

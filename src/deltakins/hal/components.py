@@ -165,9 +165,11 @@ def _siggen(c: Component):
         i = st["index"]
         a, o = p["amplitude"].value, p["offset"].value
         p["sawtooth"].value = (2.0 * i - 1.0) * a + o
-        p["square"].value = (1.0 if i < 0.5 else -1.0) * a + o
-        p["clock"].value = i < 0.5
-        tri = 4.0 * i - 1.0 if i < 0.5 else 3.0 - 4.0 * i
+        # as LinuxCNC's: the first half-cycle low (square -1, clock FALSE), the triangle
+        # falling from +1 through it and rising back in the second
+        p["square"].value = (-1.0 if i < 0.5 else 1.0) * a + o
+        p["clock"].value = i >= 0.5
+        tri = 1.0 - 4.0 * i if i < 0.5 else 4.0 * i - 3.0
         p["triangle"].value = tri * a + o
         p["sine"].value = math.sin(2 * math.pi * i) * a + o
         p["cosine"].value = math.cos(2 * math.pi * i) * a + o
