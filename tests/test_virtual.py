@@ -164,3 +164,12 @@ def test_recording_needs_the_virtual_robot_in_the_hal(tmp_path, capsys):
                  str(ROOT / "configs" / "parport.ini"), "--rrd", str(rrd)]) == 2
     assert "load no virtual robot" in capsys.readouterr().err
     assert not rrd.exists()
+
+
+def test_the_recording_carries_its_blueprint(recording):
+    *_, rrd = recording
+    reader = RrdReader(str(rrd))
+    (blueprint,) = reader.blueprints()
+    paths = {c.entity_path for c in reader.stream(store=blueprint).to_chunks()}
+    views = [p for p in paths if p.startswith("/view/") and p.count("/") == 2]
+    assert len(views) == 7  # the 3D view, five plots, the event log
