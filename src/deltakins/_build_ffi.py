@@ -12,7 +12,7 @@ ROOT = Path(__file__).resolve().parents[2]
 CSRC = ROOT / "csrc"
 SOURCES = ["dk_model.c", "dk_inverse.c", "dk_forward.c", "dk_analysis.c", "dk_gcode.c",
            "dk_topp.c", "dk_hal.c", "dk_stepgen.c", "dk_parport.c", "dk_driver.c", "dk_motion.c",
-           "dk_sampler.c"]
+           "dk_sampler.c", "dk_workspace.c"]
 # -fno-trapping-math lets the compiler turn the kernels' selects into vector blends
 # and -fno-math-errno lets sqrt be one instruction (neither changes a result);
 # -ffp-contract=fast fuses a*b+c into one correctly rounded FMA where the target has
@@ -32,7 +32,7 @@ def cdef_text(header: Path) -> str:
 
 # deltakins.h is the core's interface; the headers after it declare more of it (each
 # includes deltakins.h and has its own cdef markers)
-HEADERS = ["deltakins.h", "dk_motion.h", "dk_sampler.h"]
+HEADERS = ["deltakins.h", "dk_motion.h", "dk_sampler.h", "dk_workspace.h"]
 
 ffibuilder = FFI()
 ffibuilder.cdef("".join(cdef_text(CSRC / h) for h in HEADERS if (CSRC / h).exists()))
