@@ -49,8 +49,12 @@ def table(text):
 
 # -- (a) conformance with halrun ------------------------------------------------------
 
+# the threads start first: LinuxCNC's update-freq rounds the timing to its base period
+# as make-pulses last saw it, a 50 us guess if the servo thread happens to tick first
 SETTLE = THREADS + """loadrt stepgen step_type=0,0
-""" + FUNCTIONS + """setp stepgen.0.position-scale 1000
+""" + FUNCTIONS + """start
+loadusr -w sleep 0.05
+setp stepgen.0.position-scale 1000
 setp stepgen.0.maxaccel 500
 setp stepgen.0.maxvel 20
 setp stepgen.0.position-cmd 2.5
@@ -63,7 +67,6 @@ setp stepgen.1.dirsetup 0
 setp stepgen.1.dirhold 0
 setp stepgen.1.position-cmd 1.5
 setp stepgen.1.enable 1
-start
 loadusr -w sleep 1
 show pin
 show param
