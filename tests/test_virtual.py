@@ -159,11 +159,27 @@ def test_the_viewer_without_a_display_says_so_and_records(tmp_path, capsys, monk
 
 
 def test_recording_needs_the_virtual_robot_in_the_hal(tmp_path, capsys):
+    # sim.hal without its last line (the vrobot user component)
+    hal_file = tmp_path / "bare.hal"
+    hal_file.write_text("".join(line for line in (ROOT / "hal" / "sim.hal").read_text().splitlines(True)
+                                if "deltakins.virtual.vrobot" not in line))
+    ini = tmp_path / "bare.ini"
+    ini.write_text(SIM.read_text().replace("HALFILE = sim.hal", f"HALFILE = {hal_file}"))
     rrd = tmp_path / "x.rrd"
-    assert main(["run", str(ROOT / "gcode" / "standard_cycle.ngc"), "--config",
-                 str(ROOT / "configs" / "parport.ini"), "--rrd", str(rrd)]) == 2
+    program = str(ROOT / "gcode" / "standard_cycle.ngc")
+    assert main(["run", program, "--config", str(ini), "--rrd", str(rrd)]) == 2
     assert "load no virtual robot" in capsys.readouterr().err
     assert not rrd.exists()
+
+
+def test_the_stepper_machine_shows_where_the_steps_put_the_arms(tmp_path):
+    rrd = tmp_path / "steps.rrd"
+    s = run_program(ROOT / "gcode" / "standard_cycle.ngc", ROOT / "configs" / "parport.ini", rrd=str(rrd))
+    times, joints = column(entities(rrd)["/plots/joints"], "Scalars:scalars")
+    scale = 80.0
+    counts = np.array(joints)[:, :3] * scale  # the drivers' counts: whole steps
+    np.testing.assert_allclose(counts, np.round(counts), atol=1e-6)
+    np.testing.assert_allclose(np.array(joints)[-1, :3], [j.position for j in s.joint_steps[:3]], atol=1e-9)
 
 
 def test_the_recording_carries_its_blueprint(recording):
