@@ -196,6 +196,75 @@ def cmd_run(args) -> int:
     return EXIT_OK
 
 
+def cmd_calibrate(args) -> int:
+    from .calibration.commands import calibrate_command
+
+    return calibrate_command(args, _default_config)
+
+
+def cmd_simulate_measurements(args) -> int:
+    from .calibration.commands import simulate_command
+
+    return simulate_command(args, _default_config)
+
+
+def _positive(text: str) -> float:
+    value = _number(text)
+    if value <= 0:
+        raise argparse.ArgumentTypeError(f"{text!r} is not positive")
+    return value
+
+
+def cmd_workspace(args) -> int:
+    import json
+    import time
+
+    from .workspace import analyse, summary
+    from .workspace.report import json_ready
+
+    for wanted, module, extra in ((args.png, "matplotlib", "viz"), (args.rrd, "rerun", "viewer")):
+        if wanted:
+            try:
+                __import__(module)
+            except ImportError:
+                print(f"deltakins workspace: {'--png' if module == 'matplotlib' else '--rrd'} needs "
+                      f"{module}: pip install 'deltakins[{extra}]'", file=sys.stderr)
+                return EXIT_BAD_INPUT
+    config = args.config or str(_default_config())
+    t0 = time.perf_counter()
+    ws, cyl, rep = analyse(config, resolution_mm=args.resolution, height=args.height,
+                           refine=not args.coarse, config_name=args.config or "configs/sim.ini (embedded)")
+    lines = summary(rep)
+    if args.png:
+        from .workspace.plots import plot_report
+        t = time.perf_counter()
+        plot_report(ws, cyl, rep, args.png)
+        rep["timing_s"]["png"] = time.perf_counter() - t
+    if args.rrd:
+        from .workspace.record import record
+        t = time.perf_counter()
+        record(ws, cyl, rep, args.rrd, summary_lines=lines)
+        rep["timing_s"]["rrd"] = time.perf_counter() - t
+    rep["timing_s"]["total"] = time.perf_counter() - t0
+    if args.json:
+        with open(args.json, "w", encoding="utf-8") as fh:
+            json.dump(json_ready(rep), fh, indent=2, allow_nan=False)
+            fh.write("\n")
+    for line in lines:
+        print(line)
+    written = [f"{what} {name}" for what, name in (("json", args.json), ("png", args.png), ("rrd", args.rrd))
+               if name]
+    if written:
+        extra = "".join(f", {k} {rep['timing_s'][k]:.2f} s" for k in ("png", "rrd") if k in rep["timing_s"])
+        print(f"  wrote {', '.join(written)}; {rep['timing_s']['total']:.2f} s in all{extra}")
+    if cyl is None:
+        print(f"deltakins workspace: {config}: no usable disc on the z axis"
+              + (f" {args.height:g} mm tall" if args.height else "")
+              + ": the robot has no regular workspace under these limits", file=sys.stderr)
+        return EXIT_REFUSED
+    return EXIT_OK
+
+
 # LinuxCNC's Integrator Manual (latency-test): max jitter under ~20 us is very good,
 # 20-50 us still usable for software step generation, more is poor (use servo-only
 # control or hardware step generation)
@@ -354,6 +423,72 @@ def build_parser() -> argparse.ArgumentParser:
                      help="servo thread period, ns (default: the config's [EMCMOT]SERVO_PERIOD)")
     lat.add_argument("--config", metavar="INI", help="machine config (default: configs/sim.ini)")
     lat.set_defaults(func=cmd_latency_test)
+
+    cal = sub.add_parser("calibrate", help="identify the exact model from measured tool points",
+                         description="Identify the exact model ([CHAIN_n]) from MEAS.csv "
+                         "(j0,j1,j2,x,y,z: commanded joint angles in deg, the measured tool "
+                         "point in mm in the base frame) by nonlinear least squares; print a "
+                         "report and write OUT.ini, the config with the calibrated chains "
+                         "(deltakins run with it compensates). With --plan N, write instead a "
+                         "G-code program that visits N poses chosen for identifiability.")
+    cal.add_argument("measurements", nargs="?", metavar="MEAS.csv")
+    cal.add_argument("--config", metavar="INI", help="machine config, the start model and its "
+                     "limits (default: configs/sim.ini)")
+    cal.add_argument("-o", "--output", metavar="OUT",
+                     help="the calibrated config OUT.ini (with --plan: the program, else stdout)")
+    cal.add_argument("--plan", type=int, metavar="N",
+                     help="make a measurement program of N poses instead of calibrating")
+    cal.add_argument("--dwell", type=_number, default=2.0, metavar="S",
+                     help="--plan: seconds to dwell at each pose for the measurement (default 2)")
+    cal.add_argument("--seed", type=int, default=0, help="--plan: random seed of the candidates")
+    cal.add_argument("--folds", type=int, default=5, metavar="K",
+                     help="K-fold cross-validation on held-out poses (default 5; 0: none)")
+    cal.add_argument("--keep-outliers", action="store_true",
+                     help="fit every row (outliers are then only reported), instead of leaving "
+                     "out poses beyond 5 robust sigma")
+    cal.set_defaults(func=cmd_calibrate)
+
+    sim = sub.add_parser("simulate-measurements", help="measurements of a robot with random errors",
+                         description="Give the config's robot random geometric errors (every "
+                         "chain parameter), command it to poses with the config's IK, and write "
+                         "the commanded joints and the measured (true + noise) tool points as "
+                         "MEAS.csv for deltakins calibrate.")
+    sim.add_argument("--config", metavar="INI", help="machine config (default: configs/sim.ini)")
+    sim.add_argument("-o", "--output", required=True, metavar="MEAS.csv")
+    sim.add_argument("--poses", type=int, default=60, metavar="N",
+                     help="N random valid poses (default 60)")
+    sim.add_argument("--program", metavar="PLAN.ngc",
+                     help="measure where this program dwells instead (e.g. calibrate --plan's)")
+    sim.add_argument("--error-mm", type=_number, default=0.5, metavar="MM",
+                     help="standard deviation of the length errors (default 0.5 mm)")
+    sim.add_argument("--error-deg", type=_number, default=0.3, metavar="DEG",
+                     help="standard deviation of the angle errors (default 0.3 deg)")
+    sim.add_argument("--noise", type=_number, default=0.01, metavar="MM",
+                     help="measurement noise, standard deviation per coordinate (default 0.01 mm)")
+    sim.add_argument("--seed", type=int, default=1, help="random seed (default 1)")
+    sim.add_argument("--truth", metavar="TRUE.ini",
+                     help="also write the simulated robot's true model as a config")
+    sim.set_defaults(func=cmd_simulate_measurements)
+
+    wsp = sub.add_parser("workspace", help="workspace, singularity and transmission analysis",
+                         description="Scan the robot's workspace on a voxel grid (C kernels): the "
+                         "reachable workspace under the joint limits and the usable one (passive "
+                         "joints, MIN_CONDITIONING), their volumes, the largest upright cylinder in "
+                         "the usable workspace, the conditioning (GCI), det J_x / det J_theta and the "
+                         "singular surfaces, the tool speed and force available in every direction. "
+                         "Prints a summary; exit 1 if there is no usable cylinder.")
+    wsp.add_argument("--config", metavar="INI", help="machine config (default: configs/sim.ini)")
+    wsp.add_argument("--json", metavar="OUT.json", help="write the report as JSON")
+    wsp.add_argument("--png", metavar="OUT.png", help="draw sections, maps and the cylinder (matplotlib)")
+    wsp.add_argument("--rrd", metavar="OUT.rrd", help="record the workspace for the rerun viewer")
+    wsp.add_argument("--resolution", type=_positive, default=5.0, metavar="MM",
+                     help="voxel size (default: 5 mm)")
+    wsp.add_argument("--height", type=_positive, metavar="MM",
+                     help="the cylinder: the largest diameter for this height (default: the "
+                          "largest volume)")
+    wsp.add_argument("--coarse", action="store_true",
+                     help="the cylinder on the grid only, not refined on the kinematics (fast)")
+    wsp.set_defaults(func=cmd_workspace)
 
     for p in (ik, fk):
         p.add_argument("--config", metavar="INI", help="machine config ([KINS] geometry); "
