@@ -3,6 +3,8 @@
 import subprocess
 import sys
 
+import numpy as np
+
 from conftest import ROOT
 
 from deltakins.check import CheckConfig, check_program
@@ -142,3 +144,38 @@ def test_preview_draws_the_path_and_marks_the_violations(tmp_path):
     assert 5.0 < result["duration"] < 20.0
     result = preview(ROOT / "gcode" / "check_fails.ngc", ROOT / "configs" / "sim.ini", out)
     assert len(result["violations"]) >= 3 and result["duration"] != result["duration"]  # NaN
+
+
+def test_a_link_through_a_thin_obstacle_is_caught_whatever_its_length():
+    """The segments are tested whole: a 10 mm plate crossed by a long link between two
+    of any fixed number of sample points is still a collision."""
+    from deltakins.check import Obstacle
+    plate = Obstacle("plate", "box", np.array([-500.0, -500.0, -5.0]), np.array([500.0, 500.0, 5.0]))
+    post = Obstacle("post", "cylinder", np.array([0.0, 0.0, -100.0]), np.array([3.0, 0.0, 100.0]))
+    # through it, stopping 1 mm short, beside it, wholly inside it
+    a = np.array([[0.0, 0.0, -2000.0], [10.0, 10.0, -2000.0], [600.0, 0.0, -1.0], [0.0, 0.0, -2.0]])
+    b = np.array([[0.0, 0.0, 1999.0], [10.0, 10.0, -6.0], [800.0, 0.0, 1.0], [0.0, 0.0, 2.0]])
+    assert plate.hits(a, b, 0.0).tolist() == [True, False, False, True]
+    assert plate.hits(a, b, 1.5).tolist() == [True, True, False, True]  # 1 mm short, 1.5 of margin
+    # the post: crossed at its axis, passed 4 mm beside it, above it, inside it
+    c = np.array([[-50.0, 0.0, 0.0], [-50.0, 4.0, 0.0], [-50.0, 0.0, 150.0], [1.0, 0.0, -90.0]])
+    d = np.array([[50.0, 0.0, 0.0], [50.0, 4.0, 0.0], [50.0, 0.0, 150.0], [1.0, 0.0, 90.0]])
+    assert post.hits(c, d, 0.0).tolist() == [True, False, False, True]
+    assert post.hits(c, d, 1.5).tolist() == [True, True, False, True]
+
+
+def test_exact_segments_agree_with_dense_sampling():
+    from deltakins.check import Obstacle
+    rng = np.random.default_rng(7)
+    box = Obstacle("box", "box", np.array([-100.0, -60.0, -30.0]), np.array([80.0, 90.0, 20.0]))
+    cyl = Obstacle("cyl", "cylinder", np.array([20.0, -10.0, -50.0]), np.array([40.0, 0.0, 70.0]))
+    a = rng.uniform(-250, 250, (3000, 3))
+    b = rng.uniform(-250, 250, (3000, 3))
+    f = np.linspace(0.0, 1.0, 4001)[None, :, None]
+    samples = a[:, None] + f * (b - a)[:, None]
+    for ob in (box, cyl):
+        exact = ob.hits(a, b, 5.0)
+        dense = ob.inside(samples, 5.0).any(axis=1)
+        assert np.all(exact >= dense)                 # never misses what the samples see
+        assert (exact != dense).sum() <= 3            # and only grazing segments differ
+        assert 300 < exact.sum() < 2900

@@ -58,6 +58,48 @@ class Obstacle:
         r = np.hypot(p[..., 0] - cx, p[..., 1] - cy)
         return (r <= radius + margin) & (p[..., 2] >= z0 - margin) & (p[..., 2] <= z1 + margin)
 
+    def hits(self, a: np.ndarray, b: np.ndarray, margin: float) -> np.ndarray:
+        """Which segments a -> b (..., 3) come within margin of the obstacle, exactly
+        (the whole segment, not samples along it: a thin table cannot slip between
+        them).  The obstacle grown by margin is the box with its sides moved out by
+        margin, the cylinder with radius and ends grown by it: a little more than the
+        true clearance at a box's edges and corners, never less."""
+        d = b - a
+        if self.kind == "box":
+            lo, hi = self.lo - margin, self.hi + margin
+            t0, t1 = _slab(a, d, lo, hi)                 # (..., 3) each
+            enter, leave = t0.max(axis=-1), t1.min(axis=-1)
+            return (enter <= leave) & (leave >= 0.0) & (enter <= 1.0)
+        cx, cy, z0 = self.lo
+        radius, _, z1 = self.hi
+        t0, t1 = _slab(a[..., 2:], d[..., 2:], np.array([z0 - margin]), np.array([z1 + margin]))
+        enter, leave = np.maximum(t0[..., 0], 0.0), np.minimum(t1[..., 0], 1.0)
+        inside_z = enter <= leave
+        # the part of the segment within the z range, seen from above: its distance to
+        # the axis is the distance from the centre to a 2D segment
+        c = np.array([cx, cy])
+        enter, leave = np.where(inside_z, enter, 0.0), np.where(inside_z, leave, 0.0)
+        pa = a[..., :2] + enter[..., None] * d[..., :2] - c
+        pb = a[..., :2] + leave[..., None] * d[..., :2] - c
+        e = pb - pa
+        ee = np.einsum("...i,...i->...", e, e)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            s = np.where(ee > 0, np.clip(-np.einsum("...i,...i->...", pa, e) / ee, 0.0, 1.0), 0.0)
+        nearest = pa + s[..., None] * e
+        return inside_z & (np.hypot(nearest[..., 0], nearest[..., 1]) <= radius + margin)
+
+
+def _slab(a: np.ndarray, d: np.ndarray, lo: np.ndarray, hi: np.ndarray):
+    """Per axis, the parameters t where a + t d enters and leaves [lo, hi] (-inf, inf
+    when d = 0 and a is inside; inf, -inf when outside)."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        u, v = (lo - a) / d, (hi - a) / d
+    parallel = d == 0
+    inside = (a >= lo) & (a <= hi)
+    t0 = np.where(parallel, np.where(inside, -np.inf, np.inf), np.minimum(u, v))
+    t1 = np.where(parallel, np.where(inside, np.inf, -np.inf), np.maximum(u, v))
+    return t0, t1
+
 
 def _vector(ini: Ini, section: str, key: str, n: int) -> np.ndarray:
     text = ini.get(section, key)
@@ -209,17 +251,15 @@ def _collisions(cfg: CheckConfig, p: np.ndarray, th: np.ndarray, file: str, line
                                 (np.broadcast_to(links.base[i], (n, 3)), links.elbow[:, i])], axis=1)
     ends = np.stack([platform] + [b for i in range(3) for b in
                                   (links.elbow[:, i], links.joint[:, i])], axis=1)
-    f = np.linspace(0.0, 1.0, 9)[None, None, :, None]
-    samples = starts[:, :, None, :] + f * (ends - starts)[:, :, None, :]  # (N, 7, 9, 3)
     for ob in cfg.obstacles:  # one message per obstacle, naming every body that hits it
-        hit_any = ob.inside(samples, cfg.link_radius).any(axis=2)  # (N, 7)
+        hit_any = ob.hits(starts, ends, cfg.link_radius)  # (N, 7)
         hits = [(names[b], hit_any[:, b]) for b in range(len(names)) if hit_any[:, b].any()]
         if hits:
             first = min(int(np.argmax(hit)) for _, hit in hits)
-            names = [name for name, _ in hits]
-            who = names[0] if len(names) == 1 else ", ".join(names[:-1]) + " and " + names[-1]
+            who_names = [name for name, _ in hits]
+            who = who_names[0] if len(who_names) == 1 else ", ".join(who_names[:-1]) + " and " + who_names[-1]
             report.add(file, line, f"collision {ob.name}", float(sum(h.sum() for _, h in hits)),
-                       f"the {who} collide{'s' if len(names) == 1 else ''} with [{ob.name}] "
+                       f"the {who} collide{'s' if len(who_names) == 1 else ''} with [{ob.name}] "
                        f"({ob.kind}) at tool point {_fmt(p[first])} mm", p[first])
 
 
