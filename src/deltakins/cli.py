@@ -265,6 +265,12 @@ def cmd_workspace(args) -> int:
     return EXIT_OK
 
 
+def cmd_design(args) -> int:
+    from .workspace.design import design_command
+
+    return design_command(args, _default_config)
+
+
 # LinuxCNC's Integrator Manual (latency-test): max jitter under ~20 us is very good,
 # 20-50 us still usable for software step generation, more is poor (use servo-only
 # control or hardware step generation)
@@ -489,6 +495,54 @@ def build_parser() -> argparse.ArgumentParser:
     wsp.add_argument("--coarse", action="store_true",
                      help="the cylinder on the grid only, not refined on the kinematics (fast)")
     wsp.set_defaults(func=cmd_workspace)
+
+    des = sub.add_parser("design", help="the geometry (R, r, l1, l2) that meets a required workspace best",
+                         description="Search R, r, l1, l2 within bounds for the robot whose usable "
+                         "workspace (the config's joint ranges, passive limits and MIN_CONDITIONING, or "
+                         "the flags') holds an upright cylinder of the given diameter and height and that "
+                         "is best by the criterion: arms (the smallest l1 + l2), gci (the best GCI over "
+                         "the cylinder) or speed (the largest tool speed guaranteed in every direction "
+                         "over it, from the joints' MAX_VELOCITY). A Sobol sample with coarse ray "
+                         "assessments, COBYLA from the best few, the result verified on the cylinder's "
+                         "points and a workspace scan. Writes the config with the new [KINS] geometry; "
+                         "exit 1 if no geometry within the bounds meets every constraint.")
+    des.add_argument("--diameter", type=_positive, required=True, metavar="MM",
+                     help="the required cylinder's diameter")
+    des.add_argument("--height", type=_positive, required=True, metavar="MM",
+                     help="the required cylinder's height")
+    des.add_argument("--config", metavar="INI", help="machine config: the limits, lE, the start geometry "
+                     "and the file OUT.ini is made from (default: configs/sim.ini)")
+    des.add_argument("--criterion", choices=("arms", "gci", "speed"), default="arms",
+                     help="what is best (default: arms, the smallest l1 + l2)")
+    des.add_argument("--bounds", metavar="SPEC", help="NAME=LO:HI,... for R, r, l1, l2 in mm, e.g. "
+                     "R=100:400,r=20:100,l1=200:900,l2=500:1800; NAME=V fixes one (default: R from half "
+                     "to twice the config's, r the config's, l1 and l2 from a quarter to twice the "
+                     "config's)")
+    des.add_argument("--z-top", type=_number, metavar="MM",
+                     help="fix the cylinder's top at this z (default: its place along z is free)")
+    des.add_argument("--min-gci", type=_number, metavar="G", help="also: GCI over the cylinder >= G")
+    des.add_argument("--min-speed", type=_positive, metavar="MM_S",
+                     help="also: tool speed in every direction over the cylinder >= MM_S")
+    des.add_argument("--max-arms", type=_positive, metavar="MM", help="also: l1 + l2 <= MM")
+    des.add_argument("--joint-range", metavar="MIN:MAX", help="the actuated joints' range, deg, e.g. "
+                     "--joint-range=-60:85 (default: the config's [JOINT_n]MIN_LIMIT, MAX_LIMIT)")
+    des.add_argument("--swing-limit", type=_number, metavar="DEG", help="default: [KINS]SWING_LIMIT")
+    des.add_argument("--elbow-range", metavar="MIN:MAX", help="deg; default: [KINS]ELBOW_MIN, ELBOW_MAX")
+    des.add_argument("--min-conditioning", type=_number, metavar="C",
+                     help="1/cond(J) at least C everywhere in the cylinder; default: [KINS]MIN_CONDITIONING")
+    des.add_argument("-o", "--output", metavar="OUT.ini", help="write the config with the design's geometry")
+    des.add_argument("--png", metavar="OUT.png", help="draw the design and the search (matplotlib)")
+    des.add_argument("--json", metavar="OUT.json", help="write the report and every sample as JSON")
+    des.add_argument("--samples", type=int, default=1024, metavar="N",
+                     help="the global Sobol sample's size (a power of 2; default 1024)")
+    des.add_argument("--starts", type=int, default=3, metavar="K",
+                     help="local searches from the best K samples (default 3)")
+    des.add_argument("--local-evals", type=int, default=80, metavar="N",
+                     help="at most N fine assessments per local search (default 80)")
+    des.add_argument("--seed", type=int, default=0, help="the Sobol sample's scrambling seed (default 0)")
+    des.add_argument("--resolution", type=_positive, default=5.0, metavar="MM",
+                     help="the verifying workspace scan's voxel (default 5 mm)")
+    des.set_defaults(func=cmd_design)
 
     for p in (ik, fk):
         p.add_argument("--config", metavar="INI", help="machine config ([KINS] geometry); "
