@@ -7,6 +7,7 @@ import itertools
 import math
 import random
 import struct
+import sys
 from typing import Iterator, List, Optional, Tuple
 
 import numpy as np
@@ -23,6 +24,20 @@ from deltakins.kinematics import Delta
 from deltakins.planner import Planner, limits_from_ini, segments
 from deltakins.planner.trajectory import Block, Event
 from deltakins.run import ferror_limits, home_point
+
+# The C's current-vel distance is a port of CPython 3.10/3.11's math.dist (correctly
+# rounded in nearly every case, and the same bits as the Python tick it replaced).  Other
+# Pythons have another math.dist (3.12 changed the algorithm): there the reference tick
+# takes the C's distance, and the distance itself is held to 1 ulp of math.dist.
+SAME_DIST = sys.version_info[:2] in ((3, 10), (3, 11))
+
+
+def _dist(p, q) -> float:
+    if SAME_DIST:
+        return math.dist(p, q)
+    out = ffi.new("double *")
+    lib.dk_motion_dist(len(p), ffi.new("double[]", list(p)), ffi.new("double[]", list(q)), out)
+    return out[0]
 
 SIM = ROOT / "configs" / "sim.ini"
 PARPORT = ROOT / "configs" / "parport.ini"
@@ -168,7 +183,7 @@ class ReferenceMotion:
         for cell, v in zip(self._axis_cells, point):
             cell[0] = v
         if moving:
-            self._vel[0] = math.dist(point[:3], self.last[:3]) / dt
+            self._vel[0] = _dist(point[:3], self.last[:3]) / dt
         self._line[0] = line
         self._inpos[0] = False
         self.last, self.time = point, t
@@ -667,7 +682,10 @@ def test_distance_is_math_dist_to_the_bit():
             q = [rng.choice(specials) for _ in range(n)]
         assert lib.dk_motion_dist(n, ffi.new("double[]", p), ffi.new("double[]", q), out) == lib.DK_OK
         want = math.dist(p, q)
-        assert bits(out[0]) == bits(want) or (math.isnan(out[0]) and math.isnan(want)), (p, q)
+        if SAME_DIST or not math.isfinite(want) or want == 0.0:
+            assert bits(out[0]) == bits(want) or (math.isnan(out[0]) and math.isnan(want)), (p, q)
+        else:
+            assert abs(out[0] - want) <= math.ulp(want), (p, q)
     assert lib.dk_motion_dist(-1, ffi.NULL, ffi.NULL, out) == BAD
     assert lib.dk_motion_dist(2, ffi.NULL, ffi.new("double[2]"), out) == BAD
     assert lib.dk_motion_dist(0, ffi.NULL, ffi.NULL, out) == lib.DK_OK and out[0] == 0.0
