@@ -44,6 +44,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
 from reference import RefDelta  # noqa: E402
 
+from bench_kinematics import cpu_model  # noqa: E402  (the benchmarks' own folder)
+
 SIM = ROOT / "configs" / "sim.ini"
 TARGET_REPORT_S = 5.0
 BLOCK = 65536
@@ -108,17 +110,6 @@ def _timed(call) -> float:
     t = time.perf_counter()
     call()
     return time.perf_counter() - t
-
-
-def cpu_model() -> str:
-    try:
-        with open("/proc/cpuinfo") as f:
-            for line in f:
-                if line.startswith("model name"):
-                    return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
 
 
 def main() -> None:

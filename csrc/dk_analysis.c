@@ -158,41 +158,6 @@ ptrdiff_t dk_jacobian(const dk_model *m, ptrdiff_t n, const double *xyz, int bra
     return for_each_pose(m, n, xyz, branch, visit_jacobian, &o) + o.singular;
 }
 
-/* Singular values of a 3x3 matrix by one-sided Jacobi (Hestenes): rotate column pairs
-   until they are orthogonal; the column norms are then the singular values, each to
-   high relative accuracy (unlike eigenvalues of M^T M, which lose the small ones and
-   any that are nearly repeated). */
-static void sv3(double M[3][3], double sv[3])
-{
-    for (int sweep = 0; sweep < 40; sweep++) {
-        int rotated = 0;
-        for (int k = 0; k < 3; k++) {
-            int p = k == 2 ? 1 : 0, q = k == 0 ? 1 : 2;  /* (0,1) (0,2) (1,2) */
-            double alpha = 0.0, beta = 0.0, gamma = 0.0;
-            for (int r = 0; r < 3; r++) {
-                alpha += M[r][p] * M[r][p];
-                beta += M[r][q] * M[r][q];
-                gamma += M[r][p] * M[r][q];
-            }
-            if (!(fabs(gamma) > DBL_EPSILON * sqrt(alpha * beta)))
-                continue;
-            rotated = 1;
-            double zeta = (beta - alpha) / (2.0 * gamma);
-            double t = (zeta >= 0.0 ? 1.0 : -1.0) / (fabs(zeta) + sqrt(1.0 + zeta * zeta));
-            double c = 1.0 / sqrt(1.0 + t * t), s = c * t;
-            for (int r = 0; r < 3; r++) {
-                double mp = M[r][p], mq = M[r][q];
-                M[r][p] = c * mp - s * mq;
-                M[r][q] = s * mp + c * mq;
-            }
-        }
-        if (!rotated)
-            break;
-    }
-    for (int c = 0; c < 3; c++)
-        sv[c] = sqrt(M[0][c] * M[0][c] + M[1][c] * M[1][c] + M[2][c] * M[2][c]);
-}
-
 /* kappa(J) = kappa(J^-1), and J^-1 = diag(1/jt) Jx is formed exactly (no inversion):
    its singular values by Jacobi give the condition number to full precision. */
 static double condition_number(double X[3][3], const double jt[3])
@@ -203,7 +168,7 @@ static double condition_number(double X[3][3], const double jt[3])
     for (int r = 0; r < 3; r++)
         for (int c = 0; c < 3; c++)
             Ji[r][c] = X[r][c] / jt[r];
-    sv3(Ji, sv);
+    dk_sv3(Ji, sv);
     double hi = fmax(sv[0], fmax(sv[1], sv[2])), lo = fmin(sv[0], fmin(sv[1], sv[2]));
     return lo > 0.0 ? hi / lo : INFINITY;
 }

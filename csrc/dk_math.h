@@ -176,4 +176,39 @@ DK_INLINE double dk_wrap180(double deg)
     return deg <= -180.0 ? deg + 360.0 : deg;
 }
 
+/* Singular values of a 3x3 matrix by one-sided Jacobi (Hestenes): rotate column pairs
+   until they are orthogonal; the column norms are then the singular values, each to
+   high relative accuracy (unlike eigenvalues of M^T M, which lose the small ones and
+   any that are nearly repeated). */
+static inline void dk_sv3(double M[3][3], double sv[3])
+{
+    for (int sweep = 0; sweep < 40; sweep++) {
+        int rotated = 0;
+        for (int k = 0; k < 3; k++) {
+            int p = k == 2 ? 1 : 0, q = k == 0 ? 1 : 2;  /* (0,1) (0,2) (1,2) */
+            double alpha = 0.0, beta = 0.0, gamma = 0.0;
+            for (int r = 0; r < 3; r++) {
+                alpha += M[r][p] * M[r][p];
+                beta += M[r][q] * M[r][q];
+                gamma += M[r][p] * M[r][q];
+            }
+            if (!(fabs(gamma) > DBL_EPSILON * sqrt(alpha * beta)))
+                continue;
+            rotated = 1;
+            double zeta = (beta - alpha) / (2.0 * gamma);
+            double t = (zeta >= 0.0 ? 1.0 : -1.0) / (fabs(zeta) + sqrt(1.0 + zeta * zeta));
+            double c = 1.0 / sqrt(1.0 + t * t), s = c * t;
+            for (int r = 0; r < 3; r++) {
+                double mp = M[r][p], mq = M[r][q];
+                M[r][p] = c * mp - s * mq;
+                M[r][q] = s * mp + c * mq;
+            }
+        }
+        if (!rotated)
+            break;
+    }
+    for (int c = 0; c < 3; c++)
+        sv[c] = sqrt(M[0][c] * M[0][c] + M[1][c] * M[1][c] + M[2][c] * M[2][c]);
+}
+
 #endif /* DK_MATH_H */

@@ -194,40 +194,6 @@ DK_INLINE double ws_conditioning(const double k[3], const double *u0, const doub
     return c < 1.0 ? c : 1.0;
 }
 
-/* Singular values of a 3x3 matrix by one-sided Jacobi (Hestenes), as dk_analysis.c's
-   sv3: rotate column pairs until they are orthogonal; the column norms are then the
-   singular values, each to high relative accuracy. */
-static void ws_sv3(double M[3][3], double sv[3])
-{
-    for (int sweep = 0; sweep < 40; sweep++) {
-        int rotated = 0;
-        for (int k = 0; k < 3; k++) {
-            int p = k == 2 ? 1 : 0, q = k == 0 ? 1 : 2;  /* (0,1) (0,2) (1,2) */
-            double alpha = 0.0, beta = 0.0, gamma = 0.0;
-            for (int r = 0; r < 3; r++) {
-                alpha += M[r][p] * M[r][p];
-                beta += M[r][q] * M[r][q];
-                gamma += M[r][p] * M[r][q];
-            }
-            if (!(fabs(gamma) > DBL_EPSILON * sqrt(alpha * beta)))
-                continue;
-            rotated = 1;
-            double zeta = (beta - alpha) / (2.0 * gamma);
-            double t = (zeta >= 0.0 ? 1.0 : -1.0) / (fabs(zeta) + sqrt(1.0 + zeta * zeta));
-            double c = 1.0 / sqrt(1.0 + t * t), s = c * t;
-            for (int r = 0; r < 3; r++) {
-                double mp = M[r][p], mq = M[r][q];
-                M[r][p] = c * mp - s * mq;
-                M[r][q] = s * mp + c * mq;
-            }
-        }
-        if (!rotated)
-            break;
-    }
-    for (int c = 0; c < 3; c++)
-        sv[c] = sqrt(M[0][c] * M[0][c] + M[1][c] * M[1][c] + M[2][c] * M[2][c]);
-}
-
 /* 1/cond(J) of one point by Jacobi, for the points ws_conditioning cannot do well. */
 static double ws_conditioning_jacobi(const ws_consts *K, double x, double y, double z,
                                      double t0, double t1, double t2)
@@ -244,7 +210,7 @@ static double ws_conditioning_jacobi(const ws_consts *K, double x, double y, dou
     for (int i = 0; i < 3; i++)
         for (int j = 0; j < 3; j++)
             W[i][j] = kk[i] * p[i].u[j];
-    ws_sv3(W, sv);
+    dk_sv3(W, sv);
     double hi = fmax(sv[0], fmax(sv[1], sv[2])), lo = fmin(sv[0], fmin(sv[1], sv[2]));
     return hi > 0.0 ? lo / hi : 0.0;
 }

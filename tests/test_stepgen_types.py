@@ -5,7 +5,6 @@ independently: up/down pulses and Gray-code transitions give the counts and keep
 steplen, stepspace and dirdelay."""
 import math
 import shutil
-import time
 from collections import Counter
 
 import pytest
@@ -31,22 +30,12 @@ GRAY = [(1, 0), (1, 1), (0, 1), (0, 0)]
 STATE = {ab: s for s, ab in enumerate(GRAY)}
 
 
-# Two halrun sessions at once share LinuxCNC's HAL memory: the second is refused or
-# breaks the first (its stepgen's hal_init fails).  Another run of the test suite on
-# the machine can do that: such a run is tried again.
-COLLIDED = ("Realtime already running", "exited without becoming ready", "hal_init() failed")
-
-
 def run_halrun(tmp_path, text, name="stepgen.hal"):
+    """(halrun() queues on a lock: one LinuxCNC session on the machine at a time.)"""
     path = tmp_path / name
     path.write_text(text)
-    for _ in range(3):
-        proc = halrun(path)
-        out = proc.stdout + proc.stderr
-        if not any(s in out for s in COLLIDED):
-            break
-        time.sleep(3.0)
-    return out
+    proc = halrun(path)
+    return proc.stdout + proc.stderr
 
 
 def run_ours(text):

@@ -216,6 +216,11 @@ class Function:
         self.thread: Optional["Thread"] = None
         self.c_call, self.prepare, self.explain, self.retry = c_call, prepare, explain, retry
 
+    def failure(self, status: int) -> HalError:
+        """The error a C function's failed call is, in its own words where it has them."""
+        why = self.explain(status) if self.explain is not None else f"failed with status {status}"
+        return HalError(f"{self.name}: {why}")
+
 
 class _CRun:
     """Consecutive C functions of a thread, as one dk_hal_run call."""
@@ -253,8 +258,7 @@ class _CRun:
                 continue
             if hal is not None:
                 hal.time_ns = first_ns + tick * period
-            why = f.explain(rc) if f.explain is not None else f"failed with status {rc}"
-            raise HalError(f"{f.name}: {why}")
+            raise f.failure(rc)
 
     @staticmethod
     def _retry(f: Function, status: int, hal: Optional["Hal"], now_ns: int) -> bool:
@@ -687,8 +691,7 @@ class Hal:
                 resume = (r, c)
                 continue
             self.time_ns = now
-            why = f.explain(rc) if f.explain is not None else f"failed with status {rc}"
-            raise HalError(f"{f.name}: {why}")
+            raise f.failure(rc)
 
     @staticmethod
     def _run_length(threads: List[Thread], due: List[int], rank: int, end: int) -> int:
