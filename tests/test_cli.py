@@ -77,3 +77,16 @@ def test_console_script_is_installed():
         pytest.skip("console script not on PATH (package not installed)")
     proc = subprocess.run([exe, "--version"], capture_output=True, text=True)
     assert proc.returncode == 0 and proc.stdout.startswith("deltakins ")
+
+
+@pytest.mark.parametrize("args", [
+    ["run", "gcode/standard_cycle.ngc", "--trace", "/nonexistent-dir/t.csv"],
+    ["run", "gcode/standard_cycle.ngc", "--config", "configs/parport.ini", "--vcd", "/nonexistent-dir/t.vcd"],
+    ["workspace", "--coarse", "--json", "/nonexistent-dir/w.json"],
+    ["simulate-measurements", "--poses", "20", "-o", "/nonexistent-dir/m.csv"],
+])
+def test_an_output_file_that_cannot_be_written_is_bad_input(args, capsys, monkeypatch):
+    monkeypatch.chdir(ROOT)
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert "/nonexistent-dir/" in err and "cannot write" in err and "Traceback" not in err

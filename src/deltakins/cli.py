@@ -562,6 +562,10 @@ def main(argv: Optional[List[str]] = None) -> int:
     except (WorkspaceError, SingularPoseError) as exc:
         print(f"deltakins {args.command}: {exc}", file=sys.stderr)
         return EXIT_REFUSED
+    except OSError as exc:  # an output file that cannot be written (a missing folder, say)
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"deltakins {args.command}: {where}cannot write: {exc.strerror or exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
 
 
 if __name__ == "__main__":  # pragma: no cover
