@@ -175,6 +175,8 @@ typedef struct dk_gstate {
     int absolute;          /* G90 (else G91) */
     int ijk_absolute;      /* G90.1 (else G91.1) */
     double arc_tolerance;  /* radius mismatch allowed, program units */
+    unsigned axes_off;     /* bit (letter - 'a') of each axis the machine has not: a line
+                              naming one is not plain (the interpreter refuses it) */
 } dk_gstate;
 
 #define DK_GCMD_FEED_RATE 1  /* v[0] */

@@ -152,6 +152,8 @@ static int run_plain(dk_gstate *st, const plain_words *w, int line, dk_gcmd *out
             return 0;
         code = (int)t;
     }
+    if (w->have & st->axes_off)
+        return 0;
     int has_axes = 0;
     for (int k = 0; k < 6; k++)
         has_axes |= HAS(w, axes[k]);

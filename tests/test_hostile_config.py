@@ -160,6 +160,12 @@ CASES = [
     (S, "TRAJ", "MAX_LINEAR_VELOCITY", "-10", "must be > 0 and <= 1e+12 mm/s"),
     (S, "TRAJ", "MAX_LINEAR_VELOCITY", "0", "must be > 0 and <= 1e+12 mm/s"),
     (S, "TRAJ", "MAX_LINEAR_ACCELERATION", "nan", "is not finite"),
+    (S, "TRAJ", "COORDINATES", "XYZAB", "names B: deltakins has the axes X Y Z and A (the tool's "
+                                        "rotation)"),
+    (S, "TRAJ", "COORDINATES", "X Y Z Z", "names an axis twice (a delta drives each axis by its "
+                                          "kinematics once)"),
+    (S, "TRAJ", "COORDINATES", "XY", "must name X, Y and Z (the tool point)"),
+    (S, "TRAJ", "COORDINATES", "XYZQ", "names 'Q', no axis"),
     (S, "TRAJ", "MAX_PROGRAM_TIME", "0", "must be > 0 and <= 1e+09 s (times in ns fit an int64)"),
     (S, "TRAJ", "MAX_PROGRAM_TIME", "1e10", "must be > 0 and <= 1e+09 s (times in ns fit an int64)"),
     (S, "TRAJ", "LINEAR_UNITS", "inch", "must be mm or metric (or the number 1): deltakins works in mm"),

@@ -234,7 +234,25 @@ def test_a_machine_without_the_4th_axis_runs_xyz_and_refuses_a(tmp_path):
     assert "[JOINT_3]" not in ini.read_text()
     expect(deltakins("run", program(tmp_path, GOOD), "--config", ini), 0)
     turn = program(tmp_path, "G21 G90\nG0 X0 Y0 Z-900\nG1 A10 F600\nM2\n", "a.ngc")
-    expect(deltakins("check", turn, "--config", ini), 1, f"{turn}:3:", "no 4th axis")
+    # the interpreter refuses the word, as LinuxCNC's does for an axis the machine has not
+    expect(deltakins("check", turn, "--config", ini), 2, f"{turn}:3: Bad character 'a' used")
+
+
+@pytest.mark.parametrize("word", ["B5", "C3"])
+def test_a_word_for_an_axis_the_machine_has_not_is_refused_never_dropped(tmp_path, word):
+    """sim.ini's [TRAJ]COORDINATES = XYZA: a B or C word is refused at its line by check
+    and run (LinuxCNC's "Bad character"), while canon, without a machine, reads all six
+    axes as LinuxCNC's standalone rs274 does."""
+    prog = program(tmp_path, f"G21 G90\nG0 X0 Y0 Z-900\nG1 X10 {word} F600\nM2\n")
+    for command in ("check", "run"):
+        expect(deltakins(command, prog), 2, f"{prog}:3: Bad character '{word[0].lower()}' used")
+    expect(deltakins("canon", prog), 0)
+
+
+def test_coordinates_naming_an_axis_deltakins_has_not_are_refused(tmp_path):
+    ini = config(tmp_path, {"TRAJ": {"COORDINATES": "XYZAB"}})
+    expect(deltakins("check", program(tmp_path, GOOD), "--config", ini), 2,
+           "[TRAJ]COORDINATES = XYZAB names B: deltakins has the axes X Y Z and A")
 
 
 def test_check_refuses_a_machine_its_stepgens_cannot_follow_as_run_does(tmp_path):

@@ -179,6 +179,27 @@ class Units:
 
 
 @dataclass(frozen=True)
+class Coordinates:
+    """LinuxCNC's [TRAJ]COORDINATES for a delta: the axes a program may name, X Y Z
+    (the tool point) and A (the tool's rotation), each once, with or without spaces."""
+
+    def parse(self, text: str) -> str:
+        letters = [c for c in text.upper() if not c.isspace()]
+        other = [c for c in letters if c not in "XYZA"]
+        if other:
+            raise Bad(f"names {other[0]}: deltakins has the axes X Y Z and A (the tool's rotation)"
+                      if other[0] in "BCUVW" else f"names {other[0]!r}, no axis")
+        if len(set(letters)) != len(letters):
+            raise Bad("names an axis twice (a delta drives each axis by its kinematics once)")
+        if not {"X", "Y", "Z"} <= set(letters):
+            raise Bad("must name X, Y and Z (the tool point)")
+        return "".join(letters)
+
+    def describe(self) -> str:
+        return "XYZ or XYZA"
+
+
+@dataclass(frozen=True)
 class Text:
     """Any non-empty text (a name, a path)."""
 
@@ -413,6 +434,8 @@ EMCMOT = Section({
 }, rules=(_base_below_servo,), meaning="the motion controller")
 
 TRAJ = Section({
+    "COORDINATES": Key(Coordinates(), "the axes a program may name (another axis' word is "
+                       "refused at its line, as LinuxCNC's interpreter refuses it)"),
     "MAX_LINEAR_VELOCITY": _rate("mm/s", "the tool's top speed (planner)"),
     "MAX_LINEAR_ACCELERATION": _rate("mm/s^2", "the tool's top acceleration (planner)"),
     "MAX_PROGRAM_TIME": Key(Real(0.0, MAX_SECONDS, "s", lo_open=True),

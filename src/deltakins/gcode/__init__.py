@@ -21,16 +21,21 @@ __all__ = ["Canon", "GCodeError", "Interpreter", "interpret", "options_from_ini"
 
 def interpret(path: "str | os.PathLike[str]", *, search_path: Sequence[str] = (),
               block_delete: bool = False, machine_units: str = "mm",
-              max_lines: Optional[int] = None) -> Iterator[Canon]:
+              max_lines: Optional[int] = None, axes: Optional[str] = None,
+              wait_result=None) -> Iterator[Canon]:
     """The canonical commands of a program, in order, as they are interpreted.
 
     Raises :class:`GCodeError` (``FILE:LINE: message``) where LinuxCNC would stop, and
     after ``max_lines`` executed lines (a guard against endless loops; None: the
     default, :data:`deltakins.limits.MAX_EXECUTED_LINES`).  Subroutine files are looked
-    up in the program's folder, then in ``search_path``.  The keyword arguments from a
+    up in the program's folder, then in ``search_path``.  ``axes``: the machine's
+    axis letters ([TRAJ]COORDINATES; None: all nine), a word for another axis is an
+    error.  ``wait_result``: see :class:`Interpreter`.  The keyword arguments from a
     machine's INI: ``interpret(path, **options_from_ini(ini))``."""
+    extra = {} if axes is None else {"axes": axes}
     return Interpreter(path, search_path=search_path, block_delete=block_delete,
-                       machine_units=machine_units, max_lines=max_lines).run()
+                       machine_units=machine_units, max_lines=max_lines,
+                       wait_result=wait_result, **extra).run()
 
 
 def rs274_lines(commands) -> Iterator[str]:

@@ -168,7 +168,8 @@ class Interpreter:
     def __init__(self, path: "str | os.PathLike[str]", *, search_path: Sequence[str] = (),
                  block_delete: bool = False, machine_units: str = "mm",
                  preamble: bool = True, max_lines: Optional[int] = None,
-                 fast: bool = True, wait_result: Optional[Callable[[tuple], float]] = None):
+                 fast: bool = True, wait_result: Optional[Callable[[tuple], float]] = None,
+                 axes: str = AXES):
         """``wait_result``: what an M66 wait ended with, for #5399, asked of it (with
         the wait's (index, analog, mode, timeout)) when the line after the M66 is read,
         that is once the wait is over where the interpreter runs ahead of motion no
@@ -176,6 +177,10 @@ class Interpreter:
         None: #5399 is left as it is, as LinuxCNC's standalone rs274 leaves it."""
         self.path = os.fspath(path)
         self.wait_result = wait_result
+        # the machine's axes ([TRAJ]COORDINATES): another axis' word is "Bad character",
+        # as LinuxCNC's interpreter says of an axis its machine does not have
+        self.axes_off = frozenset(AXES) - frozenset(axes.lower())
+        self._axes_off_mask = sum(1 << (ord(c) - ord("a")) for c in self.axes_off)
         self._wait_pending: Optional[tuple] = None
         # subroutine files: the program's folder, then the given ones (LinuxCNC's
         # SUBROUTINE_PATH, see options_from_ini).  Not the current folder: LinuxCNC's is
@@ -321,6 +326,7 @@ class Interpreter:
         st.absolute = self.absolute
         st.ijk_absolute = self.ijk_absolute
         st.arc_tolerance = ARC_TOLERANCE[self.units]
+        st.axes_off = self._axes_off_mask  # a line naming one goes to Python, which says so
         offset[0] = frame.offset
         # the executed-lines guard counts these lines too: at the limit, the line goes
         # to the Python interpreter, which stops there
@@ -391,6 +397,10 @@ class Interpreter:
         block = self.reader.read(raw)
         if block.delete and self.block_delete:
             return
+        if self.axes_off:
+            for letter in block.words:
+                if letter in self.axes_off:
+                    raise ProgramError(f"Bad character '{letter}' used")
         if block.o is not None:
             self._o_word(block, frame)
             return

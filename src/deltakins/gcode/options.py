@@ -31,7 +31,19 @@ def options_from_ini(ini: Ini) -> Dict[str, Any]:
     :func:`~deltakins.gcode.interpret` and :class:`~deltakins.gcode.Interpreter` from
     the INI's [RS274NGC] section (defaults where a key is absent).  A bad value is a
     :class:`~deltakins.config.ConfigError` naming the INI line."""
-    return {"search_path": _search_path(ini), "max_lines": _max_executed_lines(ini)}
+    return {"search_path": _search_path(ini), "max_lines": _max_executed_lines(ini),
+            "axes": _axes(ini)}
+
+
+def _axes(ini: Ini) -> str:
+    """The axes a program may name: [TRAJ]COORDINATES (validated with the INI), without
+    A on a machine of three joints; without the key, X Y Z and A where there are four."""
+    from ..config import joint_count
+
+    joints = joint_count(ini)
+    text = ini.get("TRAJ", "COORDINATES")
+    axes = "xyza" if text is None else "".join(c for c in text.lower() if not c.isspace())
+    return axes if joints > 3 else axes.replace("a", "")
 
 
 def _search_path(ini: Ini) -> List[str]:
