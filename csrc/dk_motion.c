@@ -153,7 +153,9 @@ static int valid(const dk_motion *m)
             || j->f_errored == NULL)
             return 0;
     }
-    for (int a = 0; a < DK_MOTION_AXES; a++) {
+    if (m->n_axes < DK_MOTION_MIN_AXES || m->n_axes > DK_MOTION_AXES)
+        return 0;
+    for (ptrdiff_t a = 0; a < m->n_axes; a++) {
         if (m->axis[a] == NULL)
             return 0;
     }
@@ -188,39 +190,41 @@ static void record(dk_motion *m)
 {
     ptrdiff_t r = m->trace_len++;
     m->trace_t[r] = m->time;
-    for (ptrdiff_t n = 0; n < DK_MOTION_TRACE_JOINTS; n++) {
+    const ptrdiff_t w = m->n_axes;
+    for (ptrdiff_t n = 0; n < w; n++) {
         const dk_motion_joint *j = n < m->n_joints ? &m->joints[n] : NULL;
-        m->trace_cmd[DK_MOTION_TRACE_JOINTS * r + n] = j != NULL ? *j->pos_cmd : NAN;
-        m->trace_fb[DK_MOTION_TRACE_JOINTS * r + n] = j != NULL ? *j->motor_pos_fb : NAN;
+        m->trace_cmd[w * r + n] = j != NULL ? *j->pos_cmd : NAN;
+        m->trace_fb[w * r + n] = j != NULL ? *j->motor_pos_fb : NAN;
     }
-    for (int a = 0; a < DK_MOTION_AXES; a++)
-        m->trace_point[DK_MOTION_AXES * r + a] = *m->axis[a];
+    for (ptrdiff_t a = 0; a < w; a++)
+        m->trace_point[w * r + a] = *m->axis[a];
     m->trace_line[r] = *m->program_line;
 }
 
-/* The column of a sample's first value that is not finite (the time, then x y z a,
-   then joints 0-2: DK_MOTION_SAMPLE_TIME, 0-6), or -2 when every value is. */
-static ptrdiff_t bad_column(double t, const double *point, const double *joints)
+/* The column of a sample's first value that is not finite (the time, then the
+   point's w values, then joints 0-2: DK_MOTION_SAMPLE_TIME, 0 to w + 2), or -2 when
+   every value is. */
+static ptrdiff_t bad_column(double t, const double *point, ptrdiff_t w, const double *joints)
 {
     if (!isfinite(t))
         return DK_MOTION_SAMPLE_TIME;
-    for (int a = 0; a < DK_MOTION_AXES; a++) {
+    for (ptrdiff_t a = 0; a < w; a++) {
         if (!isfinite(point[a]))
             return a;
     }
     for (int n = 0; n < 3; n++) {
         if (!isfinite(joints[n]))
-            return DK_MOTION_AXES + n;
+            return w + n;
     }
     return -2;
 }
 
-static double column_value(ptrdiff_t column, double t, const double *point,
+static double column_value(ptrdiff_t column, double t, const double *point, ptrdiff_t w,
                            const double *joints)
 {
     if (column == DK_MOTION_SAMPLE_TIME)
         return t;
-    return column < DK_MOTION_AXES ? point[column] : joints[column - DK_MOTION_AXES];
+    return column < w ? point[column] : joints[column - w];
 }
 
 /* Why the machine may not move this tick (an abort's reason), or DK_MOTION_RUNNING:
@@ -455,13 +459,14 @@ int dk_motion_funct(void *arg, int64_t now_ns, int64_t period_ns)
 
     ptrdiff_t k = m->next_sample;
     const double t = m->t[k] + m->shift;
-    const double *point = m->points + DK_MOTION_AXES * k;
+    const ptrdiff_t w = m->n_axes;
+    const double *point = m->points + w * k;
     const double *joints = m->joint_samples + 3 * k;
-    ptrdiff_t bad = bad_column(t, point, joints);
+    ptrdiff_t bad = bad_column(t, point, w, joints);
     if (bad != -2) {
         /* a planner's bug or a corrupted block: nothing of it is commanded */
         m->abort_joint = bad;
-        m->abort_value = column_value(bad, t, point, joints);
+        m->abort_value = column_value(bad, t, point, w, joints);
         m->abort_sample_time = t;
         m->abort_line = m->lines[k];
         abort_now(m, DK_MOTION_BAD_SAMPLE);
@@ -472,19 +477,21 @@ int dk_motion_funct(void *arg, int64_t now_ns, int64_t period_ns)
     const _Bool moving = dt > 0 && m->has_last;
     for (ptrdiff_t n = 0; n < m->n_joints; n++) {
         dk_motion_joint *j = &m->joints[n];
-        double value = n < 3 ? joints[n] : point[3];
+        /* joint n = axis n beyond the arms (rotarydeltakins' pass-through); a joint
+           past the machine's axes has none: it stays at 0 */
+        double value = n < 3 ? joints[n] : n < w ? point[n] : 0.0;
         if (moving)
             j->vel_cmd = (value - *j->motor_pos_cmd) / dt;
         *j->pos_cmd = value;
         *j->motor_pos_cmd = value;
     }
-    for (int a = 0; a < DK_MOTION_AXES; a++)
+    for (ptrdiff_t a = 0; a < w; a++)
         *m->axis[a] = point[a];
     if (moving)
         *m->current_vel = dist(3, point, m->last) / dt;
     *m->program_line = m->lines[k];
     *m->in_position = 0;
-    for (int a = 0; a < DK_MOTION_AXES; a++)
+    for (ptrdiff_t a = 0; a < w; a++)
         m->last[a] = point[a];
     m->has_last = 1;
     m->time = t;

@@ -21,10 +21,11 @@
  *      motion.misc-error-NN input true: the program aborts, current-vel 0, the
  *      joints hold;  no sample and no event left and the caller has said the
  *      program ended: done, in-position, current-vel 0;
- *   3. a sample with a value that is not finite (its time, x y z a, or joints 0-2)
- *      aborts the program before any of it reaches a pin or the trace;
- *      else the next sample: joints 0-2 from the sample's joints, joint 3 (and any
- *      after it) from the point's A; the commanded velocities (value - previous
+ *   3. a sample with a value that is not finite (its time, its point's n_axes
+ *      values, or joints 0-2) aborts the program before any of it reaches a pin or
+ *      the trace; else the next sample: joints 0-2 from the sample's joints, joint n
+ *      of 3 and after from the point's coordinate n (the extra axes a b c u v w in
+ *      order, as rotarydeltakins passes them through), 0 for a joint beyond them; the commanded velocities (value - previous
  *      command) / dt and current-vel = |point - last point| (x y z, as Python's
  *      math.dist computes it) / dt when time moved on since the last sample;
  *      axis.*.pos-cmd, program-line; in-position false; one trace row.
@@ -88,12 +89,14 @@ extern "C" {
 #define DK_MOTION_NO_TIMEOUT -1    /* dk_motion_wait.timeout_ns: none */
 
 /* dk_motion.abort_joint of DK_MOTION_BAD_SAMPLE: the sample's value that is not
-   finite, 0-3 the point's x y z a, 4-6 joints 0-2, or this for its time. */
+   finite, 0 to n_axes - 1 the point's x y z a ..., then n_axes + 0-2 joints 0-2, or
+   this for its time. */
 #define DK_MOTION_SAMPLE_TIME -1
 
-/* Columns of the trace's cmd and fb rows: joints 0-3 (NaN for a joint not there). */
-#define DK_MOTION_TRACE_JOINTS 4
-#define DK_MOTION_AXES 4           /* x y z a */
+/* A point's coordinates at most (x y z a b c u v w) and at least (x y z a); the trace's
+   cmd and fb rows have n_axes columns, joints 0 to n_axes - 1 (NaN for one not there). */
+#define DK_MOTION_AXES 9
+#define DK_MOTION_MIN_AXES 4
 
 typedef struct dk_motion_joint {
     /* pins (joint.N.*) */
@@ -129,8 +132,9 @@ typedef struct dk_motion_wait {
 typedef struct dk_motion {
     ptrdiff_t n_joints;
     dk_motion_joint *joints;
+    ptrdiff_t n_axes;              /* the points' width, DK_MOTION_MIN_AXES..DK_MOTION_AXES */
     /* pins */
-    double *axis[DK_MOTION_AXES];  /* axis.x/y/z/a.pos-cmd */
+    double *axis[DK_MOTION_AXES];  /* axis.x/y/z/a/.../w.pos-cmd (the first n_axes) */
     int32_t *program_line;         /* motion.program-line */
     double *current_vel;           /* motion.current-vel */
     _Bool *in_position;            /* motion.in-position */
@@ -145,7 +149,7 @@ typedef struct dk_motion {
     _Bool **misc;
     _Bool **estop;
     /* the current block (arrays the caller owns and keeps alive): sample k is at
-       time t[k] (s), point points[4k..4k+3] (x y z mm, a deg), joints
+       time t[k] (s), point points[n_axes k ..] (x y z mm, then a ...), joints
        joint_samples[3k..3k+2] (deg), from program line lines[k]; next_sample is the
        one the next tick commands */
     ptrdiff_t n_samples, next_sample;
@@ -181,9 +185,10 @@ typedef struct dk_motion {
     int32_t abort_line;            /* _BAD_SAMPLE: the sample's program line */
     double abort_time;             /* s: 'time' when it aborted */
     /* the trace: a row per tick that commanded a sample, as the pins are at the end
-       of the tick: time, joint.N.pos-cmd and joint.N.motor-pos-fb (N = 0..3),
-       axis.*.pos-cmd, program-line.  Row r is trace_t[r], trace_cmd[4r..4r+3],
-       trace_fb[4r..], trace_point[4r..], trace_line[r]; the caller empties it. */
+       of the tick: time, joint.N.pos-cmd and joint.N.motor-pos-fb (N = 0 to
+       n_axes - 1), axis.*.pos-cmd, program-line.  Row r is trace_t[r],
+       trace_cmd[n_axes r ..], trace_fb[n_axes r ..], trace_point[n_axes r ..],
+       trace_line[r]; the caller empties it. */
     _Bool record;                  /* 0: no trace (the arrays may then be NULL) */
     ptrdiff_t trace_len, trace_capacity;  /* rows */
     double *trace_t;

@@ -341,11 +341,12 @@ def test_object_arrays_of_numbers_are_numbers(method):
 @pytest.mark.parametrize("method", POINT_METHODS + JOINT_METHODS)
 def test_empty_and_zero_dimensional(method):
     robot = dk.Delta()
-    for cols in (3, 4):
+    for cols in range(3, 10):
         res = _call(robot, method, np.zeros((0, cols)))
         for arr in res if isinstance(res, tuple) else [res]:
             assert arr.shape[:1] == (0,) or arr.shape == (3, 3)  # (links.base is (3, 3))
-    for bad in (np.array(5.0), np.zeros((0,)), np.zeros((3, 0)), np.zeros((2, 5)), 7):
+    for bad in (np.array(5.0), np.zeros((0,)), np.zeros((3, 0)), np.zeros((2, 10)),
+                np.zeros((2, 2)), 7):
         with pytest.raises(ValueError, match="last axis"):
             _call(robot, method, bad)
 

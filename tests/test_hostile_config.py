@@ -40,7 +40,7 @@ PERIOD_WHY = "(deltakins runs threads of 1 us to 1 s: limits.MIN_THREAD_PERIOD_N
 U32_NS = ("must be between 0 and 1000000000 ns (a u32 HAL parameter in ns; beyond a thread period "
           "it is no pulse timing)")
 HOME_WHY = "a run starts at HOME, which must be inside the joint's range"
-JOINTS_WHY = "(deltakins drives a rotary delta: 3 arms, 1 optional rotation)"
+JOINTS_WHY = "(deltakins drives a rotary delta: 3 arms and up to 3 extra axes)"
 
 
 # -- helpers ---------------------------------------------------------------------------------
@@ -113,8 +113,9 @@ S, P = SIM, PARPORT
 #: ``{KEY}`` in the text is the line of another key of the section.
 CASES = [
     (S, "KINS", "KINEMATICS", "trivkins", "must be 'rotarydeltakins' or 'deltakins'"),
-    (S, "KINS", "JOINTS", "2", "must be 3 or 4 " + JOINTS_WHY),
-    (S, "KINS", "JOINTS", "99", "must be 3 or 4 " + JOINTS_WHY),
+    (S, "KINS", "JOINTS", "2", "must be between 3 and 6 " + JOINTS_WHY),
+    (S, "KINS", "JOINTS", "99", "must be between 3 and 6 " + JOINTS_WHY),
+    (S, "KINS", "JOINTS", "7", "must be between 3 and 6 " + JOINTS_WHY),
     (S, "KINS", "JOINTS", "4.0", "must be an integer"),
     (S, "KINS", "R", "-1", "must be >= 0 and <= 1e+09 mm"),
     (S, "KINS", "r", "-0.5", "must be >= 0 and <= 1e+09 mm"),
@@ -160,8 +161,8 @@ CASES = [
     (S, "TRAJ", "MAX_LINEAR_VELOCITY", "-10", "must be > 0 and <= 1e+12 mm/s"),
     (S, "TRAJ", "MAX_LINEAR_VELOCITY", "0", "must be > 0 and <= 1e+12 mm/s"),
     (S, "TRAJ", "MAX_LINEAR_ACCELERATION", "nan", "is not finite"),
-    (S, "TRAJ", "COORDINATES", "XYZAB", "names B: deltakins has the axes X Y Z and A (the tool's "
-                                        "rotation)"),
+    (S, "TRAJ", "COORDINATES", "XYZABU", "names U: deltakins' interpreter has the axes X Y Z "
+     "A B C (not U V W)"),
     (S, "TRAJ", "COORDINATES", "X Y Z Z", "names an axis twice (a delta drives each axis by its "
                                           "kinematics once)"),
     (S, "TRAJ", "COORDINATES", "XY", "must name X, Y and Z (the tool point)"),

@@ -250,9 +250,14 @@ def test_a_word_for_an_axis_the_machine_has_not_is_refused_never_dropped(tmp_pat
 
 
 def test_coordinates_naming_an_axis_deltakins_has_not_are_refused(tmp_path):
-    ini = config(tmp_path, {"TRAJ": {"COORDINATES": "XYZAB"}})
+    ini = config(tmp_path, {"TRAJ": {"COORDINATES": "XYZAW"}})
     expect(deltakins("check", program(tmp_path, GOOD), "--config", ini), 2,
-           "[TRAJ]COORDINATES = XYZAB names B: deltakins has the axes X Y Z and A")
+           "[TRAJ]COORDINATES = XYZAW names W: deltakins' interpreter has the axes X Y Z A B C")
+    # B named, but the machine's 4 joints have none for it: a B word is refused
+    ini = config(tmp_path, {"TRAJ": {"COORDINATES": "XYZAB"}})
+    expect(deltakins("check", program(tmp_path, GOOD), "--config", ini), 0, "ok")
+    expect(deltakins("check", program(tmp_path, "G21 G90\nG1 X1 B2 F600\nM2\n"), "--config", ini),
+           2, "p.ngc:2: Bad character 'b' used")
 
 
 def test_check_refuses_a_machine_its_stepgens_cannot_follow_as_run_does(tmp_path):

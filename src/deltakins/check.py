@@ -23,7 +23,7 @@ from typing import Dict, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
-from .config import ConfigError, Ini, joint_count
+from .config import ConfigError, Ini, joint_count, point_width
 from ._kinematics import lib
 from .kinematics import Delta
 from .planner import Arc, Line
@@ -152,18 +152,19 @@ class CheckConfig:
     link_radius: float
     obstacles: List[Obstacle]
     ini: Ini
-    joints: int = 4           # [KINS]JOINTS: 3, or 4 with the A axis
+    joints: int = 4           # [KINS]JOINTS: 3, or 4-6 with the extra axes A B C
 
     @classmethod
     def from_ini(cls, path) -> "CheckConfig":
         ini = path if isinstance(path, Ini) else Ini.read(path)
         robot = Delta.from_ini(ini)
         joints = joint_count(ini)
+        width = point_width(ini)
         # without the 4th axis A stays at 0: any A motion is beyond its (absent) joint
         jmin = np.array([ini.number(f"JOINT_{j}", "MIN_LIMIT", -math.inf) if j < joints else 0.0
-                         for j in range(4)])
+                         for j in range(width)])
         jmax = np.array([ini.number(f"JOINT_{j}", "MAX_LIMIT", math.inf) if j < joints else 0.0
-                         for j in range(4)])
+                         for j in range(width)])
         return cls(robot, jmin, jmax,
                    ini.number("KINS", "SWING_LIMIT", math.inf),
                    ini.number("KINS", "ELBOW_MIN", -math.inf),
@@ -200,7 +201,7 @@ def _fmt(p) -> str:
 
 
 def check_points(cfg: CheckConfig, pts: np.ndarray, file: str, line: int, report: Report) -> None:
-    """The geometric checks at the tool points pts (N, 4) of one move."""
+    """The geometric checks at the tool points pts (N, W) of one move."""
     robot = cfg.robot
     theta, status = robot.inverse_status(pts)
     out = status != 0
@@ -217,8 +218,8 @@ def check_points(cfg: CheckConfig, pts: np.ndarray, file: str, line: int, report
     if not ok.any():
         return
     p, th = pts[ok], theta[ok]
-    th4 = np.column_stack([th[:, :3], p[:, 3]])
-    for j in range(4):
+    th4 = np.column_stack([th[:, :3], p[:, 3:]])
+    for j in range(th4.shape[1]):
         over = th4[:, j] - cfg.joint_max[j]
         under = cfg.joint_min[j] - th4[:, j]
         for excess, bound, name in ((over, cfg.joint_max[j], "MAX_LIMIT"),
@@ -324,7 +325,7 @@ def check_block_timing(cfg: CheckConfig, limits, b, previous, report: Report) ->
         return
     dt = np.diff(t)
     keep = dt > 1e-12
-    th = np.column_stack([joints[:, :3], points[:, 3]])
+    th = np.column_stack([joints[:, :3], points[:, 3:]])
     vel = np.diff(th, axis=0)[keep] / dt[keep][:, None]
     rows = np.nonzero(keep)[0] + 1  # the sample each velocity ends at
     over = np.abs(vel) / vmax - 1.02

@@ -181,14 +181,16 @@ class Units:
 @dataclass(frozen=True)
 class Coordinates:
     """LinuxCNC's [TRAJ]COORDINATES for a delta: the axes a program may name, X Y Z
-    (the tool point) and A (the tool's rotation), each once, with or without spaces."""
+    (the tool point) and the extra axes A (the tool's rotation), B and C (joints 4 and
+    5, passed through as rotarydeltakins passes them), each once, with or without
+    spaces."""
 
     def parse(self, text: str) -> str:
         letters = [c for c in text.upper() if not c.isspace()]
-        other = [c for c in letters if c not in "XYZA"]
+        other = [c for c in letters if c not in "XYZABC"]
         if other:
-            raise Bad(f"names {other[0]}: deltakins has the axes X Y Z and A (the tool's rotation)"
-                      if other[0] in "BCUVW" else f"names {other[0]!r}, no axis")
+            raise Bad(f"names {other[0]}: deltakins' interpreter has the axes X Y Z A B C "
+                      "(not U V W)" if other[0] in "UVW" else f"names {other[0]!r}, no axis")
         if len(set(letters)) != len(letters):
             raise Bad("names an axis twice (a delta drives each axis by its kinematics once)")
         if not {"X", "Y", "Z"} <= set(letters):
@@ -196,7 +198,7 @@ class Coordinates:
         return "".join(letters)
 
     def describe(self) -> str:
-        return "XYZ or XYZA"
+        return "X Y Z and any of A B C"
 
 
 @dataclass(frozen=True)
@@ -385,9 +387,9 @@ KINS = Section({
     "KINEMATICS": Key(Choice(("rotarydeltakins", "deltakins"), first_word=True),
                       "the kinematics: deltakins' exact model or LinuxCNC's rotarydeltakins "
                       "geometry (module arguments may follow the name)"),
-    "JOINTS": Key(Integer(3, 4), "the joints: the three arms, and with 4 the tool's rotation "
-                  "(the 4th axis, A)", "deltakins drives a rotary delta: 3 arms, 1 optional "
-                  "rotation"),
+    "JOINTS": Key(Integer(3, 6), "the joints: the three arms, then the extra axes A (the "
+                  "tool's rotation, joint 3), B (joint 4), C (joint 5)",
+                  "deltakins drives a rotary delta: 3 arms and up to 3 extra axes"),
     "R": _length("base radius: the arms' pivots from the base centre"),
     "r": _length("platform radius: the forearms' joints from the platform centre"),
     "l1": _length("upper arm length", positive=True, why="an arm of no length is none"),
@@ -447,7 +449,7 @@ TRAJ = Section({
                          "LinuxCNC's machine angle unit"),
 }, meaning="the trajectory planner")
 
-#: [JOINT_0]..[JOINT_3]: the three arms and the 4th axis (deg).
+#: [JOINT_0]..[JOINT_5]: the three arms and the extra axes A B C (deg).
 JOINT = Section({
     "TYPE": Key(Choice(("ANGULAR",), case=False), "LinuxCNC's joint type",
                 "every deltakins joint turns: the arms and the tool's rotation"),
@@ -515,12 +517,12 @@ OBSTACLE = Section({
 }, rules=(_obstacle_shape, _less("Z_MIN", "Z_MAX")), closed=True,
     meaning="an obstacle the arms must not touch (check, the virtual robot)")
 
-#: Section name -> its keys.  Patterns: JOINT_0..3, CHAIN_0..2, every OBSTACLE... (as
+#: Section name -> its keys.  Patterns: JOINT_0..5, CHAIN_0..2, every OBSTACLE... (as
 #: check.obstacles_from_ini takes them).
 SECTIONS: Dict[str, Section] = {
     "KINS": KINS, "EMCMOT": EMCMOT, "TRAJ": TRAJ, "DISPLAY": DISPLAY, "HAL": HAL,
     "RS274NGC": RS274NGC, "STEPDRIVER": STEPDRIVER,
-    **{f"JOINT_{j}": JOINT for j in range(4)},
+    **{f"JOINT_{j}": JOINT for j in range(6)},
     **{f"CHAIN_{i}": CHAIN for i in range(3)},
 }
 _CHAIN_LIKE = re.compile(r"CHAIN_\d+\Z")

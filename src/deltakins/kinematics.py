@@ -6,12 +6,13 @@ chains at 0, 120, 240 deg; theta = 0 is the upper arm horizontal and outward, th
 raises the elbow.  Millimetres and degrees at every interface, Jacobians in mm/rad.
 
 Points and joint vectors are the last axis of an array: ``(3,)`` for one, ``(..., 3)``
-for many; a fourth column (the 4th axis, end-effector rotation phi = theta4) is passed
-through unchanged.  One unreachable point raises :class:`WorkspaceError`; in a batch the
+for many; columns after the third (the extra axes: A, the end-effector rotation
+phi = theta4, then B C U V W, up to 9 in all) are passed through unchanged, joint n =
+axis n, as LinuxCNC's rotarydeltakins passes them.  One unreachable point raises :class:`WorkspaceError`; in a batch the
 point's row is NaN and nothing raises.
 
 Input is numbers only (text, complex numbers, None are refused with a ValueError), and a
-NaN or infinity anywhere in a row, the 4th column included, is a fault: the row is NaN
+NaN or infinity anywhere in a row, the extra columns included, is a fault: the row is NaN
 with the status ``DK_NONFINITE`` in a batch, a ValueError ("... is not finite") for one
 point.  ``out=`` must be a writeable float64 C-contiguous numpy array of exactly the
 result's shape that does not overlap the input, or is the input itself (in place).
@@ -185,20 +186,25 @@ def _as_array(a, what: str) -> np.ndarray:
         raise ValueError(f"{what} must be numbers: {exc}") from None
 
 
+MAX_COLUMNS = 9  # x y z and six extra axes (A B C U V W), LinuxCNC's nine
+
+
 def _rows_of(arr: np.ndarray, what: str) -> Tuple[np.ndarray, Tuple[int, ...], Optional[np.ndarray]]:
     """(n, 3) float64 C-contiguous rows of the float64 array ``arr`` (a view when ``arr``
-    is C-contiguous with 3 columns), the leading shape, and the 4th column if it has
-    one.  A row whose 4th value is not finite gets a NaN x (in a copy), so that the C
-    core gives it the non-finite status and NaN results, as a non-finite x, y or z."""
-    if arr.ndim == 0 or arr.shape[-1] not in (3, 4):
-        raise ValueError(f"{what} must have 3 (or 4) values in the last axis, got shape {arr.shape}")
+    is C-contiguous with 3 columns), the leading shape, and the columns after the third
+    (..., k) if it has them.  A row with one of those not finite gets a NaN x (in a
+    copy), so that the C core gives it the non-finite status and NaN results, as a
+    non-finite x, y or z."""
+    if arr.ndim == 0 or not 3 <= arr.shape[-1] <= MAX_COLUMNS:
+        raise ValueError(f"{what} must have 3 (to {MAX_COLUMNS}) values in the last axis, "
+                         f"got shape {arr.shape}")
     extra = None
-    if arr.shape[-1] == 4:
-        extra = arr[..., 3].copy()
+    if arr.shape[-1] > 3:
+        extra = arr[..., 3:].copy()
         arr = arr[..., :3]
     rows = np.ascontiguousarray(arr).reshape(-1, 3)
     if extra is not None:
-        bad = ~np.isfinite(extra.reshape(-1))
+        bad = ~np.isfinite(extra.reshape(rows.shape[0], extra.shape[-1])).all(axis=1)
         if bad.any():
             rows = rows.copy()  # (a view of the caller's array when there is one row)
             rows[bad, 0] = np.nan
@@ -408,7 +414,7 @@ class Delta:
         return self._batch(lib.dk_forward, joints, branch, out, "forward", "joints")
 
     def inverse_status(self, points, *, elbow: str = "out") -> Tuple[np.ndarray, np.ndarray]:
-        """``(theta, status)``: the batch inverse (the 4th column passed through, as
+        """``(theta, status)``: the batch inverse (the extra columns passed through, as
         :meth:`inverse`) and each point's C status code."""
         return self._with_status(lib.dk_inverse, points, _branch(_ELBOW, elbow, "elbow"), "points")
 
@@ -471,7 +477,7 @@ class Delta:
     def _batch(self, fn, values, branch, out, what, noun):
         arr = _as_array(values, noun)
         rows, lead, extra = _rows_of(arr, noun)
-        ncols = 3 if extra is None else 4
+        ncols = 3 if extra is None else 3 + extra.shape[-1]
         single = len(lead) == 0
         status = np.empty(rows.shape[0], np.int32) if single else None
         if out is None:
@@ -486,7 +492,7 @@ class Delta:
             tmp = np.empty_like(rows)
             self._run(fn, rows, branch, tmp, status)
             res[..., :3] = tmp.reshape(lead + (3,))
-            res[..., 3] = np.where(np.isnan(res[..., 0]), np.nan, extra)
+            res[..., 3:] = np.where(np.isnan(res[..., :1]), np.nan, extra)
         if single and status[0] != lib.DK_OK:
             self._raise(int(status[0]), arr, what)
         return res
@@ -497,8 +503,7 @@ class Delta:
         status = np.empty(lead, np.int32)
         self._run(fn, rows, branch, res.reshape(-1, 3), status.reshape(-1))
         if extra is not None:
-            res = np.concatenate([res, np.where(np.isnan(res[..., :1]), np.nan, extra[..., None])],
-                                 axis=-1)
+            res = np.concatenate([res, np.where(np.isnan(res[..., :1]), np.nan, extra)], axis=-1)
         return res, status
 
     # -- Jacobians, singularities, passive joints ------------------------------------
@@ -556,23 +561,24 @@ class Delta:
         return self.singularity(points, elbow=elbow).cond
 
     def links(self, points, joints=None) -> Links:
-        """The joint positions of the arms at tool points (..., 3 or 4); ``joints``
+        """The joint positions of the arms at tool points (..., 3 to 9); ``joints``
         (deg), if already known, saves the inverse kinematics (the elbows then come
         from the joints, the platform joints from the points).  A point (or joint
-        vector) with a value that is not finite, its 4th included, has NaN there; with
+        vector) with a value that is not finite, its extra ones included, has NaN there; with
         joints None, one such point raises."""
         pts = _as_array(points, "points")
-        if pts.ndim == 0 or pts.shape[-1] not in (3, 4):
-            raise ValueError(f"points must have 3 (or 4) values in the last axis, got shape {pts.shape}")
+        if pts.ndim == 0 or not 3 <= pts.shape[-1] <= MAX_COLUMNS:
+            raise ValueError(f"points must have 3 (to {MAX_COLUMNS}) values in the last axis, "
+                             f"got shape {pts.shape}")
         if joints is None:
             theta = self.inverse(pts)[..., :3]  # (one non-finite point raises here)
         else:
             theta = _as_array(joints, "joints")
-            if theta.shape[:-1] != pts.shape[:-1] or theta.shape[-1] not in (3, 4):
-                raise ValueError(f"joints must have the shape of points, (..., 3 or 4): got "
+            if theta.shape[:-1] != pts.shape[:-1] or not 3 <= theta.shape[-1] <= MAX_COLUMNS:
+                raise ValueError(f"joints must have the shape of points, (..., 3 to {MAX_COLUMNS}): got "
                                  f"{theta.shape} for points {pts.shape}")
-            # the elbows come from the joints alone: a non-finite joint vector (its 4th
-            # value too) has none
+            # the elbows come from the joints alone: a non-finite joint vector (its extra
+            # values too) has none
             theta = np.where(np.isfinite(theta).all(axis=-1)[..., None], theta[..., :3], np.nan)
         # the platform joints come from the points alone: likewise
         pts = np.where(np.isfinite(pts).all(axis=-1)[..., None], pts[..., :3], np.nan)

@@ -27,7 +27,7 @@ import numpy as np
 
 from . import limits as resource
 from .check import CheckConfig, Report, Violation, check_move, check_block_timing
-from .config import Ini, joint_count
+from .config import Ini, joint_count, point_width
 from .kinematics import Delta
 from .planner import Arc, Block, Dwell, Line, Planner, PlanError, Wait, limits_from_ini, segments
 from .planner.segments import Analog, Coolant, Output
@@ -44,7 +44,7 @@ class Machine:
     robot: Delta
     limits: Limits
     period: float               # s: the servo period
-    home: np.ndarray            # (x, y, z, a): the tool at the joints' [JOINT_n]HOME
+    home: np.ndarray            # (x, y, z, a, ...): the tool at the joints' [JOINT_n]HOME
     check: CheckConfig
     interp: dict = field(default_factory=dict)  # the interpreter's keyword arguments
     max_program_time: float = resource.MAX_PROGRAM_TIME
@@ -76,8 +76,14 @@ class Machine:
             self._io = machine_io(self.ini)
         return self._io
 
+    @property
+    def width(self) -> int:
+        """Its points' width: x y z and the extra axes (config.point_width)."""
+        return len(self.home)
+
     def planner(self, limits: Optional[Limits] = None) -> Planner:
-        return Planner(self.robot, limits or self.limits, self.period, max_time=self.max_program_time)
+        return Planner(self.robot, limits or self.limits, self.period,
+                       max_time=self.max_program_time, width=self.width)
 
 
 @dataclass(frozen=True)
@@ -119,10 +125,13 @@ def _io_problem(machine: Machine, item) -> Optional[str]:
 
 
 def home_point(ini: Ini, robot: Delta) -> np.ndarray:
-    """The tool point (x, y, z, a) at the joints' [JOINT_n]HOME: where a run starts."""
+    """The tool point (x, y, z, then the extra axes: config.point_width) at the joints'
+    [JOINT_n]HOME: where a run starts."""
     home = [ini.number(f"JOINT_{j}", "HOME", 0.0) for j in range(3)]
-    a = ini.number("JOINT_3", "HOME", 0.0) if joint_count(ini) > 3 else 0.0
-    return np.append(robot.forward(home), a)
+    joints = joint_count(ini)
+    extra = [ini.number(f"JOINT_{j}", "HOME", 0.0) if j < joints else 0.0
+             for j in range(3, point_width(ini))]
+    return np.append(robot.forward(home), extra)
 
 
 class Program:
@@ -135,10 +144,11 @@ class Program:
 
         self.path = os.fspath(path)
         self.start = machine.home if isinstance(start, str) and start == HOME else start
+        self.width = machine.width
         self.interpreter = Interpreter(self.path, **{**machine.interp, **interp})
 
     def items(self) -> Iterator:
-        return segments(self.interpreter.run(), start=self.start)
+        return segments(self.interpreter.run(), start=self.start, width=self.width)
 
     @property
     def files(self) -> List[str]:
@@ -265,10 +275,13 @@ def _verified_items(machine: Machine, items: Iterable, report: Report,
 
 def _least_time(machine: Machine, item: Union[Line, Arc]) -> float:
     """A lower bound on the move's duration: its length at the fastest the tool (or,
-    for a pure rotation, the A axis) may go."""
+    for a move of the extra axes alone, those axes together) may go."""
     with np.errstate(over="ignore"):
         rotary = isinstance(item, Line) and float(np.linalg.norm((item.end - item.start)[:3])) == 0.0
-    fastest = float(machine.limits.joint_velocity[3]) if rotary else machine.limits.linear_velocity
+    # the extra axes' travel (its norm, the move's length) at most at the norm of their
+    # joints' top speeds
+    extra = np.asarray(machine.limits.joint_velocity, float)[3:]
+    fastest = float(np.linalg.norm(extra)) if rotary else machine.limits.linear_velocity
     if not getattr(item, "rapid", False):
         fastest = min(fastest, item.feed) if item.feed > 0 else 0.0
     with np.errstate(over="ignore"):

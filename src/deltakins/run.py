@@ -14,7 +14,7 @@ import numpy as np
 
 from . import limits as resource
 from . import stepdir
-from .config import ConfigError, Ini, joint_count
+from .config import ConfigError, Ini, joint_count, point_width
 from .files import Outputs
 from .hal import Hal, HalError, Halcmd
 from .hal.motion import Motion
@@ -102,12 +102,20 @@ def wire(ini: Ini, blocks, ferror=None, options: Optional[dict] = None, sink=Non
     holder = {}
 
     def motmod(h):
-        holder["motion"] = Motion(h, blocks, ferror=ferror, sink=sink)
+        holder["motion"] = Motion(h, blocks, joints=point_width(ini), ferror=ferror, sink=sink,
+                                  axes=point_width(ini))
     cmd = Halcmd(hal, ini=ini, out=lambda s: None, modules={"motmod": motmod})
     for f in halfiles(ini):
         cmd.run_file(f)
     if "motion" not in holder:
         raise ConfigError(ini.path, ini.line_of("EMCMOT", "EMCMOT"), "the HAL files load no motion module")
+    joints = joint_count(ini)
+    if holder["motion"].joints < joints:  # the joints past motion's would move nothing
+        hal.close()
+        raise ConfigError(ini.path, ini.line_of("KINS", "JOINTS"),
+                          f"[KINS]JOINTS = {joints}, but the HAL files load motion with "
+                          f"num_joints={holder['motion'].joints}: joints "
+                          f"{holder['motion'].joints}-{joints - 1} would have no pins")
     return hal, holder["motion"]
 
 
@@ -186,7 +194,7 @@ def _run(machine: Machine, program, paths: dict, realtime: bool, viewer: bool, s
         stepdir.require_pyvcd()
     trace_file = open(paths["trace"][1], "w", newline="") if "trace" in paths else None
     try:
-        stream = TraceStream(robot, trace_file)
+        stream = TraceStream(robot, trace_file, width=point_width(ini))
         hal, motion = wire(ini, blocks, ferror_limits(ini),
                            {"rrd": rrd, "rrd_name": paths["rrd"][0] if rrd else None,
                             "viewer": viewer, "say": say or print}, sink=stream)

@@ -12,35 +12,44 @@ from .kinematics import Delta
 
 COLUMNS = ["t", "x", "y", "z", "j0", "j1", "j2", "fb_j0", "fb_j1", "fb_j2",
            "fb_x", "fb_y", "fb_z", "a", "line"]
+EXTRA_AXES = ["b", "c", "u", "v", "w"]  # after "line", on a machine with them
+
+
+def columns(width: int = 4) -> list:
+    """The trace's columns on a machine of points ``width`` wide (x y z a, then b c ...)."""
+    return COLUMNS + EXTRA_AXES[:width - 4]
 
 
 class TraceStream:
     """Receives motion's trace chunks (t, cmd, fb, point, line); writes them to ``out``
     (an open text file, or None) and keeps the figures of the summary."""
 
-    def __init__(self, robot: Delta, out: Optional[TextIO] = None):
+    def __init__(self, robot: Delta, out: Optional[TextIO] = None, width: int = 4):
         self.robot, self.out = robot, out
+        self.width = width
+        self.columns = columns(width)
         self.samples = 0
         self.t_end = 0.0
-        self.peak_joint_speed = np.zeros(4)
+        self.peak_joint_speed = np.zeros(width)
         self.max_path_error = 0.0
         self.lines: Set[int] = set()
         self.last_point: Optional[np.ndarray] = None
         self._last = None  # (t, cmd) of the last row: speeds across chunks
         self.fault: Optional[str] = None  # a row with a non-finite value: what, when
         if out is not None:
-            out.write(",".join(COLUMNS) + "\n")
+            out.write(",".join(self.columns) + "\n")
 
     def __call__(self, t, cmd, fb, pts, line) -> None:
         if not len(t) or self.fault is not None:
             return
         fb_xyz = self.robot.forward(fb[:, :3])
         finite = (np.isfinite(cmd[:, :3]).all(axis=1) & np.isfinite(fb[:, :3]).all(axis=1)
-                  & np.isfinite(pts[:, :4]).all(axis=1) & np.isfinite(fb_xyz).all(axis=1))
+                  & np.isfinite(pts[:, :self.width]).all(axis=1) & np.isfinite(fb_xyz).all(axis=1))
         if not finite.all():  # a fault: the rows before it are the trace, none after
             k = int(np.argmin(finite))
-            names = [f"{n}" for n, v in zip(COLUMNS[1:14], np.concatenate(
-                [pts[k, :3], cmd[k, :3], fb[k, :3], fb_xyz[k], pts[k, 3:4]])) if not math.isfinite(v)]
+            names = [f"{n}" for n, v in zip(COLUMNS[1:14] + EXTRA_AXES, np.concatenate(
+                [pts[k, :3], cmd[k, :3], fb[k, :3], fb_xyz[k], pts[k, 3:self.width]]))
+                if not math.isfinite(v)]
             self.fault = f"{', '.join(names)} not finite at t = {t[k]:.3f} s"
             t, cmd, fb, fb_xyz, pts, line = t[:k], cmd[:k], fb[:k], fb_xyz[:k], pts[:k], line[:k]
             if not len(t):
@@ -66,10 +75,13 @@ class TraceStream:
         keep = dt > 1e-12
         if keep.any():
             v = (np.abs(np.diff(cmd, axis=0)[keep]) / dt[keep][:, None]).max(axis=0)
-            self.peak_joint_speed = np.fmax(self.peak_joint_speed, v[:4])
+            self.peak_joint_speed = np.fmax(self.peak_joint_speed, v[:self.width])
 
     def _write(self, t, cmd, fb, fb_xyz, pts, line) -> None:
         table = np.column_stack([t, pts[:, :3], cmd[:, :3], fb[:, :3], fb_xyz, pts[:, 3]])
         lines = np.asarray(line).tolist()
         text = [",".join(f"{v:.6f}" for v in row) + f",{n}" for row, n in zip(table.tolist(), lines)]
+        if self.width > 4:  # b c ... after the line
+            extra = pts[:, 4:self.width].tolist()
+            text = [row + "," + ",".join(f"{v:.6f}" for v in more) for row, more in zip(text, extra)]
         self.out.write("\n".join(text) + "\n")

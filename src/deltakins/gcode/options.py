@@ -36,14 +36,17 @@ def options_from_ini(ini: Ini) -> Dict[str, Any]:
 
 
 def _axes(ini: Ini) -> str:
-    """The axes a program may name: [TRAJ]COORDINATES (validated with the INI), without
-    A on a machine of three joints; without the key, X Y Z and A where there are four."""
+    """The axes a program may name: [TRAJ]COORDINATES (validated with the INI), but an
+    extra axis whose joint the machine does not have (rotarydeltakins: joint n is axis
+    n of X Y Z A B C, so A needs 4 joints, B 5, C 6); without the key, X Y Z and the
+    extra axes of the machine's joints."""
     from ..config import joint_count
 
     joints = joint_count(ini)
     text = ini.get("TRAJ", "COORDINATES")
-    axes = "xyza" if text is None else "".join(c for c in text.lower() if not c.isspace())
-    return axes if joints > 3 else axes.replace("a", "")
+    order = "xyzabcuvw"
+    axes = order[:joints] if text is None else "".join(c for c in text.lower() if not c.isspace())
+    return "".join(c for c in axes if order.index(c) < max(3, joints))
 
 
 def _search_path(ini: Ini) -> List[str]:

@@ -91,7 +91,7 @@ from .._kinematics import ffi, lib
 from .core import (BIT, FLOAT, IN, IO, OUT, S32, Component, Hal, HalError, c_integer,
                    show_number)
 
-AXES = ("x", "y", "z", "a")
+AXES = ("x", "y", "z", "a", "b", "c", "u", "v", "w")  # axis.L.* (LinuxCNC's nine)
 DEFAULT_DIO = DEFAULT_AIO = 4  # motmod's num_dio, num_aio when not given
 OUTPUTS = DEFAULT_DIO          # (the digital outputs of a motion module loaded plainly)
 MAX_DIO, MAX_AIO = 64, 64      # LinuxCNC's EMCMOT_MAX_DIO, EMCMOT_MAX_AIO
@@ -115,8 +115,14 @@ SPINDLE_OTHERS = (("amp-fault-in", BIT, IN), ("at-speed", BIT, IN), ("inhibit", 
                   ("speed-in", FLOAT, IN))
 _S32 = (-2**31, 2**31 - 1)
 # the columns of a sample, as DK_MOTION_BAD_SAMPLE's abort_joint numbers them
-_SAMPLE_COLUMNS = {lib.DK_MOTION_SAMPLE_TIME: "its time", 0: "x", 1: "y", 2: "z", 3: "a",
-                   4: "joint 0", 5: "joint 1", 6: "joint 2"}
+def _sample_column(column: int, width: int) -> str:
+    if column == lib.DK_MOTION_SAMPLE_TIME:
+        return "its time"
+    if 0 <= column < width:
+        return AXES[column]
+    if width <= column < width + 3:
+        return f"joint {column - width}"
+    return f"column {column}"
 MAX_JOINTS = 16  # LinuxCNC's EMCMOT_MAX_JOINTS
 WAIT_MODES = {0: "immediate", 1: "rise", 2: "fall", 3: "high", 4: "low"}
 COOLANTS = {"mist": "iocontrol.0.coolant-mist", "flood": "iocontrol.0.coolant-flood"}
@@ -234,14 +240,15 @@ class Motion:
                  ferror: Optional[List[Tuple[float, float, float]]] = None,
                  record: bool = True, trace_capacity: int = TRACE_ROWS,
                  sink: Optional[Callable[..., None]] = None,
-                 options: Optional[Dict[str, str]] = None):
+                 options: Optional[Dict[str, str]] = None, axes: int = 4):
         """``ferror``: per joint (FERROR, MIN_FERROR, MAX_VELOCITY) as LinuxCNC's INI has
         them, finite and >= 0; a following error beyond the limit aborts the program
         (None: unchecked).  ``record``: keep the trace (``trace()``); ``trace_capacity``:
         its rows in C between two drains into Python.  ``sink``: called with every
         chunk of the trace as it is drained, in order, ``sink(t, cmd, fb, point,
         line)`` (arrays as trace() returns them), which then keeps none of it; the
-        last rows reach it with :meth:`flush`.  ``options``: motmod's module
+        last rows reach it with :meth:`flush`.  ``axes``: the width of the blocks'
+        points (x y z a, then b c u v w: 4 to 9), joint n >= 3 taking coordinate n.  ``options``: motmod's module
         arguments (text, as ``loadrt`` gives them); None: those of the ``loadrt``
         line that is loading it (Hal.module_options), or none."""
         if options is None:
@@ -262,6 +269,10 @@ class Motion:
         if isinstance(trace_capacity, bool) or not isinstance(trace_capacity, int) \
                 or not 1 <= trace_capacity <= 1 << 24:
             raise HalError(f"motmod: a trace of {trace_capacity!r} rows (1 to {1 << 24})")
+        if isinstance(axes, bool) or not isinstance(axes, numbers.Integral) or not \
+                lib.DK_MOTION_MIN_AXES <= axes <= lib.DK_MOTION_AXES:
+            raise HalError(f"motmod: points of {axes!r} coordinates "
+                           f"({lib.DK_MOTION_MIN_AXES} to {lib.DK_MOTION_AXES})")
         if sink is not None and not callable(sink):
             raise HalError(f"motmod: the trace's sink {sink!r} is not callable")
         self.sink = sink
@@ -275,6 +286,7 @@ class Motion:
         self._cjoints = ffi.new("dk_motion_joint[]", max(joints, 1))
         self._c = m = ffi.new("dk_motion *")
         m.n_joints, m.joints = joints, self._cjoints
+        self.axes = m.n_axes = int(axes)
         m.time_limit_ns = INT64_MAX
         self._make_threads(args)
         for n in range(joints):
@@ -293,8 +305,9 @@ class Motion:
         self._make_io_pins()
         self._make_spindle_pins()
         # the trace's C buffer, emptied into _chunks whenever it is full and by trace()
-        self._trace = (np.zeros(trace_capacity), np.zeros((trace_capacity, 4)),
-                       np.zeros((trace_capacity, 4)), np.zeros((trace_capacity, 4)),
+        w = self.axes
+        self._trace = (np.zeros(trace_capacity), np.zeros((trace_capacity, w)),
+                       np.zeros((trace_capacity, w)), np.zeros((trace_capacity, w)),
                        np.zeros(trace_capacity, np.int32))
         m.trace_t, m.trace_cmd, m.trace_fb, m.trace_point = (
             ffi.from_buffer("double[]", a) for a in self._trace[:4])
@@ -385,8 +398,9 @@ class Motion:
 
     @property
     def last(self) -> Optional[List[float]]:
-        """The last point commanded (x, y, z, a), None before the first."""
-        return list(self._c.last) if self._c.has_last else None
+        """The last point commanded (x, y, z, a, ...: ``axes`` wide), None before the
+        first."""
+        return list(self._c.last)[:self.axes] if self._c.has_last else None
 
     @property
     def max_ferror(self) -> np.ndarray:
@@ -436,7 +450,7 @@ class Motion:
             return (f"joint {n} feedback (joint.{n}.motor-pos-fb) is {show_number(m.abort_value)} "
                     f"{at}")
         if m.abort == lib.DK_MOTION_BAD_SAMPLE:
-            what = _SAMPLE_COLUMNS.get(m.abort_joint, f"column {m.abort_joint}")
+            what = _sample_column(m.abort_joint, self.axes)
             return (f"the planned sample after t = {m.abort_time:.3f} s (program line "
                     f"{m.abort_line}) has {what} = {show_number(m.abort_value)}: not commanded")
         if m.abort == lib.DK_MOTION_BAD_EVENT:
@@ -488,9 +502,10 @@ class Motion:
         self._function.run(period)
 
     def trace(self) -> Chunk:
-        """The rows recorded so far: (t[n], cmd[n, 4], fb[n, 4], point[n, 4], line[n]):
-        the sample's time, joint.N.pos-cmd and joint.N.motor-pos-fb of joints 0-3 (NaN
-        for a joint the module does not have), axis.x..a.pos-cmd and program-line, as
+        """The rows recorded so far: (t[n], cmd[n, W], fb[n, W], point[n, W], line[n]),
+        W the points' width (``axes``): the sample's time, joint.N.pos-cmd and
+        joint.N.motor-pos-fb of joints 0 to W - 1 (NaN for a joint the module does not
+        have), axis.x.pos-cmd.. (x y z a ...) and program-line, as
         the pins were at the end of the tick (a feedback looped back to motor-pos-cmd
         reads the new command).  With a sink: only the rows not yet passed to it
         (they stay to be passed, in order)."""
@@ -571,15 +586,20 @@ class Motion:
             self._block, self._arrays = None, ()
             m.n_samples, m.next_sample = 0, 0
             return 0
-        # C's layout: float64 rows, x y z a and joints 0-2 (joint 3 is the point's a)
+        # C's layout: float64 rows, x y z a ... (W) and joints 0-2 (joint n >= 3 is the
+        # point's coordinate n)
+        w = self.axes
         t = np.ascontiguousarray(b.t, dtype=np.float64)
-        points = np.ascontiguousarray(np.asarray(b.points, dtype=np.float64)[:, :4])
+        points = np.asarray(b.points, dtype=np.float64)
+        if points.ndim == 2 and 4 <= points.shape[1] < w:  # a block of fewer extra axes
+            points = np.pad(points, ((0, 0), (0, w - points.shape[1])))
+        points = np.ascontiguousarray(points[:, :w] if points.ndim == 2 else points)
         joints = np.ascontiguousarray(np.asarray(b.joints, dtype=np.float64)[:, :3])
         lines = np.asarray(b.lines)
         if lines.dtype.kind not in "iub" and len(lines) and not (
                 np.isfinite(lines).all() and (lines == np.round(lines)).all()):
             raise HalError("motion.program-line: a block's line numbers are not whole numbers")
-        if t.ndim != 1 or points.ndim != 2 or points.shape[1] < 4 or joints.shape[1] < 3:
+        if t.ndim != 1 or points.ndim != 2 or points.shape[1] < w or joints.shape[1] < 3:
             raise HalError(f"motmod: a block of t {t.shape}, points {points.shape}, joints "
                            f"{joints.shape}: samples need x y z a and joints 0-2")
         if len(lines) and (lines.min() < _S32[0] or lines.max() > _S32[1]):

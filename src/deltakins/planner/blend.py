@@ -10,15 +10,15 @@ curve tangent to both, as LinuxCNC's planner cuts it (its blend arcs) wherever i
 
 each taking at most half of either piece (and at most 45 degrees of an arc), so that the
 pieces keep their own course between the corners.  G64 without P (or P0) blends as
-large as that allows.  The A axis runs through a blend as a cubic in arc length that
-meets both pieces' rates of turn (deg/mm) at its ends, so its joint's speed has no jump,
-and keeps within P degrees of its programmed course there (LinuxCNC's tolerance holds
-every axis it blends).  The blends' own limits are the planner's: it plans them as
+large as that allows.  The extra axes (A, and B C U V W where the machine has them) run
+through a blend as cubics in arc length that meet both pieces' rates (deg/mm, mm/mm) at
+its ends, so their joints' speeds have no jump, and keep within P of their programmed
+course there (LinuxCNC's tolerance holds every axis it blends).  The blends' own limits are the planner's: it plans them as
 pieces of the chain, under the joints' velocity and acceleration limits.
 A junction the tool passes straight on (turning less than TANGENT) needs no blend unless
-the A axis changes its rate there; one that turns back by more than REVERSAL (LinuxCNC:
-within 2 degrees of straight back) cannot be blended and stops, as does one with a move
-of the A axis alone.  (A rapid meeting a feed move is blended here, the blend at the feed
+an extra axis changes its rate there; one that turns back by more than REVERSAL
+(LinuxCNC: within 2 degrees of straight back) cannot be blended and stops, as does one
+with a move of the extra axes alone.  (A rapid meeting a feed move is blended here, the blend at the feed
 move's speed; LinuxCNC stops there: "can't blend between rapid and feed motions".)
 """
 from __future__ import annotations
@@ -33,7 +33,7 @@ from .segments import Arc, Line, Source
 TANGENT = 1e-3                    # rad: junctions turning less than this need no blend
 REVERSAL = math.radians(178.0)    # rad: a sharper turn cannot be blended (LinuxCNC's 2 deg)
 ARC_SHARE = math.pi / 4           # rad: the most of an arc a blend takes
-A_RATE_MATCH = 1e-9               # deg/mm: A rates this close need no blend at a tangent
+A_RATE_MATCH = 1e-9               # deg/mm: extra-axis rates this close need no blend at a tangent
 SAFETY = 0.97                     # the blends' search aims this far inside the tolerance
 
 Move = Union[Line, Arc]
@@ -92,29 +92,31 @@ class Cubic:
 
 class Blend:
     """A corner blend as a piece of a chain: ``curve`` (a Circle or a Cubic) for x y z,
-    the A axis a cubic in arc length from ``a0`` at rate ``rate0`` (deg/mm) to ``a1`` at
-    ``rate1``.  ``turn``: how far its tangent turns (rad), for the planner's grid."""
+    each extra axis a cubic in arc length from ``a0`` at rate ``rate0`` (per mm) to
+    ``a1`` at ``rate1`` (arrays, one entry an extra axis).  ``turn``: how far its
+    tangent turns (rad), for the planner's grid."""
 
-    def __init__(self, curve, a0: float, a1: float, rate0: float, rate1: float, turn: float,
+    def __init__(self, curve, a0, a1, rate0, rate1, turn: float,
                  feed: float, rapid: bool, source: Source):
         self.curve, self.turn, self.feed, self.rapid, self.source = curve, turn, feed, rapid, source
         self.length = curve.length
+        a0, a1, rate0, rate1 = (np.atleast_1d(np.asarray(v, dtype=float)) for v in (a0, a1, rate0, rate1))
         self._a = (a0, a1, rate0 * self.length, rate1 * self.length)
         self.start, self.end = self.at(0.0), self.at(self.length)
         # its joints' rates change along it faster than a line's or an arc's do: a cubic's
-        # curvature varies, and A runs a cubic unless it turns at one rate throughout
-        linear_a = abs(rate0 - rate1) <= A_RATE_MATCH and abs(
-            (a1 - a0) - rate0 * self.length) <= A_RATE_MATCH * max(self.length, 1.0)
-        self.varying = isinstance(curve, Cubic) or not linear_a
+        # curvature varies, and an extra axis runs a cubic unless it moves at one rate
+        linear = bool(np.all(np.abs(rate0 - rate1) <= A_RATE_MATCH) and np.all(np.abs(
+            (a1 - a0) - rate0 * self.length) <= A_RATE_MATCH * max(self.length, 1.0)))
+        self.varying = isinstance(curve, Cubic) or not linear
 
     def at(self, s) -> np.ndarray:
         s = np.asarray(s, dtype=float)
-        t = s / self.length
+        t = (s / self.length)[..., None]
         a0, a1, m0, m1 = self._a
         t2, t3 = t * t, t * t * t
         a = ((2 * t3 - 3 * t2 + 1) * a0 + (t3 - 2 * t2 + t) * m0 + (3 * t2 - 2 * t3) * a1
              + (t3 - t2) * m1)
-        return np.concatenate([self.curve.xyz(s), a[..., None]], axis=-1)
+        return np.concatenate([self.curve.xyz(s), a], axis=-1)
 
 
 # -- the pieces' own geometry ------------------------------------------------------
@@ -127,7 +129,8 @@ def xyz_length(move: Move) -> float:
 
 
 def velocity(move: Move, s: float) -> np.ndarray:
-    """d point / ds (x y z unit, and the A axis' deg/mm) of a line or an arc at s."""
+    """d point / ds (x y z unit, and the extra axes' rates per mm) of a line or an arc
+    at s."""
     if isinstance(move, Line):
         return (move.end - move.start) / move.length
     frac = s / move.length
@@ -138,7 +141,7 @@ def velocity(move: Move, s: float) -> np.ndarray:
     tangential = -math.sin(angle) * u + math.cos(angle) * v
     d = ((move.r1 - move.r0) * radial + radius * move.sweep * tangential
          + move.axial * move.normal) / move.length
-    return np.append(d, (move.end[3] - move.start[3]) / move.length)
+    return np.concatenate([d, (move.end[3:] - move.start[3:]) / move.length])
 
 
 def _unit(v: np.ndarray) -> np.ndarray:
@@ -183,7 +186,7 @@ def corner(prev: Move, item: Move, tolerance: float) -> Optional[Corner]:
     turn = _angle(v1[:3], v2[:3])
     if turn > REVERSAL:
         return None
-    if turn < TANGENT and abs(v1[3] - v2[3]) <= A_RATE_MATCH:
+    if turn < TANGENT and np.all(np.abs(v1[3:] - v2[3:]) <= A_RATE_MATCH):
         return prev, None, item
     if isinstance(prev, Line) and isinstance(item, Line) and turn >= TANGENT:
         return _circular(prev, item, turn, tolerance)
@@ -203,7 +206,7 @@ def _circular(l1: Line, l2: Line, turn: float, tolerance: float) -> Optional[Cor
     cut = 0.5 * min(xyz_length(l1), xyz_length(l2))
     if tolerance > 0:
         cut = min(cut, half * tolerance / (1.0 / math.cos(turn / 2) - 1.0))
-    # (the arc's distance from the corner is exact: only the A axis is measured)
+    # (the arc's distance from the corner is exact: only the extra axes are measured)
     return _shrunk(l1, l2, cut, tolerance, lambda d: _circle_of(l1, l2, turn, d), xyz=False)
 
 
@@ -213,7 +216,7 @@ def _circle_of(l1: Line, l2: Line, turn: float, cut: float) -> Blend:
     p1, p2 = l1.at(l1.length - cut), l2.at(cut)
     centre = l1.end[:3] + _unit(d2 - d1) * radius / math.cos(turn / 2)
     circle = Circle(centre, _unit(p1[:3] - centre), d1, radius, turn)
-    return Blend(circle, p1[3], p2[3], velocity(l1, 0.0)[3], velocity(l2, 0.0)[3], turn,
+    return Blend(circle, p1[3:], p2[3:], velocity(l1, 0.0)[3:], velocity(l2, 0.0)[3:], turn,
                  _feed(l1, l2), l1.rapid and l2.rapid, l2.source)
 
 
@@ -261,23 +264,23 @@ def _cubic_of(prev: Move, item: Move, d: float) -> Optional[Blend]:
     cubic = Cubic(controls)
     if not cubic.length > 0:
         return None
-    return Blend(cubic, p1[3], p2[3], v1[3], v2[3], phi, _feed(prev, item),
+    return Blend(cubic, p1[3:], p2[3:], v1[3:], v2[3:], phi, _feed(prev, item),
                  prev.rapid and item.rapid, item.source)
 
 
 def _gap(prev: Move, item: Move, blend: Blend, d: float, xyz: bool = True) -> float:
     """How far the blend strays: the largest of its distance from the corner it cuts,
-    the farthest of its points from the programmed path there (mm), and how far the A
-    axis strays from its programmed course (deg: P holds it too, as LinuxCNC's
-    tolerance holds every axis it blends)."""
+    the farthest of its points from the programmed path there (mm), and how far an
+    extra axis strays from its programmed course (deg, mm: P holds them too, as
+    LinuxCNC's tolerance holds every axis it blends)."""
     f = np.linspace(0.0, 1.0, 65)
     ours = blend.at(f * blend.length)
-    # A as programmed at the same share of the way through the corner
-    along = f * 2 * d
-    rate1, rate2 = velocity(prev, prev.length)[3], velocity(item, 0.0)[3]
-    programmed_a = np.where(along <= d, prev.end[3] - rate1 * (d - along),
-                            prev.end[3] + rate2 * (along - d))
-    gap = float(np.abs(ours[:, 3] - programmed_a).max())
+    # the extra axes as programmed at the same share of the way through the corner
+    along = (f * 2 * d)[:, None]
+    rate1, rate2 = velocity(prev, prev.length)[3:], velocity(item, 0.0)[3:]
+    programmed = np.where(along <= d, prev.end[3:] - rate1 * (d - along),
+                          prev.end[3:] + rate2 * (along - d))
+    gap = float(np.abs(ours[:, 3:] - programmed).max())
     if xyz:
         reach1, reach2 = min(prev.length, 1.5 * d), min(item.length, 1.5 * d)
         path = np.concatenate([prev.at(np.linspace(prev.length - reach1, prev.length, 96)),

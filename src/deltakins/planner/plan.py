@@ -20,8 +20,8 @@ class Profile:
     s: np.ndarray        # (N,) arc length, mm (deg for a pure A move)
     x: np.ndarray        # (N,) (ds/dt)^2
     t: np.ndarray        # (N,) s
-    points: np.ndarray   # (N, 4) x y z mm, a deg
-    joints: np.ndarray   # (N, 4) deg
+    points: np.ndarray   # (N, W) x y z mm, the extra axes
+    joints: np.ndarray   # (N, W) deg
 
     @property
     def time(self) -> float:
@@ -82,17 +82,17 @@ def plan_segment(robot: Delta, seg: Union[Line, Arc], limits: Limits, traverse: 
 
 
 def limits_from_ini(ini) -> Limits:
-    """[JOINT_0..3] MAX_VELOCITY / MAX_ACCELERATION and [TRAJ] MAX_LINEAR_VELOCITY /
-    MAX_LINEAR_ACCELERATION (mm/s, mm/s^2) of a config (an Ini or a path)."""
-    from ..config import Ini
-
-    from ..config import joint_count
+    """[JOINT_n] MAX_VELOCITY / MAX_ACCELERATION (every joint, the extra axes' too) and
+    [TRAJ] MAX_LINEAR_VELOCITY / MAX_LINEAR_ACCELERATION (mm/s, mm/s^2) of a config (an
+    Ini or a path)."""
+    from ..config import Ini, joint_count, point_width
 
     ini = ini if isinstance(ini, Ini) else Ini.read(ini)
     joints = joint_count(ini)
     # a machine without the 4th axis: nothing limits A here (the check refuses any A
     # motion there, see check.CheckConfig)
-    v = [ini.number(f"JOINT_{j}", "MAX_VELOCITY") if j < joints else math.inf for j in range(4)]
-    a = [ini.number(f"JOINT_{j}", "MAX_ACCELERATION") if j < joints else math.inf for j in range(4)]
+    width = point_width(ini)
+    v = [ini.number(f"JOINT_{j}", "MAX_VELOCITY") if j < joints else math.inf for j in range(width)]
+    a = [ini.number(f"JOINT_{j}", "MAX_ACCELERATION") if j < joints else math.inf for j in range(width)]
     return Limits(v, a, ini.number("TRAJ", "MAX_LINEAR_VELOCITY"),
                   ini.number("TRAJ", "MAX_LINEAR_ACCELERATION"))

@@ -6,7 +6,9 @@ LinuxCNC's canon layer applies (machine = R(p + g92) + g5x, R the XY rotation of
 coordinate system; inches to mm) and turns every move into a geometric segment that the
 planner can sample by arc length:
 
-* :class:`Line` (G0 / G1): ``start``, ``end`` as ``(x, y, z, a)`` in mm and degrees;
+* :class:`Line` (G0 / G1): ``start``, ``end`` as points ``(x, y, z, a, ...)``: x y z in mm,
+  then the machine's extra axes as far as its width W (4 to 9: a b c in degrees, u v w
+  in mm, in that order, joint n = coordinate n as rotarydeltakins passes them through);
 * :class:`Arc` (G2 / G3, helices): centre, unit normal (the right-handed rotation axis:
   +z for G3 in G17), signed sweep, radii at both ends (LinuxCNC draws a spiral when
   they differ within the tolerance), axial travel;
@@ -21,8 +23,8 @@ Under G64 with a Q tolerance this is also LinuxCNC's *naive CAM detector* (its c
 layer, emccanon.cc, does it there too; LinuxCNC 2.9's G64 documentation): consecutive
 straight feed moves (G1, not G0) at one feed rate whose intermediate points all lie
 within Q of the straight line from the first move's start to the last move's end go out
-as that one line (at most 101 points a line, as LinuxCNC; a move of the A axis is never
-merged; the line carries the last move's source line, as LinuxCNC's).  An arc in the XY
+as that one line (at most 101 points a line, as LinuxCNC; a move of an extra axis is
+never merged; the line carries the last move's source line, as LinuxCNC's).  An arc in the XY
 plane (G17) that strays less than Q from its chord becomes two lines, start to its
 middle and middle to end, which the detector then takes like any other.  Anything else
 (a rapid, another arc, a feed change, a mode change, any command LinuxCNC's canon sends
@@ -40,7 +42,9 @@ import numpy as np
 from ..gcode.canon import Canon
 
 MM_PER_INCH = 25.4
-Vec = Tuple[float, float, float, float]
+AXES = "xyzabcuvw"  # a point's coordinates in order, as far as its width W goes
+WIDTH = 4           # W when nothing says otherwise: x y z a
+_LINEAR = np.array([True, True, True, False, False, False, True, True, True])  # mm (inch)
 
 
 @dataclass(frozen=True)
@@ -51,22 +55,20 @@ class Source:
 
 @dataclass(frozen=True)
 class Line:
-    start: np.ndarray       # (4,) x y z mm, a deg
-    end: np.ndarray         # (4,)
+    start: np.ndarray       # (W,) x y z mm, then the extra axes (see the module doc)
+    end: np.ndarray         # (W,)
     rapid: bool             # G0: at the traverse limit, not the programmed feed
     feed: float             # mm/s (0 for a rapid)
     source: Source
 
     @cached_property
     def length(self) -> float:
-        """Path length: xyz distance, or the A travel (deg) for a pure rotation."""
-        d = self.end - self.start
-        with np.errstate(over="ignore"):  # ends 1e300 mm apart: inf, which the check refuses
-            xyz = float(np.linalg.norm(d[:3]))
-        return xyz if xyz > 0.0 else abs(float(d[3]))
+        """Path length as LinuxCNC measures it for the feed: the xyz distance; without
+        one the UVW distance (mm); without either the ABC travel (deg)."""
+        return move_length(self.end - self.start)
 
     def at(self, s) -> np.ndarray:
-        """Points (..., 4) at arc lengths s (0 .. length)."""
+        """Points (..., W) at arc lengths s (0 .. length)."""
         s = np.asarray(s, dtype=float)
         frac = s / self.length if self.length > 0 else np.zeros_like(s)
         return self.start + frac[..., None] * (self.end - self.start)
@@ -74,8 +76,8 @@ class Line:
 
 @dataclass(frozen=True)
 class Arc:
-    start: np.ndarray       # (4,)
-    end: np.ndarray         # (4,)
+    start: np.ndarray       # (W,)
+    end: np.ndarray         # (W,)
     center: np.ndarray      # (3,) on the plane through the start point
     normal: np.ndarray      # (3,) unit: the sweep is right-handed about it
     sweep: float            # rad, > 0 (right-handed about normal); turns included
@@ -103,7 +105,8 @@ class Arc:
         return u, v
 
     def at(self, s) -> np.ndarray:
-        """Points (..., 4) at arc lengths s (0 .. length)."""
+        """Points (..., W) at arc lengths s (0 .. length): the extra axes move in
+        proportion."""
         s = np.asarray(s, dtype=float)
         frac = s / self.length
         u, v = self._frame()
@@ -112,8 +115,8 @@ class Arc:
         xyz = (self.center + (radius * np.cos(angle))[..., None] * u
                + (radius * np.sin(angle))[..., None] * v
                + (frac * self.axial)[..., None] * self.normal)
-        a = self.start[3] + frac * (self.end[3] - self.start[3])
-        return np.concatenate([xyz, a[..., None]], axis=-1)
+        extra = self.start[3:] + frac[..., None] * (self.end[3:] - self.start[3:])
+        return np.concatenate([xyz, extra], axis=-1)
 
 
 @dataclass(frozen=True)
@@ -191,11 +194,11 @@ Item = Union[Line, Arc, Dwell, Output, Analog, Spindle, Coolant, Wait, Stop, Bar
 @dataclass
 class _State:
     mm_per_unit: float = 1.0
-    g5x: np.ndarray = field(default_factory=lambda: np.zeros(4))
-    g92: np.ndarray = field(default_factory=lambda: np.zeros(4))
+    g5x: np.ndarray = field(default_factory=lambda: np.zeros(WIDTH))
+    g92: np.ndarray = field(default_factory=lambda: np.zeros(WIDTH))
     rotation: float = 0.0   # deg
     feed: float = 0.0       # mm/s
-    position: Optional[np.ndarray] = None  # machine, (4,)
+    position: Optional[np.ndarray] = None  # machine, (W,)
     mode: str = "blend"     # the path mode (LinuxCNC starts in G64)
     tolerance: float = 0.0  # mm, G64 P
     naivecam: float = 0.0   # mm, G64 Q
@@ -215,14 +218,14 @@ class _NaiveCam:
 
     def __init__(self):
         self.start: Optional[np.ndarray] = None
-        self.points: list = []      # (point (4,), Source)
+        self.points: list = []      # (point (W,), Source)
         self.feed = 0.0
 
     def linkable(self, point: np.ndarray, tolerance: float) -> bool:
         """The run extended to ``point`` still holds every queued point within
-        ``tolerance`` of one line (and moves no A axis, and does not come back to where
-        it started)."""
-        if len(self.points) > self.MAX_POINTS or point[3] != self.points[-1][0][3]:
+        ``tolerance`` of one line (and moves no extra axis, and does not come back to
+        where it started)."""
+        if len(self.points) > self.MAX_POINTS or np.any(point[3:] != self.points[-1][0][3:]):
             return False
         with np.errstate(all="ignore"):  # points 1e300 mm apart: not finite, not merged
             chord = point[:3] - self.start[:3]
@@ -242,7 +245,7 @@ class _NaiveCam:
         if not self.points:
             self.start, self.feed = start.copy(), feed
         self.points.append((point.copy(), source))
-        if point[3] != self.start[3]:  # a move of the A axis goes out alone, at once
+        if np.any(point[3:] != self.start[3:]):  # a move of an extra axis goes out alone, at once
             out += self.flush()
         return out
 
@@ -270,29 +273,48 @@ _BARRIERS = frozenset(("SET_G5X_OFFSET", "SET_G92_OFFSET", "SET_XY_ROTATION",
 class SegmentReader:
     """Turns canonical commands into :data:`Item` s, one pass, constant memory."""
 
-    def __init__(self, start: Optional[Iterable[float]] = None):
-        self.state = _State()
+    def __init__(self, start: Optional[Iterable[float]] = None, width: Optional[int] = None):
+        """``start``: the machine point (x y z, then the extra axes) the first move
+        starts from (None: where the first move ends).  ``width``: the width W of every
+        point (None: the start's, or 4, x y z a); a start of another width is cut or
+        padded with zeros to it."""
+        start_point = None if start is None else np.asarray(start, dtype=float).ravel()
+        if width is None:
+            width = WIDTH if start_point is None else max(WIDTH, len(start_point))
+        self.width = int(width)
+        if not WIDTH <= self.width <= len(AXES):
+            raise ValueError(f"points of {self.width} coordinates: {WIDTH} to {len(AXES)} (x y z a ... w)")
+        self.state = _State(g5x=np.zeros(self.width), g92=np.zeros(self.width))
         self.plane = "XY"
         self.cam = _NaiveCam()
         self._mode_pending: Optional[Source] = None  # a G64 whose Q has not come yet
-        if start is not None:
-            self.state.position = np.asarray(start, dtype=float).copy()
+        if start_point is not None:
+            self.state.position = self._padded(start_point)
 
-    # program point (x y z a, program units) -> machine (mm, deg)
-    def to_machine(self, p: Iterable[float]) -> np.ndarray:
+    def _padded(self, values: np.ndarray) -> np.ndarray:
+        q = np.zeros(self.width)
+        n = min(len(values), self.width)
+        q[:n] = values[:n]
+        return q
+
+    def _point(self, values) -> np.ndarray:
+        """A canonical command's positions (x y z a b c [u v w], program units) as a
+        point of the width W, lengths in mm (axes the command does not have are 0)."""
+        q = self._padded(np.asarray(values, dtype=float))
+        q[_LINEAR[:self.width]] *= self.state.mm_per_unit
+        return q
+
+    # program point (x y z a ..., program units) -> machine (mm, deg)
+    def to_machine(self, p) -> np.ndarray:
         st = self.state
-        q = np.asarray(p, dtype=float).copy()
-        q[:3] *= st.mm_per_unit
-        q = q + st.g92
+        q = self._point(p) + st.g92
         if st.rotation:
             c, s = math.cos(math.radians(st.rotation)), math.sin(math.radians(st.rotation))
             q[0], q[1] = q[0] * c - q[1] * s, q[0] * s + q[1] * c
         return q + st.g5x
 
     def _offsets(self, args) -> np.ndarray:
-        v = np.array([args[0], args[1], args[2], args[3]], dtype=float)
-        v[:3] *= self.state.mm_per_unit
-        return v
+        return self._point(args)
 
     def read(self, commands: Iterable[Canon]) -> Iterator[Item]:
         for cmd in commands:
@@ -309,7 +331,7 @@ class SegmentReader:
         if self._mode_pending is not None and cmd.name != "SET_NAIVECAM_TOLERANCE":
             out += self._mode_item()
         if cmd.name == "STRAIGHT_FEED" and self._merging():
-            end = self.to_machine(cmd.args[:4])
+            end = self.to_machine(cmd.args)
             start = self._start(end)
             self.state.position = end
             return out + self.cam.add(start, end, self.state.feed, Source(cmd.file, cmd.line),
@@ -349,7 +371,7 @@ class SegmentReader:
         elif name == "SET_FEED_RATE":
             st.feed = self._feed_of(cmd)
         elif name in ("STRAIGHT_TRAVERSE", "STRAIGHT_FEED"):
-            end = self.to_machine(a[:4])
+            end = self.to_machine(a)
             start = self._start(end)
             st.position = end
             return Line(start, end, name == "STRAIGHT_TRAVERSE",
@@ -417,11 +439,11 @@ class SegmentReader:
         st = self.state
         if self.plane == "XY" and arc.r0 * (1.0 - math.cos(principal / 2)) < st.naivecam:
             u, v = arc._frame()
-            middle = np.empty(4)
+            middle = np.empty(self.width)
             middle[:3] = arc.center + arc.r0 * (math.cos(principal / 2) * u
                                                 + math.sin(principal / 2) * v)
             middle[2] = 0.5 * (arc.start[2] + arc.end[2])
-            middle[3] = 0.5 * (arc.start[3] + arc.end[3])
+            middle[3:] = 0.5 * (arc.start[3:] + arc.end[3:])
             return (self.cam.add(arc.start, middle, arc.feed, src, st.naivecam)
                     + self.cam.add(middle, arc.end, arc.feed, src, st.naivecam))
         return self.cam.flush() + [arc]
@@ -433,18 +455,21 @@ class SegmentReader:
 
     def _arc(self, a, src: Source) -> Tuple[Arc, float]:
         """ARC_FEED(first_end, second_end, first_axis, second_axis, rotation,
-        axis_end_point, a, b, c) in the selected plane, to machine coordinates; and its
-        sweep without the extra turns (rad)."""
+        axis_end_point, a, b, c [, u, v, w]) in the selected plane, to machine
+        coordinates; and its sweep without the extra turns (rad)."""
         i1, i2, i3 = _PLANE_AXES[self.plane]
-        end_p = np.zeros(4)
-        centre_p = np.zeros(4)
-        end_p[i1], end_p[i2], end_p[i3], end_p[3] = a[0], a[1], a[5], a[6]
+        end_p = np.zeros(self.width)
+        centre_p = np.zeros(self.width)
+        end_p[i1], end_p[i2], end_p[i3] = a[0], a[1], a[5]
+        extra = a[6:6 + self.width - 3]
+        end_p[3:3 + len(extra)] = extra
         end = self.to_machine(end_p)
         start = self._start(end)
         # the centre in program coordinates, on the plane through the start point: take
         # the start's third coordinate back from machine to program
         start_p = self._to_program(start)
-        centre_p[i1], centre_p[i2], centre_p[i3], centre_p[3] = a[2], a[3], start_p[i3], start_p[3]
+        centre_p[:] = start_p
+        centre_p[i1], centre_p[i2] = a[2], a[3]
         centre = self.to_machine(centre_p)[:3]
         normal_p = np.zeros(3)
         normal_p[i3] = 1.0  # first x second = third axis, in every plane
@@ -483,7 +508,7 @@ class SegmentReader:
             q = q.copy()
             q[0], q[1] = q[0] * c + q[1] * s, -q[0] * s + q[1] * c
         q = q - st.g92
-        q[:3] /= st.mm_per_unit
+        q[_LINEAR[:self.width]] /= st.mm_per_unit
         return q
 
 
@@ -493,6 +518,18 @@ _COOLANT = {"MIST_ON": ("mist", True), "MIST_OFF": ("mist", False),
             "FLOOD_ON": ("flood", True), "FLOOD_OFF": ("flood", False)}
 
 
-def segments(commands: Iterable[Canon], start: Optional[Iterable[float]] = None) -> Iterator[Item]:
+def segments(commands: Iterable[Canon], start: Optional[Iterable[float]] = None,
+             width: Optional[int] = None) -> Iterator[Item]:
     """The motion items of a command stream (see the module doc), streaming."""
-    return SegmentReader(start).read(commands)
+    return SegmentReader(start, width).read(commands)
+
+
+def move_length(d: np.ndarray) -> float:
+    """The length LinuxCNC's feed applies to, of a move by ``d`` (W,): the xyz distance;
+    without one the UVW distance; without either the ABC travel."""
+    with np.errstate(over="ignore"):  # ends 1e300 mm apart: inf, which the check refuses
+        for part in (d[:3], d[6:9], d[3:6]):
+            length = float(np.linalg.norm(part)) if len(part) else 0.0
+            if length > 0.0:
+                return length
+    return 0.0

@@ -2,8 +2,8 @@
 
 Consecutive moves are planned together as a *chain* where the path lets them be: every
 corner LinuxCNC blends under G64 is rounded inside the G64 P tolerance (line-line by a
-circular blend, any corner with an arc by a tangent cubic, the A axis smooth through
-both: :mod:`.blend`), tangent junctions join as they are, and the chain is given one
+circular blend, any corner with an arc by a tangent cubic, the extra axes smooth
+through both: :mod:`.blend`), tangent junctions join as they are, and the chain is given one
 time-optimal speed profile (TOPP-RA) that starts and ends at rest.  A chain ends where
 LinuxCNC's motion stops: G61/G61.1, a dwell, a wait (M66), a program stop or end, a
 command its task issues only once motion is done (M3/M4/M5, S, M7/M8/M9, M64/M65, M68,
@@ -80,7 +80,8 @@ class Event:
 
 @dataclass
 class Block:
-    """Servo samples of one chain (or one dwell): t (k,), points (k, 4), joints (k, 4),
+    """Servo samples of one chain (or one dwell): t (k,), points (k, W), joints (k, W)
+    (W the machine's width: x y z / joints 0-2, then the extra axes, see .segments),
     lines (k,) the source line of each sample, files the matching files."""
 
     t: np.ndarray
@@ -111,7 +112,7 @@ class Chain:
     def at(self, s) -> np.ndarray:
         s = np.asarray(s, dtype=float)
         idx = self.locate(s)
-        out = np.empty(s.shape + (4,))
+        out = np.empty(s.shape + (len(self.pieces[0].start),))
         starts = np.concatenate([[0.0], self.ends[:-1]])
         for k in np.unique(idx):
             sel = idx == k
@@ -124,13 +125,15 @@ class Planner:
 
     def __init__(self, robot: Delta, limits: Limits, period: float = 0.001,
                  traverse: Optional[float] = None, spacing: float = 2.0,
-                 max_time: float = math.inf):
+                 max_time: float = math.inf, width: int = 4):
         """``max_time``: the program's motion may last this many seconds at most (dwells
-        included): a move or dwell that would end later is a PlanError at its line."""
+        included): a move or dwell that would end later is a PlanError at its line.
+        ``width``: the points' (x y z and the extra axes), before the first move."""
         if not (period > 0 and math.isfinite(period)):
             raise ValueError(f"the servo period must be a positive number of seconds, not {period!r}")
         self.robot, self.limits, self.period = robot, limits, period
         self.max_time = max_time
+        self.width = width
         self.traverse = traverse if traverse is not None else limits.linear_velocity
         if not math.isfinite(self.traverse):
             raise ValueError("a traverse speed (G0) is needed: [TRAJ]MAX_LINEAR_VELOCITY")
@@ -380,7 +383,7 @@ class Planner:
     def _still(self, events: List[Event], n: int = 0, line: int = 0, file: str = "") -> Block:
         """n servo samples holding the current point (none: a block of events only),
         after any event timed before them."""
-        p = self.position if self.position is not None else np.zeros(4)
+        p = self.position if self.position is not None else np.zeros(self.width)
         first = self._next_tick()
         t = (first + np.arange(n, dtype=np.int64)) * self.period
         th = self.robot.inverse(p[None, :])

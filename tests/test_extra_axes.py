@@ -1,0 +1,257 @@
+"""The extra axes B and C (joints 4 and 5) pass through to their joints as LinuxCNC's
+rotarydeltakins passes them (joint n = axis n), where [TRAJ]COORDINATES and [KINS]JOINTS
+have them: planned with their joints' limits, checked against them, blended, on motion's
+joint pins and in the trace.  Where the machine lacks an axis its word is refused at its
+line, never dropped."""
+from __future__ import annotations
+
+import csv
+import math
+
+import numpy as np
+import pytest
+
+from hostile import SIM, config, deltakins, expect, program
+import deltakins as dk
+from deltakins.planner.blend import corner
+from deltakins.planner.segments import Line, Source, segments
+from deltakins.gcode import interpret
+from deltakins.run import run_program
+
+_JOINT = ("TYPE = ANGULAR\nHOME = 0.0\nMIN_LIMIT = {lo}\nMAX_LIMIT = {hi}\n"
+          "MAX_VELOCITY = {v}\nMAX_ACCELERATION = {a}\nSCALE = 10.0\nFERROR = 1.0\n"
+          "MIN_FERROR = 0.1\n")
+
+
+def six_axes(tmp_path, b=None, c=None, joints=6, coordinates="XYZABC", hal=True):
+    """sim.ini with joints 4 (B) and 5 (C): ``b``, ``c`` dicts of limits."""
+    b = {"lo": -360, "hi": 360, "v": 360, "a": 3600, **(b or {})}
+    c = {"lo": -360, "hi": 360, "v": 360, "a": 3600, **(c or {})}
+    extra = f"\n[JOINT_4]\n{_JOINT.format(**b)}\n[JOINT_5]\n{_JOINT.format(**c)}"
+    loop = tmp_path / "extra.hal"
+    loop.write_text("".join(f"net j{n}-pos joint.{n}.motor-pos-cmd => joint.{n}.motor-pos-fb\n"
+                            for n in range(4, joints)))
+    changes = {"KINS": {"JOINTS": str(joints)}, "TRAJ": {"COORDINATES": coordinates}}
+    if hal:
+        changes["HAL"] = {"HALFILE": f"sim.hal\nHALFILE = {loop}"}
+    return config(tmp_path, changes, extra=extra)
+
+
+def trace_rows(path):
+    with open(path) as f:
+        rows = list(csv.DictReader(f))
+    return {k: np.array([float(r[k]) for r in rows]) for k in rows[0]}
+
+
+def test_b_and_c_follow_the_path_to_their_joints(tmp_path):
+    """G1 X100 B90 C45: B and C move in proportion to the path, every servo sample
+    (against the straight line's own parameter), and reach their ends; the summary's
+    peak speeds of joints 4 and 5 are theirs."""
+    ini = six_axes(tmp_path)
+    prog = program(tmp_path, "G21 G90 G61\nG0 X0 Y0 Z-900\nG1 X100 B90 C45 F6000\n"
+                   "G1 X0 B0 C-30\nM2\n")
+    trace = tmp_path / "t.csv"
+    s = run_program(prog, ini, trace=str(trace))
+    assert s.aborted is None
+    t = trace_rows(trace)
+    assert list(t)[-3:] == ["line", "b", "c"]
+    first = t["line"] == 3
+    frac = t["x"][first] / 100.0
+    # (the trace's 6 decimals)
+    np.testing.assert_allclose(t["b"][first], 90.0 * frac, atol=2e-6)
+    np.testing.assert_allclose(t["c"][first], 45.0 * frac, atol=2e-6)
+    second = t["line"] == 4
+    frac = 1.0 - t["x"][second] / 100.0
+    np.testing.assert_allclose(t["c"][second], 45.0 - 75.0 * frac, atol=2e-6)
+    assert t["b"][-1] == 0.0 and t["c"][-1] == -30.0
+    # the tool moves 100 mm/s: B turns 90 deg/s, C 45 then 75 deg/s
+    assert s.peak_joint_speed[4] == pytest.approx(90.0, rel=0.02)
+    assert s.peak_joint_speed[5] == pytest.approx(75.0, rel=0.02)
+    assert len(s.peak_joint_speed) == 6
+
+
+def test_the_joints_pins_carry_b_and_c(tmp_path):
+    """motion's joint.4 and joint.5 pins are the commanded B and C (rotarydeltakins'
+    identity), axis.b/axis.c.pos-cmd too, at the end of the program."""
+    from deltakins.config import Ini
+    from deltakins.pipeline import Machine, plan, verify
+    from deltakins.run import wire
+
+    ini = six_axes(tmp_path)
+    prog = program(tmp_path, "G21 G90\nG0 X0 Y0 Z-900\nG1 X50 B-20 C33 F6000\nM2\n")
+    machine = Machine.from_config(Ini.read(ini))
+    verified = verify(machine, prog, keep_samples=10**6)
+    hal, motion = wire(machine.ini, plan(machine, prog, verified))
+    try:
+        hal.start()
+        while not motion.done and hal.time_ns < 5e9:
+            hal.advance(0.05)
+        assert motion.done and motion.aborted is None
+        pins = hal.pins
+        assert pins["joint.4.pos-cmd"].value == pins["axis.b.pos-cmd"].value == -20.0
+        assert pins["joint.5.pos-cmd"].value == pins["axis.c.pos-cmd"].value == 33.0
+        assert pins["joint.3.pos-cmd"].value == 0.0
+    finally:
+        hal.close()
+
+
+def test_a_pure_b_move_takes_its_feed_in_degrees_per_minute(tmp_path):
+    """A move of B alone: F is deg/min (LinuxCNC's rule for a rotary-only move)."""
+    ini = six_axes(tmp_path)
+    prog = program(tmp_path, "G21 G90\nG0 X0 Y0 Z-900\nG1 B90 F600\nM2\n")
+    trace = tmp_path / "t.csv"
+    s = run_program(prog, ini, trace=str(trace))
+    assert s.aborted is None
+    t = trace_rows(trace)
+    rows = t["line"] == 3
+    speed = np.diff(t["b"][rows]) / np.diff(t["t"][rows])
+    assert speed.max() == pytest.approx(10.0, rel=1e-6)  # 90 deg at 10 deg/s
+    # at least 9 s (the planner's grid ramps over its first 2 deg: 0.4 s more)
+    assert 9.0 < t["t"][rows][-1] - t["t"][rows][0] < 9.5
+    np.testing.assert_allclose(t["x"][rows], 0.0, atol=1e-6)  # the tool holds its point
+
+
+def test_b_and_c_keep_to_their_joints_velocity_limits(tmp_path):
+    """[JOINT_4]MAX_VELOCITY 30 deg/s: the tool slows so that B does not exceed it."""
+    ini = six_axes(tmp_path, b={"v": 30})
+    prog = program(tmp_path, "G21 G90\nG0 X0 Y0 Z-900\nG1 X100 B90 F6000\nM2\n")
+    trace = tmp_path / "t.csv"
+    s = run_program(prog, ini, trace=str(trace))
+    assert s.aborted is None
+    t = trace_rows(trace)
+    speed = np.abs(np.diff(t["b"])) / np.diff(t["t"])
+    assert speed.max() <= 30.0 * 1.02
+    assert speed.max() > 25.0  # and it does go at about its limit
+    assert s.duration > 3.0
+
+
+def test_b_beyond_its_joint_limit_is_refused_at_its_line(tmp_path):
+    ini = six_axes(tmp_path, b={"hi": 60})
+    prog = program(tmp_path, "G21 G90\nG0 X0 Y0 Z-900\nG1 X10 F600\nG1 B90\nM2\n")
+    expect(deltakins("check", prog, "--config", ini), 1,
+           "p.ngc:4: joint 4 at 90.000 deg is beyond [JOINT_4]MAX_LIMIT = 60")
+    expect(deltakins("run", prog, "--config", ini), 1, "p.ngc:4:")
+
+
+def test_offsets_and_inches_apply_to_b_as_linuxcnc(tmp_path):
+    """G92 B10 makes the current B read 10; G20 scales X Y Z, never B (degrees)."""
+    ini = six_axes(tmp_path)
+    from deltakins.gcode import options_from_ini
+    from deltakins.config import Ini
+
+    prog = program(tmp_path, "G21 G90\nG92 B10\nG1 B20 F600\nG20\nG1 X1 B-5\nM2\n")
+    items = [i for i in segments(interpret(prog, **options_from_ini(Ini.read(ini))),
+                                 start=np.zeros(6)) if isinstance(i, Line)]
+    assert items[0].end[4] == pytest.approx(10.0)   # program 20 - G92's 10
+    assert items[1].end[0] == pytest.approx(25.4)
+    assert items[1].end[4] == pytest.approx(-15.0)  # -5 deg, not inches
+
+
+def test_a_blend_with_b_moving_keeps_b_within_the_tolerance():
+    """A G64 P corner where B changes its rate: B runs a cubic through the blend, its
+    joint's speed continuous, within P of its programmed course."""
+    src = Source("p.ngc", 1)
+    p0, p1, p2 = (np.array(v, dtype=float) for v in (
+        [0, 0, -900, 0, 0, 10], [100, 0, -900, 0, 30, 10], [100, 100, -900, 0, 90, 10]))
+    l1, l2 = Line(p0, p1, False, 100.0, src), Line(p1, p2, False, 100.0, src)
+    first, blend, second = corner(l1, l2, 0.5)
+    assert blend is not None and blend.start.shape == (6,)
+    f = np.linspace(0, 1, 401)
+    pts = blend.at(f * blend.length)
+    np.testing.assert_allclose(pts[0], first.end, atol=1e-9)
+    np.testing.assert_allclose(pts[-1], second.start, atol=1e-9)
+    # B's rate at the blend's ends is the lines' (0.3 and 0.6 deg/mm): no jump
+    h = 1e-6
+    rate0 = (blend.at(h)[4] - blend.at(0.0)[4]) / h
+    rate1 = (blend.at(blend.length)[4] - blend.at(blend.length - h)[4]) / h
+    assert rate0 == pytest.approx(0.3, rel=1e-4) and rate1 == pytest.approx(0.6, rel=1e-4)
+    # C is constant through it; B within P of the programmed B at the same share
+    np.testing.assert_allclose(pts[:, 5], 10.0, atol=1e-12)
+    d = first.length and (l1.length - first.length)
+    along = f * 2 * d
+    programmed = np.where(along <= d, 30.0 - 0.3 * (d - along), 30.0 + 0.6 * (along - d))
+    assert np.abs(pts[:, 4] - programmed).max() <= 0.5
+
+
+def test_planned_corners_with_b_stay_within_the_joints_limits(tmp_path):
+    """A zigzag in G64 P1 with B and C turning: the check's timing pass (finite
+    differences of every servo sample against every joint's limits) passes and the
+    tool does not stop at the corners."""
+    ini = six_axes(tmp_path, b={"v": 120, "a": 1200})
+    prog = program(tmp_path, "G21 G90 G64 P1\nG0 X0 Y0 Z-900\nF6000\n"
+                   "G1 X50 Y0 B20 C5\nG1 X50 Y50 B60 C-5\nG1 X100 Y50 B0 C0\nM2\n")
+    expect(deltakins("check", prog, "--config", ini), 0, "ok")
+    trace = tmp_path / "t.csv"
+    s = run_program(prog, ini, trace=str(trace))
+    assert s.aborted is None
+    t = trace_rows(trace)
+    v = np.hypot(np.diff(t["x"]), np.diff(t["y"])) / np.diff(t["t"])
+    corner_rows = np.isin(t["line"][1:], (5, 6)) & (np.arange(len(v)) > 10)
+    assert v[corner_rows][:-20].min() > 1.0  # never at rest in the middle
+
+
+@pytest.mark.parametrize("changes, text, fragment", [
+    ({"COORDINATES": "XYZA"}, "G1 X10 B5 F600", "p.ngc:2: Bad character 'b' used"),
+    ({"COORDINATES": "XYZAB"}, "G1 X10 C5 F600", "p.ngc:2: Bad character 'c' used"),
+    ({"JOINTS": "5", "COORDINATES": "XYZABC"}, "G1 X10 C5 F600", "p.ngc:2: Bad character 'c' used"),
+])
+def test_a_word_for_an_axis_the_machine_lacks_is_refused(tmp_path, changes, text, fragment):
+    ini = six_axes(tmp_path, joints=int(changes.get("JOINTS", 6)),
+                   coordinates=changes["COORDINATES"])
+    prog = program(tmp_path, f"G21 G90\n{text}\nM2\n")
+    expect(deltakins("check", prog, "--config", ini), 2, fragment)
+    expect(deltakins("run", prog, "--config", ini), 2, fragment)
+
+
+@pytest.mark.parametrize("changes, fragment", [
+    ({"KINS": {"JOINTS": "7"}}, "JOINTS"),
+    ({"TRAJ": {"COORDINATES": "XYZABCU"}}, "not U V W"),
+    ({"TRAJ": {"COORDINATES": "XYZBB"}}, "twice"),
+])
+def test_configs_beyond_the_extra_axes_are_refused(tmp_path, changes, fragment):
+    ini = config(tmp_path, changes)
+    prog = program(tmp_path, "G21 G90\nG0 X0 Y0 Z-900\nM2\n")
+    expect(deltakins("check", prog, "--config", ini), 2, fragment)
+
+
+def test_motion_with_fewer_joints_than_the_machine_is_refused(tmp_path):
+    """[KINS]JOINTS = 6 but motmod loaded for 4 (sim.hal's plain loadrt): joints 4
+    and 5 would move nothing: a config error, not a run that drops B and C."""
+    ini = six_axes(tmp_path, hal=False)
+    slim = tmp_path / "slim.hal"
+    text = (tmp_path / "sim.hal").read_text().replace("loadrt [EMCMOT]EMCMOT",
+                                                      "loadrt [EMCMOT]EMCMOT num_joints=4")
+    slim.write_text(text)
+    ini.write_text(ini.read_text().replace("HALFILE = sim.hal", f"HALFILE = {slim}"))
+    prog = program(tmp_path, "G21 G90\nG0 X0 Y0 Z-900\nG1 B5 F600\nM2\n")
+    expect(deltakins("run", prog, "--config", ini), 2, "num_joints=4", "joints 4-5")
+
+
+@pytest.mark.parametrize("word", ["B1e300", "C-1e300", "B[1e200*1e200]", "C[0/0]"])
+def test_hostile_values_for_b_and_c(tmp_path, word):
+    """Huge and non-finite values: refused with their line, nothing reaches a motor."""
+    ini = six_axes(tmp_path)
+    prog = program(tmp_path, f"G21 G90\nG0 X0 Y0 Z-900\nG1 X10 {word} F600\nM2\n")
+    p = deltakins("run", prog, "--config", ini, timeout=60)
+    assert p.returncode in (1, 2), p.stderr
+    assert "p.ngc:3" in p.stderr + p.stdout
+
+
+def test_kinematics_pass_every_extra_column_through():
+    """inverse/forward of (N, k), k = 4..9: the extra columns unchanged, a non-finite
+    one makes its row NaN (a fault, as a non-finite x)."""
+    robot = dk.Delta()
+    rng = np.random.default_rng(4)
+    for k in range(4, 10):
+        pts = np.column_stack([rng.uniform(-100, 100, (20, 2)), np.full(20, -900.0),
+                               rng.uniform(-360, 360, (20, k - 3))])
+        th = robot.inverse(pts)
+        assert th.shape == (20, k)
+        np.testing.assert_array_equal(th[:, 3:], pts[:, 3:])
+        np.testing.assert_array_equal(th[:, :3], robot.inverse(pts[:, :3]))
+        back = robot.forward(th)
+        np.testing.assert_allclose(back[:, :3], pts[:, :3], atol=1e-9)
+        np.testing.assert_array_equal(back[:, 3:], pts[:, 3:])
+        pts[3, k - 1] = math.nan
+        assert np.isnan(robot.inverse(pts)[3]).all()
+        assert not np.isnan(robot.inverse(pts)[4]).any()
