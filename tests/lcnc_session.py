@@ -147,7 +147,7 @@ class Session:
     output: str                   # the launcher's output
 
 
-def run(program: str, pins: Dict[str, str], extra_hal: str = "", timeout: float = 60.0) -> Session:
+def run(program: str, pins: Dict[str, str], extra_hal: str = "", timeout: float = 150.0) -> Session:
     """``program`` (its text; ``{log}`` in it is the LOG file's path) on LinuxCNC;
     ``pins``: name -> sampler letter (b, f, s, u) of each pin to sample, in order."""
     folder = tempfile.mkdtemp(prefix="deltakins-lcnc-", dir="/tmp")

@@ -1,6 +1,6 @@
-"""The extra axes B and C (joints 4 and 5) pass through to their joints as LinuxCNC's
-rotarydeltakins passes them (joint n = axis n), where [TRAJ]COORDINATES and [KINS]JOINTS
-have them: planned with their joints' limits, checked against them, blended, on motion's
+"""The extra axes B C (joints 4, 5, deg) and U V W (joints 6-8, mm) pass through to
+their joints as LinuxCNC's rotarydeltakins passes them (joint n = axis n), where
+[TRAJ]COORDINATES and [KINS]JOINTS have them: planned with their joints' limits, checked against them, blended, on motion's
 joint pins and in the trace.  Where the machine lacks an axis its word is refused at its
 line, never dropped."""
 from __future__ import annotations
@@ -18,16 +18,19 @@ from deltakins.planner.segments import Line, Source, segments
 from deltakins.gcode import interpret
 from deltakins.run import run_program
 
-_JOINT = ("TYPE = ANGULAR\nHOME = 0.0\nMIN_LIMIT = {lo}\nMAX_LIMIT = {hi}\n"
+_JOINT = ("TYPE = {type}\nHOME = 0.0\nMIN_LIMIT = {lo}\nMAX_LIMIT = {hi}\n"
           "MAX_VELOCITY = {v}\nMAX_ACCELERATION = {a}\nSCALE = 10.0\nFERROR = 1.0\n"
           "MIN_FERROR = 0.1\n")
 
 
-def six_axes(tmp_path, b=None, c=None, joints=6, coordinates="XYZABC", hal=True):
-    """sim.ini with joints 4 (B) and 5 (C): ``b``, ``c`` dicts of limits."""
-    b = {"lo": -360, "hi": 360, "v": 360, "a": 3600, **(b or {})}
-    c = {"lo": -360, "hi": 360, "v": 360, "a": 3600, **(c or {})}
-    extra = f"\n[JOINT_4]\n{_JOINT.format(**b)}\n[JOINT_5]\n{_JOINT.format(**c)}"
+def six_axes(tmp_path, b=None, c=None, joints=6, coordinates="XYZABC", hal=True, uvw=None):
+    """sim.ini with joints 4 (B) and 5 (C), and with joints=9 6-8 (U V W): ``b``,
+    ``c``, ``uvw`` dicts of limits (``uvw`` for each of U V W)."""
+    limits = {"lo": -360, "hi": 360, "v": 360, "a": 3600}
+    sections = [("ANGULAR", {**limits, **(b or {})}), ("ANGULAR", {**limits, **(c or {})})]
+    sections += [("LINEAR", {**limits, **(uvw or {})})] * 3
+    extra = "".join(f"\n[JOINT_{n}]\n{_JOINT.format(type=kind, **lim)}"
+                    for n, (kind, lim) in zip(range(4, 9), sections) if n < max(joints, 6))
     loop = tmp_path / "extra.hal"
     loop.write_text("".join(f"net j{n}-pos joint.{n}.motor-pos-cmd => joint.{n}.motor-pos-fb\n"
                             for n in range(4, joints)))
@@ -204,8 +207,10 @@ def test_a_word_for_an_axis_the_machine_lacks_is_refused(tmp_path, changes, text
 
 
 @pytest.mark.parametrize("changes, fragment", [
-    ({"KINS": {"JOINTS": "7"}}, "JOINTS"),
-    ({"TRAJ": {"COORDINATES": "XYZABCU"}}, "not U V W"),
+    ({"KINS": {"JOINTS": "10"}}, "[KINS]JOINTS = 10 must be between 3 and 9"),
+    ({"KINS": {"JOINTS": "7"}}, "no [JOINT_4] section"),
+    ({"TRAJ": {"COORDINATES": "XYZABCQ"}}, "names 'Q', no axis"),
+    ({"JOINT_3": {"TYPE": "LINEAR"}}, "[JOINT_3]TYPE = LINEAR must be 'ANGULAR'"),
     ({"TRAJ": {"COORDINATES": "XYZBB"}}, "twice"),
 ])
 def test_configs_beyond_the_extra_axes_are_refused(tmp_path, changes, fragment):
@@ -255,3 +260,106 @@ def test_kinematics_pass_every_extra_column_through():
         pts[3, k - 1] = math.nan
         assert np.isnan(robot.inverse(pts)[3]).all()
         assert not np.isnan(robot.inverse(pts)[4]).any()
+
+
+# -- U V W: linear axes, joints 6-8 ------------------------------------------------------
+
+def nine_axes(tmp_path, **kw):
+    return six_axes(tmp_path, joints=9, coordinates="X Y Z A B C U V W", **kw)
+
+
+def test_u_v_w_follow_the_path_in_mm_and_inches(tmp_path):
+    """U V W are lengths: G20 scales them (W1 is 25.4 mm), B stays in degrees; each
+    moves in proportion to the path, to joints 6-8."""
+    ini = nine_axes(tmp_path)
+    prog = program(tmp_path, "G21 G90 G61\nG0 X0 Y0 Z-900\nG1 X100 U10 V-20 W5 B30 F6000\n"
+                   "G20 G1 X0 W1\nM2\n")
+    trace = tmp_path / "t.csv"
+    s = run_program(prog, ini, trace=str(trace))
+    assert s.aborted is None
+    t = trace_rows(trace)
+    assert list(t)[-6:] == ["line", "b", "c", "u", "v", "w"]
+    first = t["line"] == 3
+    frac = t["x"][first] / 100.0
+    for name, end in (("u", 10.0), ("v", -20.0), ("w", 5.0), ("b", 30.0)):
+        np.testing.assert_allclose(t[name][first], end * frac, atol=2e-6)
+    assert t["w"][-1] == pytest.approx(25.4) and t["b"][-1] == pytest.approx(30.0)
+    assert t["u"][-1] == 10.0 and t["v"][-1] == -20.0
+    assert len(s.peak_joint_speed) == 9
+
+
+def test_a_move_of_u_v_w_alone_is_fed_along_their_path(tmp_path):
+    """Without X Y Z, F applies to the U V W distance (mm/min), the rotary axes moving
+    along (LinuxCNC's rule); with X Y Z, to the X Y Z distance alone."""
+    ini = nine_axes(tmp_path)
+    prog = program(tmp_path, "G21 G90\nG0 X0 Y0 Z-900\nG1 U30 V40 B90 F600\n"
+                   "G1 X50 U0 V0 F3000\nM2\n")
+    trace = tmp_path / "t.csv"
+    s = run_program(prog, ini, trace=str(trace))
+    assert s.aborted is None
+    t = trace_rows(trace)
+    rows = t["line"] == 3
+    uvw = np.hypot(np.diff(t["u"][rows]), np.diff(t["v"][rows])) / np.diff(t["t"][rows])
+    assert uvw.max() == pytest.approx(10.0, rel=1e-6)  # 50 mm at 600 mm/min
+    rows = t["line"] == 4
+    xyz = np.abs(np.diff(t["x"][rows])) / np.diff(t["t"][rows])
+    assert xyz.max() == pytest.approx(50.0, rel=1e-6)  # 50 mm at 3000 mm/min
+
+
+def test_u_beyond_its_joint_limit_is_refused_in_mm(tmp_path):
+    ini = nine_axes(tmp_path, uvw={"hi": 50})
+    prog = program(tmp_path, "G21 G90\nG0 X0 Y0 Z-900\nG1 U80 F600\nM2\n")
+    expect(deltakins("check", prog, "--config", ini), 1,
+           "p.ngc:3: joint 6 at 80.000 mm is beyond [JOINT_6]MAX_LIMIT = 50")
+
+
+def test_canon_shows_u_v_w_on_a_machine_with_them_and_refuses_them_as_rs274_without(tmp_path):
+    from deltakins.config import Ini
+    from deltakins.gcode import options_from_ini, rs274_lines
+
+    prog = program(tmp_path, "G21 G90\nG1 X1 U2 V3 W4 F100\nM2\n")
+    ini = nine_axes(tmp_path)
+    lines = list(rs274_lines(interpret(prog, **options_from_ini(Ini.read(ini)))))
+    assert any(line.endswith("STRAIGHT_FEED(1.0000, 0.0000, 0.0000, 0.0000, 0.0000, 0.0000, "
+                             "2.0000, 3.0000, 4.0000)") for line in lines)
+    with pytest.raises(dk.gcode.GCodeError, match="p.ngc:2: Bad character 'u' used"):
+        list(interpret(prog))
+
+
+def test_u_v_w_parameters_and_offsets_are_linuxcncs(tmp_path):
+    """#5426-#5428 read U V W, G92 and G10 L2 offset them, G28.1 stores #5167-#5169."""
+    prog = program(tmp_path, "G21 G90\nG1 U3 V4 W5 F100\nG92 U0\nG10 L2 P1 V10\n"
+                   "(DEBUG, #5426 #5427 #5428)\nG28.1\n(DEBUG, #5167 #5168 #5169)\nM2\n")
+    messages = [c.args[0] for c in interpret(prog, axes="xyzabcuvw") if c.name == "MESSAGE"]
+    # U: G92 makes it 0; V: the new G5X offset of 10 makes the same machine V -6
+    assert messages == [" 0.000000 -6.000000 5.000000", " 3.000000 4.000000 5.000000"]
+
+
+@pytest.mark.parametrize("word", ["U1e300", "W-1e300", "V[1e200*1e200]"])
+def test_hostile_values_for_u_v_w(tmp_path, word):
+    ini = nine_axes(tmp_path)
+    prog = program(tmp_path, f"G21 G90\nG0 X0 Y0 Z-900\nG1 X10 {word} F600\nM2\n")
+    p = deltakins("run", prog, "--config", ini, timeout=60)
+    assert p.returncode in (1, 2), p.stderr
+    assert "p.ngc:3" in p.stderr + p.stdout
+
+
+def test_canon_takes_the_machines_axes_from_its_config(tmp_path):
+    prog = program(tmp_path, "G21 G90\nG1 X1 U2 V3 W4 F100\nM2\n")
+    nine = nine_axes(tmp_path)
+    p = deltakins("canon", prog, "--config", nine)
+    expect(p, 0, "STRAIGHT_FEED(1.0000, 0.0000, 0.0000, 0.0000, 0.0000, 0.0000, 2.0000, "
+                 "3.0000, 4.0000)")
+    assert "SET_G92_OFFSET(0.0000, 0.0000, 0.0000, 0.0000, 0.0000, 0.0000, 0.0000, 0.0000, " \
+           "0.0000)" in p.stdout
+    expect(deltakins("canon", prog), 2, "p.ngc:2: Bad character 'u' used")
+    expect(deltakins("canon", prog, "--config", SIM), 2, "p.ngc:2: Bad character 'u' used")
+
+
+def test_a_linear_axis_joint_must_say_so(tmp_path):
+    ini = nine_axes(tmp_path)
+    text = ini.read_text()
+    at = text.index("[JOINT_6]")
+    ini.write_text(text[:at] + text[at:].replace("TYPE = LINEAR", "TYPE = ANGULAR", 1))
+    prog = program(tmp_path, "G21 G90\nM2\n")
+    expect(deltakins("check", prog, "--config", ini), 2, "[JOINT_6]TYPE = ANGULAR must be 'LINEAR'")

@@ -40,7 +40,8 @@ PERIOD_WHY = "(deltakins runs threads of 1 us to 1 s: limits.MIN_THREAD_PERIOD_N
 U32_NS = ("must be between 0 and 1000000000 ns (a u32 HAL parameter in ns; beyond a thread period "
           "it is no pulse timing)")
 HOME_WHY = "a run starts at HOME, which must be inside the joint's range"
-JOINTS_WHY = "(deltakins drives a rotary delta: 3 arms and up to 3 extra axes)"
+JOINTS_WHY = ("(deltakins drives a rotary delta: 3 arms and up to 6 extra axes, as "
+              "LinuxCNC's 9)")
 
 
 # -- helpers ---------------------------------------------------------------------------------
@@ -113,9 +114,9 @@ S, P = SIM, PARPORT
 #: ``{KEY}`` in the text is the line of another key of the section.
 CASES = [
     (S, "KINS", "KINEMATICS", "trivkins", "must be 'rotarydeltakins' or 'deltakins'"),
-    (S, "KINS", "JOINTS", "2", "must be between 3 and 6 " + JOINTS_WHY),
-    (S, "KINS", "JOINTS", "99", "must be between 3 and 6 " + JOINTS_WHY),
-    (S, "KINS", "JOINTS", "7", "must be between 3 and 6 " + JOINTS_WHY),
+    (S, "KINS", "JOINTS", "2", "must be between 3 and 9 " + JOINTS_WHY),
+    (S, "KINS", "JOINTS", "99", "must be between 3 and 9 " + JOINTS_WHY),
+    (S, "KINS", "JOINTS", "10", "must be between 3 and 9 " + JOINTS_WHY),
     (S, "KINS", "JOINTS", "4.0", "must be an integer"),
     (S, "KINS", "R", "-1", "must be >= 0 and <= 1e+09 mm"),
     (S, "KINS", "r", "-0.5", "must be >= 0 and <= 1e+09 mm"),
@@ -161,19 +162,18 @@ CASES = [
     (S, "TRAJ", "MAX_LINEAR_VELOCITY", "-10", "must be > 0 and <= 1e+12 mm/s"),
     (S, "TRAJ", "MAX_LINEAR_VELOCITY", "0", "must be > 0 and <= 1e+12 mm/s"),
     (S, "TRAJ", "MAX_LINEAR_ACCELERATION", "nan", "is not finite"),
-    (S, "TRAJ", "COORDINATES", "XYZABU", "names U: deltakins' interpreter has the axes X Y Z "
-     "A B C (not U V W)"),
+    (S, "TRAJ", "COORDINATES", "XYZABE", "names 'E', no axis (LinuxCNC's are X Y Z A B C U V W)"),
     (S, "TRAJ", "COORDINATES", "X Y Z Z", "names an axis twice (a delta drives each axis by its "
                                           "kinematics once)"),
     (S, "TRAJ", "COORDINATES", "XY", "must name X, Y and Z (the tool point)"),
-    (S, "TRAJ", "COORDINATES", "XYZQ", "names 'Q', no axis"),
+    (S, "TRAJ", "COORDINATES", "XYZQ", "names 'Q', no axis (LinuxCNC's are X Y Z A B C U V W)"),
     (S, "TRAJ", "MAX_PROGRAM_TIME", "0", "must be > 0 and <= 1e+09 s (times in ns fit an int64)"),
     (S, "TRAJ", "MAX_PROGRAM_TIME", "1e10", "must be > 0 and <= 1e+09 s (times in ns fit an int64)"),
     (S, "TRAJ", "LINEAR_UNITS", "inch", "must be mm or metric (or the number 1): deltakins works in mm"),
     (S, "TRAJ", "ANGULAR_UNITS", "rad", "must be deg or degree (or the number 1): deltakins works in "
                                         "degrees"),
-    (S, "JOINT_0", "TYPE", "LINEAR", "must be 'ANGULAR' (every deltakins joint turns: the arms and the "
-                                     "tool's rotation)"),
+    (S, "JOINT_0", "TYPE", "LINEAR", "must be 'ANGULAR' (the arms and A B C turn (ANGULAR); "
+                                     "U V W slide (LINEAR))"),
     (S, "JOINT_1", "HOME", "100", "is above MAX_LIMIT = 85 (line {MAX_LIMIT}): " + HOME_WHY),
     (S, "JOINT_1", "HOME", "-70", "is below MIN_LIMIT = -60 (line {MIN_LIMIT}): " + HOME_WHY),
     (S, "JOINT_2", "MIN_LIMIT", "90", "must be below MAX_LIMIT = 85 (line {MAX_LIMIT})"),

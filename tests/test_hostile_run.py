@@ -250,9 +250,13 @@ def test_a_word_for_an_axis_the_machine_has_not_is_refused_never_dropped(tmp_pat
 
 
 def test_coordinates_naming_an_axis_deltakins_has_not_are_refused(tmp_path):
-    ini = config(tmp_path, {"TRAJ": {"COORDINATES": "XYZAW"}})
+    ini = config(tmp_path, {"TRAJ": {"COORDINATES": "XYZAD"}})
     expect(deltakins("check", program(tmp_path, GOOD), "--config", ini), 2,
-           "[TRAJ]COORDINATES = XYZAW names W: deltakins' interpreter has the axes X Y Z A B C")
+           "[TRAJ]COORDINATES = XYZAD names 'D', no axis (LinuxCNC's are X Y Z A B C U V W)")
+    # W named, but the machine's 4 joints have none for it (joint 8): its word is refused
+    ini = config(tmp_path, {"TRAJ": {"COORDINATES": "XYZAW"}})
+    expect(deltakins("check", program(tmp_path, "G21 G90\nG1 X1 W2 F600\nM2\n"), "--config", ini),
+           2, "p.ngc:2: Bad character 'w' used")
     # B named, but the machine's 4 joints have none for it: a B word is refused
     ini = config(tmp_path, {"TRAJ": {"COORDINATES": "XYZAB"}})
     expect(deltakins("check", program(tmp_path, GOOD), "--config", ini), 0, "ok")

@@ -152,7 +152,7 @@ class CheckConfig:
     link_radius: float
     obstacles: List[Obstacle]
     ini: Ini
-    joints: int = 4           # [KINS]JOINTS: 3, or 4-6 with the extra axes A B C
+    joints: int = 4           # [KINS]JOINTS: 3, or 4-9 with the extra axes A B C U V W
 
     @classmethod
     def from_ini(cls, path) -> "CheckConfig":
@@ -196,6 +196,11 @@ class Report:
         return sorted((v for _, v in self.worst.values()), key=lambda v: (v.file, v.line, v.kind))
 
 
+def unit(joint: int) -> str:
+    """A joint's unit: the arms and A B C turn (deg), U V W (joints 6-8) slide (mm)."""
+    return "mm" if joint >= 6 else "deg"
+
+
 def _fmt(p) -> str:
     return f"({p[0]:.3f}, {p[1]:.3f}, {p[2]:.3f})"
 
@@ -229,7 +234,7 @@ def check_points(cfg: CheckConfig, pts: np.ndarray, file: str, line: int, report
                 where = (f"[JOINT_{j}]{name} = {bound:g}" if j < cfg.joints else
                          "the machine's range: it has no 4th axis ([KINS]JOINTS = 3), A stays 0")
                 report.add(file, line, f"joint_limit_{j}", float(excess[k]),
-                           f"joint {j} at {th4[k, j]:.3f} deg is beyond {where} at {_fmt(p[k])} mm",
+                           f"joint {j} at {th4[k, j]:.3f} {unit(j)} is beyond {where} at {_fmt(p[k])} mm",
                            p[k])
     swing, elbow = robot.passive_angles(p)
     sw = np.abs(swing).max(axis=1)
@@ -333,7 +338,7 @@ def check_block_timing(cfg: CheckConfig, limits, b, previous, report: Report) ->
         k, j = np.unravel_index(np.argmax(over), over.shape)
         r = rows[k]
         report.add(files[r], int(lines[r]), f"velocity_{j}", float(over[k, j]),
-                   f"joint {j} speed {abs(vel[k, j]):.1f} deg/s exceeds [JOINT_{j}]MAX_VELOCITY "
+                   f"joint {j} speed {abs(vel[k, j]):.1f} {unit(j)}/s exceeds [JOINT_{j}]MAX_VELOCITY "
                    f"= {vmax[j]:g}", points[r])
     if len(vel) > 2:
         acc = np.diff(vel, axis=0) / dt[keep][1:, None]
@@ -344,7 +349,7 @@ def check_block_timing(cfg: CheckConfig, limits, b, previous, report: Report) ->
             k, j = np.unravel_index(np.argmax(over), over.shape)
             r = rows[k + first]
             report.add(files[r], int(lines[r]), f"acceleration_{j}", float(over[k, j]),
-                       f"joint {j} acceleration {abs(acc[k + first, j]):.0f} deg/s^2 exceeds "
+                       f"joint {j} acceleration {abs(acc[k + first, j]):.0f} {unit(j)}/s^2 exceeds "
                        f"[JOINT_{j}]MAX_ACCELERATION = {amax[j]:g}", points[min(r + 1, len(points) - 1)])
 
 

@@ -62,6 +62,23 @@ def cmd_fk(args) -> int:
     return EXIT_OK
 
 
+def _canon_options(args) -> dict:
+    """The interpreter's options of ``deltakins canon``: rs274's, or with --config the
+    machine's (the flags over them)."""
+    options = {"search_path": list(args.path), "block_delete": args.block_delete,
+               "machine_units": args.machine_units or "in", "max_lines": args.max_lines}
+    if args.config is not None:
+        from .config import Ini
+        from .gcode import options_from_ini
+
+        machine = options_from_ini(Ini.read(args.config))
+        options.update(search_path=[*args.path, *machine["search_path"]],
+                       machine_units=args.machine_units or "mm", axes=machine["axes"],
+                       max_lines=args.max_lines if args.max_lines is not None
+                       else machine["max_lines"])
+    return options
+
+
 def cmd_canon(args) -> int:
     from .gcode import GCodeError, interpret, rs274_lines
 
@@ -72,11 +89,10 @@ def cmd_canon(args) -> int:
     controls = {c: f"\\x{c:02x}" for c in (*range(0x20), 0x7F, *range(0x80, 0xA0)) if c != 0x09}
     try:
         # rs274's standalone interpreter keeps its parameters in inches: so do we here,
-        # so that the two outputs can be compared line for line
-        for text in rs274_lines(interpret(args.program, search_path=args.path,
-                                          block_delete=args.block_delete,
-                                          machine_units=args.machine_units,
-                                          max_lines=args.max_lines)):
+        # so that the two outputs can be compared line for line; with a machine's
+        # config, as that machine's interpreter (its axes, SUBROUTINE_PATH, limits, mm)
+        options = _canon_options(args)
+        for text in rs274_lines(interpret(args.program, **options)):
             chunk.append(text.translate(controls))
             if len(chunk) >= 4096:
                 out.write("\n".join(chunk) + "\n")
@@ -405,9 +421,12 @@ def build_parser() -> argparse.ArgumentParser:
                        help="folder to search for subroutine files (repeatable)")
     canon.add_argument("--block-delete", action="store_true",
                        help="skip lines starting with / (off by default, as in rs274)")
-    canon.add_argument("--machine-units", choices=("in", "mm"), default="in",
+    canon.add_argument("--machine-units", choices=("in", "mm"), default=None,
                        help="units of the offset parameters #5161-#5390 (default: in, "
-                            "as rs274)")
+                            "as rs274; mm with --config)")
+    canon.add_argument("--config", metavar="INI", default=None,
+                       help="interpret as this machine's interpreter: its axes "
+                            "([TRAJ]COORDINATES, U V W too), [RS274NGC] options, mm")
     _max_lines(canon)
     canon.set_defaults(func=cmd_canon)
 

@@ -194,9 +194,9 @@ def _section_name(line: str, path: str, number: int) -> str:
 
 
 def joint_count(ini: Ini) -> int:
-    """The machine's joints: [KINS]JOINTS, 3 (the arms) to 6 (and the extra axes A B C,
-    joint n = axis n as rotarydeltakins passes them through); without the key, 4 where
-    there is a [JOINT_3] section, else 3."""
+    """The machine's joints: [KINS]JOINTS, 3 (the arms) to 9 (and the extra axes A B C
+    U V W, joint n = axis n as rotarydeltakins passes them through); without the key,
+    4 where there is a [JOINT_3] section, else 3."""
     if ini.get("KINS", "JOINTS") is not None:
         return int(ini.number("KINS", "JOINTS"))
     return 4 if ini.has_section("JOINT_3") else 3
@@ -204,6 +204,6 @@ def joint_count(ini: Ini) -> int:
 
 def point_width(ini: Ini) -> int:
     """The width W of the machine's points and joint vectors: x y z (joints 0-2), then
-    the extra axes a b c in joint order; at least 4 (x y z a: a machine without the
+    the extra axes a b c u v w in joint order; at least 4 (x y z a: a machine without the
     4th joint keeps A at 0)."""
     return max(4, joint_count(ini))

@@ -181,16 +181,15 @@ class Units:
 @dataclass(frozen=True)
 class Coordinates:
     """LinuxCNC's [TRAJ]COORDINATES for a delta: the axes a program may name, X Y Z
-    (the tool point) and the extra axes A (the tool's rotation), B and C (joints 4 and
-    5, passed through as rotarydeltakins passes them), each once, with or without
+    (the tool point) and the extra axes A (the tool's rotation), B C U V W (joints 4-8,
+    passed through as rotarydeltakins passes them), each once, with or without
     spaces."""
 
     def parse(self, text: str) -> str:
         letters = [c for c in text.upper() if not c.isspace()]
-        other = [c for c in letters if c not in "XYZABC"]
+        other = [c for c in letters if c not in "XYZABCUVW"]
         if other:
-            raise Bad(f"names {other[0]}: deltakins' interpreter has the axes X Y Z A B C "
-                      "(not U V W)" if other[0] in "UVW" else f"names {other[0]!r}, no axis")
+            raise Bad(f"names {other[0]!r}, no axis (LinuxCNC's are X Y Z A B C U V W)")
         if len(set(letters)) != len(letters):
             raise Bad("names an axis twice (a delta drives each axis by its kinematics once)")
         if not {"X", "Y", "Z"} <= set(letters):
@@ -198,7 +197,7 @@ class Coordinates:
         return "".join(letters)
 
     def describe(self) -> str:
-        return "X Y Z and any of A B C"
+        return "X Y Z and any of A B C U V W"
 
 
 @dataclass(frozen=True)
@@ -387,9 +386,10 @@ KINS = Section({
     "KINEMATICS": Key(Choice(("rotarydeltakins", "deltakins"), first_word=True),
                       "the kinematics: deltakins' exact model or LinuxCNC's rotarydeltakins "
                       "geometry (module arguments may follow the name)"),
-    "JOINTS": Key(Integer(3, 6), "the joints: the three arms, then the extra axes A (the "
-                  "tool's rotation, joint 3), B (joint 4), C (joint 5)",
-                  "deltakins drives a rotary delta: 3 arms and up to 3 extra axes"),
+    "JOINTS": Key(Integer(3, 9), "the joints: the three arms, then the extra axes A (the "
+                  "tool's rotation, joint 3), B C (joints 4, 5, deg), U V W (joints 6-8, mm)",
+                  "deltakins drives a rotary delta: 3 arms and up to 6 extra axes, as "
+                  "LinuxCNC's 9"),
     "R": _length("base radius: the arms' pivots from the base centre"),
     "r": _length("platform radius: the forearms' joints from the platform centre"),
     "l1": _length("upper arm length", positive=True, why="an arm of no length is none"),
@@ -449,35 +449,46 @@ TRAJ = Section({
                          "LinuxCNC's machine angle unit"),
 }, meaning="the trajectory planner")
 
-#: [JOINT_0]..[JOINT_5]: the three arms and the extra axes A B C (deg).
-JOINT = Section({
-    "TYPE": Key(Choice(("ANGULAR",), case=False), "LinuxCNC's joint type",
-                "every deltakins joint turns: the arms and the tool's rotation"),
-    "HOME": _angle("where the joint is when a run starts", MAX_ANGLE),
-    "MIN_LIMIT": Key(Real(unit="deg"), "the joint's lower soft limit (check, workspace)",
-                     "any finite value: LinuxCNC's +-1e99 means none"),
-    "MAX_LIMIT": Key(Real(unit="deg"), "the joint's upper soft limit"),
-    "MAX_VELOCITY": _rate("deg/s", "the joint's top speed (planner, check, stepdir)"),
-    "MAX_ACCELERATION": _rate("deg/s^2", "the joint's top acceleration (planner, check)"),
-    "SCALE": Key(Real(-1e9, 1e9, "steps/deg", nonzero=True), "steps per degree "
-                 "(stepgen, stepdriver): negative reverses the motor",
-                 "0 steps per degree drives nothing"),
-    "STEPGEN_MAXACCEL": _rate("deg/s^2", "the step generator's acceleration limit",
-                              zero_means="0: none, as stepgen's maxaccel"),
-    "FERROR": Key(Real(0.0, MAX_ANGLE, "deg", lo_open=True),
-                  "the following error that aborts a run at MAX_VELOCITY (motion)"),
-    "MIN_FERROR": Key(Real(0.0, MAX_ANGLE, "deg", lo_open=True),
-                      "the following error that aborts a run at rest",
-                      "LinuxCNC: never 0, a joint at rest would abort on any error"),
-    "STEPLEN": _timing("step pulse high time (stepgen, parport reset-time)"),
-    "STEPSPACE": _timing("step pulse low time"),
-    "DIRSETUP": _timing("direction set-up before a step"),
-    "DIRHOLD": _timing("direction hold after a step"),
-    "MAX_TORQUE": _rate("N m", "the joint's torque, for the force polytope (workspace)"),
-}, rules=(_less("MIN_LIMIT", "MAX_LIMIT"), _home_within_limits,
-          _less("MIN_FERROR", "FERROR", equal=True,
-                what=": the limit ramps from MIN_FERROR at rest up to FERROR")),
-    meaning="one joint")
+_UNIT_NAMES = {"deg": "degree", "mm": "mm"}
+
+
+def _joint(kind: str, u: str) -> Section:
+    """A [JOINT_n] section: an angular joint (the arms, A B C: deg) or a linear one
+    (U V W: mm)."""
+    return Section({
+        "TYPE": Key(Choice((kind,), case=False), "LinuxCNC's joint type",
+                    "the arms and A B C turn (ANGULAR); U V W slide (LINEAR)"),
+        "HOME": Key(Real(-MAX_ANGLE, MAX_ANGLE, u), "where the joint is when a run starts"),
+        "MIN_LIMIT": Key(Real(unit=u), "the joint's lower soft limit (check, workspace)",
+                         "any finite value: LinuxCNC's +-1e99 means none"),
+        "MAX_LIMIT": Key(Real(unit=u), "the joint's upper soft limit"),
+        "MAX_VELOCITY": _rate(f"{u}/s", "the joint's top speed (planner, check, stepdir)"),
+        "MAX_ACCELERATION": _rate(f"{u}/s^2", "the joint's top acceleration (planner, check)"),
+        "SCALE": Key(Real(-1e9, 1e9, f"steps/{u}", nonzero=True), f"steps per {u} "
+                     "(stepgen, stepdriver): negative reverses the motor",
+                     f"0 steps per {_UNIT_NAMES[u]} drives nothing"),
+        "STEPGEN_MAXACCEL": _rate(f"{u}/s^2", "the step generator's acceleration limit",
+                                  zero_means="0: none, as stepgen's maxaccel"),
+        "FERROR": Key(Real(0.0, MAX_ANGLE, u, lo_open=True),
+                      "the following error that aborts a run at MAX_VELOCITY (motion)"),
+        "MIN_FERROR": Key(Real(0.0, MAX_ANGLE, u, lo_open=True),
+                          "the following error that aborts a run at rest",
+                          "LinuxCNC: never 0, a joint at rest would abort on any error"),
+        "STEPLEN": _timing("step pulse high time (stepgen, parport reset-time)"),
+        "STEPSPACE": _timing("step pulse low time"),
+        "DIRSETUP": _timing("direction set-up before a step"),
+        "DIRHOLD": _timing("direction hold after a step"),
+        "MAX_TORQUE": _rate("N m", "the joint's torque, for the force polytope (workspace)"),
+    }, rules=(_less("MIN_LIMIT", "MAX_LIMIT"), _home_within_limits,
+              _less("MIN_FERROR", "FERROR", equal=True,
+                    what=": the limit ramps from MIN_FERROR at rest up to FERROR")),
+        meaning="one joint")
+
+
+#: [JOINT_0]..[JOINT_5]: the three arms and the extra axes A B C (deg);
+#: [JOINT_6]..[JOINT_8]: the extra axes U V W (mm).
+JOINT = _joint("ANGULAR", "deg")
+LINEAR_JOINT = _joint("LINEAR", "mm")
 
 DISPLAY = Section({
     "SAMPLE_PERIOD": _period("the virtual robot's and the sampler's thread period"),
@@ -517,12 +528,13 @@ OBSTACLE = Section({
 }, rules=(_obstacle_shape, _less("Z_MIN", "Z_MAX")), closed=True,
     meaning="an obstacle the arms must not touch (check, the virtual robot)")
 
-#: Section name -> its keys.  Patterns: JOINT_0..5, CHAIN_0..2, every OBSTACLE... (as
+#: Section name -> its keys.  Patterns: JOINT_0..8, CHAIN_0..2, every OBSTACLE... (as
 #: check.obstacles_from_ini takes them).
 SECTIONS: Dict[str, Section] = {
     "KINS": KINS, "EMCMOT": EMCMOT, "TRAJ": TRAJ, "DISPLAY": DISPLAY, "HAL": HAL,
     "RS274NGC": RS274NGC, "STEPDRIVER": STEPDRIVER,
     **{f"JOINT_{j}": JOINT for j in range(6)},
+    **{f"JOINT_{j}": LINEAR_JOINT for j in range(6, 9)},
     **{f"CHAIN_{i}": CHAIN for i in range(3)},
 }
 _CHAIN_LIKE = re.compile(r"CHAIN_\d+\Z")

@@ -5,8 +5,10 @@ and the program's units (positions in program coordinates: offsets are separate
 commands), and the file and line it came from.  ``text()`` prints it as LinuxCNC's
 standalone interpreter ``rs274 -g`` does.
 
-Positions are ``(x, y, z, a, b, c)``.  ``ARC_FEED`` has LinuxCNC's arguments
-``(first_end, second_end, first_axis, second_axis, rotation, axis_end_point, a, b, c)``:
+Positions are ``(x, y, z, a, b, c)``, as rs274's, and ``(x, y, z, a, b, c, u, v, w)``
+from an interpreter whose machine has U V W axes.  ``ARC_FEED`` has LinuxCNC's arguments
+``(first_end, second_end, first_axis, second_axis, rotation, axis_end_point, a, b, c
+[, u, v, w])``:
 in the XY plane first/second are x/y, in XZ they are z/x, in YZ y/z; ``rotation`` is
 the signed number of turns, positive counter-clockwise (G3), negative clockwise (G2).
 """
@@ -32,7 +34,7 @@ def _quote(text: str) -> str:
 _FORMAT = {
     "STRAIGHT_TRAVERSE": _f4,
     "STRAIGHT_FEED": _f4,
-    "ARC_FEED": lambda a: "%.4f, %.4f, %.4f, %.4f, %d, %.4f, %.4f, %.4f, %.4f" % a,
+    "ARC_FEED": lambda a: "%.4f, %.4f, %.4f, %.4f, %d, " % a[:5] + _f4(a[5:]),
     "DWELL": _f4,
     "SET_FEED_RATE": _f4,
     "SET_FEED_MODE": lambda a: f"{a[0]:d}, {a[1]:d}",

@@ -25,10 +25,11 @@ from .. import files, limits
 from .._kinematics import ffi, lib
 from .canon import Canon
 from .errors import GCodeError, ProgramError
-from .reader import _DIGITS, MAX_LINE, Block, LineReader, ParamKey, split_comments
+from .reader import _DIGITS, MAX_LINE, WORD_LETTERS, Block, LineReader, ParamKey, split_comments
 
-AXES = "xyzabc"
-LINEAR = (0, 1, 2)
+AXES = "xyzabcuvw"  # every axis LinuxCNC has, in its order (positions, #5161.., #5420..)
+RS274_AXES = "xyzabc"  # the standalone rs274's machine: a U V W word is "Bad character"
+LINEAR = (0, 1, 2, 6, 7, 8)  # lengths (program units); the others are angles (deg)
 MM_PER_INCH = 25.4
 
 # G codes (in tenths) by modal group, as LinuxCNC groups them
@@ -63,8 +64,14 @@ UNSUPPORTED_G = {
     80: "G8", 730: "G73 (canned cycle)", 760: "G76", 810: "G81 (canned cycle)",
     820: "G82", 830: "G83", 840: "G84", 850: "G85", 860: "G86", 870: "G87", 880: "G88",
     890: "G89", 950: "G95 (feed per revolution)", 960: "G96", 970: "G97", 71: "G7.1",
+    53: "G5.3 (spline)",
     150: "G15", 160: "G16", 171: "G17.1", 181: "G18.1", 191: "G19.1", 521: "G52",
 }
+# M codes LinuxCNC has that deltakins refuses, by name (it has no overrides to switch)
+UNSUPPORTED_M = {6: "M6 (tool change)", 61: "M61 (tool change)",
+                 48: "M48 (feed and spindle overrides on)", 49: "M49 (overrides off)",
+                 50: "M50 (feed override control)", 51: "M51 (spindle override control)",
+                 52: "M52 (adaptive feed control)", 53: "M53 (feed stop control)"}
 ARC_TOLERANCE = {"mm": 0.005, "in": 0.0005}  # LinuxCNC's radius mismatch tolerance
 # dk_gcmd as numpy sees it (checked against the C layout at import)
 _GCMD = np.dtype([("kind", "i4"), ("line", "i4"), ("n", "i4"), ("rotation", "i4"),
@@ -169,7 +176,7 @@ class Interpreter:
                  block_delete: bool = False, machine_units: str = "mm",
                  preamble: bool = True, max_lines: Optional[int] = None,
                  fast: bool = True, wait_result: Optional[Callable[[tuple], float]] = None,
-                 axes: str = AXES):
+                 axes: str = RS274_AXES):
         """``wait_result``: what an M66 wait ended with, for #5399, asked of it (with
         the wait's (index, analog, mode, timeout)) when the line after the M66 is read,
         that is once the wait is over where the interpreter runs ahead of motion no
@@ -180,6 +187,9 @@ class Interpreter:
         # the machine's axes ([TRAJ]COORDINATES): another axis' word is "Bad character",
         # as LinuxCNC's interpreter says of an axis its machine does not have
         self.axes_off = frozenset(AXES) - frozenset(axes.lower())
+        # the canonical commands carry x y z a b c, as rs274's; u v w too on a machine
+        # with any of them (LinuxCNC's canon has nine positions)
+        self.width = 9 if frozenset("uvw") - self.axes_off else 6
         self._axes_off_mask = sum(1 << (ord(c) - ord("a")) for c in self.axes_off)
         self._wait_pending: Optional[tuple] = None
         # subroutine files: the program's folder, then the given ones (LinuxCNC's
@@ -199,15 +209,16 @@ class Interpreter:
         self._fast_buf: Any = None  # cffi buffers, made when first needed
         self.executed = 0
         self.out: List[Canon] = []
-        self.reader = LineReader(self.get_param, self.named_exists)
+        self.reader = LineReader(self.get_param, self.named_exists,
+                                 WORD_LETTERS | (frozenset("uvw") - self.axes_off))
         self.params: Dict[int, float] = {}
         self.globals: Dict[str, float] = {}
         self.units = "mm"
-        self.pos = [0.0] * 6
+        self.pos = [0.0] * 9
         self.g5x_index = 1
-        self.g5x = [0.0] * 6
+        self.g5x = [0.0] * 9
         self.rotation = 0.0  # deg, the current coordinate system's XY rotation
-        self.g92 = [0.0] * 6
+        self.g92 = [0.0] * 9
         self.motion: Optional[int] = None  # G80 at start
         self.plane = 170
         self.absolute = True
@@ -226,6 +237,7 @@ class Interpreter:
         self.params[5220] = 1.0
         self.globals.update({"_value": 0.0, "_value_returned": 0.0})
         self.spindle_on = False
+        self.mist = self.flood = False  # M7, M8 until M9 or the end (#<_mist>, #<_flood>)
 
     # -- output --------------------------------------------------------------------
 
@@ -249,8 +261,8 @@ class Interpreter:
         self.frames.append(_Frame(source, 0, 0))
         if self.preamble:
             self.emit("USE_LENGTH_UNITS", "mm")
-            self.emit("SET_G5X_OFFSET", 1, *self.g5x)
-            self.emit("SET_G92_OFFSET", *self.g92)
+            self.emit("SET_G5X_OFFSET", 1, *self.g5x[:self.width])
+            self.emit("SET_G92_OFFSET", *self.g92[:self.width])
             self.emit("SET_XY_ROTATION", 0.0)
             self.emit("SET_FEED_REFERENCE", "CANON_XYZ")
             self.emit("ON_RESET")
@@ -319,7 +331,7 @@ class Interpreter:
             self._fast_buf = (ffi.new("dk_gstate *"), ffi.new("dk_gcmd[]", 4096),
                               ffi.new("ptrdiff_t *"), ffi.new("ptrdiff_t *"))
         st, cmds, offset, ncmds = self._fast_buf
-        st.pos = self.pos
+        st.pos = self.pos[:6]  # (a line naming u v w is not plain: they stay)
         st.feed = self.feed
         st.motion = -1 if self.motion is None else self.motion
         st.plane = self.plane
@@ -347,16 +359,17 @@ class Interpreter:
             self._fail("internal: the fast path computed a value that is not finite")
         values = values.tolist()
         out, names, path = self.out, self._FAST_KINDS, frame.path
+        uvw = tuple(self.pos[6:self.width])
         args: Tuple[float, ...]
         for kind, line, n, rot, v in zip(kinds, lines, ns, rots, values):
             if kind == 4:
-                args = (v[0], v[1], v[2], v[3], rot, v[4], v[5], v[6], v[7])
+                args = (v[0], v[1], v[2], v[3], rot, v[4], v[5], v[6], v[7]) + uvw
             elif kind == 1:
                 args = (v[0],)
             else:
-                args = tuple(v[:6])
+                args = tuple(v[:6]) + uvw
             out.append(Canon(names[kind], args, path, first + line + 1, None if n < 0 else n))
-        self.pos = list(st.pos)
+        self.pos[:6] = list(st.pos)
         self.feed = st.feed
         self.motion = None if st.motion < 0 else st.motion
         frame.index += done
@@ -444,10 +457,8 @@ class Interpreter:
 
     def _param(self, key: ParamKey) -> float:
         if isinstance(key, int):
-            if 5420 <= key <= 5425:
+            if 5420 <= key <= 5428:  # x y z a b c u v w
                 return self.pos[key - 5420]
-            if 5426 <= key <= 5428:
-                return 0.0
             return self.params.get(key, 0.0)
         special = self._named_special(key)
         if special is not None:
@@ -481,7 +492,8 @@ class Interpreter:
             "call_level": float(len(self.frames) - 1),
             "ccomp": 400.0,
             "vmajor": 2.9, "vminor": 0.0,
-            "spindle_on": 1.0 if self.spindle_on else 0.0, "spindle_cw": 0.0, "mist": 0.0, "flood": 0.0,
+            "spindle_on": 1.0 if self.spindle_on else 0.0, "spindle_cw": 0.0,
+            "mist": 1.0 if self.mist else 0.0, "flood": 1.0 if self.flood else 0.0,
             "speed_override": 1.0, "feed_override": 1.0, "adaptive_feed": 0.0,
             "feed_hold": 0.0, "current_tool": 0.0, "current_pocket": 0.0,
             "selected_tool": -1.0, "selected_pocket": -1.0, "task": 0.0, "remap_level": 0.0,
@@ -530,8 +542,8 @@ class Interpreter:
         for code in block.m:
             group = GROUP_OF_M.get(code)
             if group is None:
-                if code in (6, 61):
-                    raise ProgramError(f"M{code} (tool change) is not supported")
+                if code in UNSUPPORTED_M:
+                    raise ProgramError(f"{UNSUPPORTED_M[code]} is not supported")
                 raise ProgramError("Unknown m code used")
             if group in mgroups:
                 raise ProgramError("Two m codes used from same modal group")
@@ -582,10 +594,13 @@ class Interpreter:
                 self.emit({3: "START_SPINDLE_CLOCKWISE", 4: "START_SPINDLE_COUNTERCLOCKWISE",
                            5: "STOP_SPINDLE_TURNING"}[code], 0)
             elif code == 7:
+                self.mist = True
                 self.emit("MIST_ON")
             elif code == 8:
+                self.flood = True
                 self.emit("FLOOD_ON")
             elif code == 9:
+                self.mist = self.flood = False
                 self.emit("MIST_OFF")
                 self.emit("FLOOD_OFF")
         if g0 == 40:
@@ -772,7 +787,7 @@ class Interpreter:
     def _system_params(self, index: int) -> List[float]:
         base = 5221 + 20 * (index - 1)
         return [self._from_machine(self.params.get(base + i, 0.0)) if i in LINEAR
-                else self.params.get(base + i, 0.0) for i in range(6)]
+                else self.params.get(base + i, 0.0) for i in range(9)]
 
     def _coordinate_system(self, code: int) -> None:
         index = {540: 1, 550: 2, 560: 3, 570: 4, 580: 5, 590: 6, 591: 7, 592: 8, 593: 9}[code]
@@ -780,8 +795,8 @@ class Interpreter:
             self.emit("COMMENT", "interpreter: continuing to use same coordinate system")
             return
         self._select_system(index)
-        self.emit("SET_G5X_OFFSET", index, *self.g5x)
-        self.emit("SET_G92_OFFSET", *self.g92)
+        self.emit("SET_G5X_OFFSET", index, *self.g5x[:self.width])
+        self.emit("SET_G92_OFFSET", *self.g92[:self.width])
         self.emit("SET_XY_ROTATION", self.rotation)
 
     def _select_system(self, index: int) -> None:
@@ -812,20 +827,20 @@ class Interpreter:
         """Program point to machine point: m = R (p + g92) + g5x (LinuxCNC's order)."""
         g5x = self.g5x if g5x is None else g5x
         rotation = self.rotation if rotation is None else rotation
-        q = [p[i] + self.g92[i] for i in range(6)]
+        q = [p[i] + self.g92[i] for i in range(9)]
         if rotation:
             c, s_ = math.cos(math.radians(rotation)), math.sin(math.radians(rotation))
             q[0], q[1] = q[0] * c - q[1] * s_, q[0] * s_ + q[1] * c
-        return [q[i] + g5x[i] for i in range(6)]
+        return [q[i] + g5x[i] for i in range(9)]
 
     def _to_program_point(self, m: Sequence[float], g5x=None, rotation=None) -> List[float]:
         g5x = self.g5x if g5x is None else g5x
         rotation = self.rotation if rotation is None else rotation
-        q = [m[i] - g5x[i] for i in range(6)]
+        q = [m[i] - g5x[i] for i in range(9)]
         if rotation:
             c, s_ = math.cos(math.radians(rotation)), math.sin(math.radians(rotation))
             q[0], q[1] = q[0] * c + q[1] * s_, -q[0] * s_ + q[1] * c
-        return [q[i] - self.g92[i] for i in range(6)]
+        return [q[i] - self.g92[i] for i in range(9)]
 
     def _machine_pos(self) -> List[float]:
         return self._to_machine_point(self.pos)
@@ -838,7 +853,7 @@ class Interpreter:
         elif code in (281, 301):
             base = 5161 if code == 281 else 5181
             machine = self._machine_pos()
-            for i in range(6):
+            for i in range(9):
                 self.params[base + i] = self._to_machine(machine[i]) if i in LINEAR else machine[i]
         elif code == 920:
             if not axes:
@@ -848,25 +863,25 @@ class Interpreter:
                     self.g92[i] = self.pos[i] + self.g92[i] - words[a]
                     self.pos[i] = words[a]
             self._store_g92(True)
-            self.emit("SET_G92_OFFSET", *self.g92)
+            self.emit("SET_G92_OFFSET", *self.g92[:self.width])
         elif code in (921, 922):
-            for i in range(6):
+            for i in range(9):
                 self.pos[i] += self.g92[i]
                 self.g92[i] = 0.0
             if code == 921:
                 self._store_g92(False)
-            self.emit("SET_G92_OFFSET", *self.g92)
+            self.emit("SET_G92_OFFSET", *self.g92[:self.width])
         elif code == 923:
-            for i in range(6):
+            for i in range(9):
                 stored = self.params.get(5211 + i, 0.0)
                 value = self._from_machine(stored) if i in LINEAR else stored
                 self.pos[i] += self.g92[i] - value
                 self.g92[i] = value
-            self.emit("SET_G92_OFFSET", *self.g92)
+            self.emit("SET_G92_OFFSET", *self.g92[:self.width])
 
     def _store_g92(self, on: bool) -> None:
         self.params[5210] = 1.0 if on else 0.0
-        for i in range(6):
+        for i in range(9):
             self.params[5211 + i] = self._to_machine(self.g92[i]) if i in LINEAR else self.g92[i]
 
     def _g10(self, words, axes) -> None:
@@ -898,18 +913,18 @@ class Interpreter:
             for i, a in enumerate(AXES):
                 if a in words:
                     wanted[i] = words[a]
-            placed = self._to_machine_point(wanted, [0.0] * 6, rotation)
+            placed = self._to_machine_point(wanted, [0.0] * 9, rotation)
             for i, a in enumerate(AXES):
                 if a in words:
                     current[i] = machine[i] - placed[i]
-        for i in range(6):
+        for i in range(9):
             self.params[base + i] = self._to_machine(current[i]) if i in LINEAR else current[i]
         self.params[base + 9] = rotation
         if index == self.g5x_index:
             machine = self._machine_pos()
             self.g5x, self.rotation = current, rotation
             self.pos = self._to_program_point(machine)
-            self.emit("SET_G5X_OFFSET", index, *self.g5x)
+            self.emit("SET_G5X_OFFSET", index, *self.g5x[:self.width])
             self.emit("SET_XY_ROTATION", self.rotation)
         else:
             self.emit("COMMENT", "interpreter: setting coordinate system origin")
@@ -920,7 +935,7 @@ class Interpreter:
         for i, a in enumerate(AXES):
             if a in words:
                 target[i] = words[a] if self.absolute else self.pos[i] + words[a]
-        self.emit("STRAIGHT_TRAVERSE", *target)
+        self.emit("STRAIGHT_TRAVERSE", *target[:self.width])
         self.pos = target
         base = 5161 if code == 280 else 5181
         machine = self._machine_pos()
@@ -930,7 +945,7 @@ class Interpreter:
             stored = self.params.get(base + i, 0.0)
             machine[i] = self._from_machine(stored) if i in LINEAR else stored
         home = self._to_program_point(machine)
-        self.emit("STRAIGHT_TRAVERSE", *home)
+        self.emit("STRAIGHT_TRAVERSE", *home[:self.width])
         self.pos = home
 
     # -- motion ----------------------------------------------------------------------
@@ -959,12 +974,12 @@ class Interpreter:
             return
         end = self._end_point(words, machine)
         if code == 0:
-            self.emit("STRAIGHT_TRAVERSE", *end)
+            self.emit("STRAIGHT_TRAVERSE", *end[:self.width])
         elif code == 10:
             self._feed_check("g1", words)
             if self.inverse_time:
                 self.emit("SET_FEED_RATE", self._inverse_rate(self._straight_length(end), words))
-            self.emit("STRAIGHT_FEED", *end)
+            self.emit("STRAIGHT_FEED", *end[:self.width])
         else:
             self._arc(code, words, end)
         self.pos = end
@@ -986,7 +1001,7 @@ class Interpreter:
         return max(0.1, rate)
 
     def _straight_length(self, end) -> float:
-        d = [end[i] - self.pos[i] for i in range(6)]
+        d = [end[i] - self.pos[i] for i in range(9)]
         try:
             linear = math.sqrt(d[0] ** 2 + d[1] ** 2 + d[2] ** 2)
             return linear if linear > 0 else math.sqrt(d[3] ** 2 + d[4] ** 2 + d[5] ** 2)
@@ -1040,7 +1055,7 @@ class Interpreter:
         if self.inverse_time:
             self.emit("SET_FEED_RATE", self._inverse_rate(
                 _arc_length(s1, s2, c1, c2, rotation, e1, e2, end[p3] - self.pos[p3]), words))
-        self.emit("ARC_FEED", e1, e2, c1, c2, rotation, end[p3], end[3], end[4], end[5])
+        self.emit("ARC_FEED", e1, e2, c1, c2, rotation, end[p3], *end[3:self.width])
 
     # -- program stop and end --------------------------------------------------------
 
@@ -1059,7 +1074,7 @@ class Interpreter:
 
     def _program_end(self, pallet: bool) -> None:
         self._select_system(1)
-        self.emit("SET_G5X_OFFSET", 1, *self.g5x)
+        self.emit("SET_G5X_OFFSET", 1, *self.g5x[:self.width])
         self.emit("SET_XY_ROTATION", self.rotation)
         if self.plane != 170:
             self.plane = 170
@@ -1072,6 +1087,13 @@ class Interpreter:
         self.emit("STOP_SPINDLE_TURNING", 0)
         self.spindle_on = False
         self.emit("SET_SPINDLE_MODE", 0, 0.0)
+        # the coolant that is on goes off, as LinuxCNC's interpreter ends a program
+        if self.mist:
+            self.mist = False
+            self.emit("MIST_OFF")
+        if self.flood:
+            self.flood = False
+            self.emit("FLOOD_OFF")
         if pallet:
             self.emit("PALLET_SHUTTLE")
         self.motion = 10

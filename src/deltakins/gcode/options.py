@@ -38,8 +38,8 @@ def options_from_ini(ini: Ini) -> Dict[str, Any]:
 def _axes(ini: Ini) -> str:
     """The axes a program may name: [TRAJ]COORDINATES (validated with the INI), but an
     extra axis whose joint the machine does not have (rotarydeltakins: joint n is axis
-    n of X Y Z A B C, so A needs 4 joints, B 5, C 6); without the key, X Y Z and the
-    extra axes of the machine's joints."""
+    n of X Y Z A B C U V W, so A needs 4 joints, B 5, ... W 9); without the key, X Y Z
+    and the extra axes of the machine's joints."""
     from ..config import joint_count
 
     joints = joint_count(ini)

@@ -140,9 +140,12 @@ def split_comments(raw: str) -> Tuple[str, List[str]]:
 class LineReader:
     """Parses the code part of a line; ``get`` reads a parameter's current value."""
 
-    def __init__(self, get: Getter, exists: Exists):
+    def __init__(self, get: Getter, exists: Exists, letters: frozenset = WORD_LETTERS):
+        """``letters``: the word letters read (WORD_LETTERS, and u v w on a machine
+        with those axes); another is "Bad character", as LinuxCNC says it."""
         self.get = get
         self.exists = exists
+        self.letters = letters
         self.s = ""
         self.i = 0
 
@@ -175,7 +178,7 @@ class LineReader:
                     raise ProgramError("Equal sign missing in parameter setting")
                 self.i += 1
                 block.settings.append((key, self.real_value()))
-            elif c in WORD_LETTERS:
+            elif c in self.letters:
                 self.i += 1
                 self.word(block, c)
             else:  # n not at the start, u v w, punctuation: as LinuxCNC says it
