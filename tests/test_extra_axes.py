@@ -40,6 +40,15 @@ def six_axes(tmp_path, b=None, c=None, joints=6, coordinates="XYZABC", hal=True,
     return config(tmp_path, changes, extra=extra)
 
 
+def run_traced(tmp_path, ini, text):
+    """The program ``text`` run on ``ini``: its summary and its trace's columns."""
+    prog = program(tmp_path, text)
+    trace = tmp_path / "t.csv"
+    s = run_program(prog, ini, trace=str(trace))
+    assert s.aborted is None
+    return s, trace_rows(trace)
+
+
 def trace_rows(path):
     with open(path) as f:
         rows = list(csv.DictReader(f))
@@ -51,12 +60,8 @@ def test_b_and_c_follow_the_path_to_their_joints(tmp_path):
     (against the straight line's own parameter), and reach their ends; the summary's
     peak speeds of joints 4 and 5 are theirs."""
     ini = six_axes(tmp_path)
-    prog = program(tmp_path, "G21 G90 G61\nG0 X0 Y0 Z-900\nG1 X100 B90 C45 F6000\n"
+    s, t = run_traced(tmp_path, ini, "G21 G90 G61\nG0 X0 Y0 Z-900\nG1 X100 B90 C45 F6000\n"
                    "G1 X0 B0 C-30\nM2\n")
-    trace = tmp_path / "t.csv"
-    s = run_program(prog, ini, trace=str(trace))
-    assert s.aborted is None
-    t = trace_rows(trace)
     assert list(t)[-3:] == ["line", "b", "c"]
     first = t["line"] == 3
     frac = t["x"][first] / 100.0
@@ -101,11 +106,7 @@ def test_the_joints_pins_carry_b_and_c(tmp_path):
 def test_a_pure_b_move_takes_its_feed_in_degrees_per_minute(tmp_path):
     """A move of B alone: F is deg/min (LinuxCNC's rule for a rotary-only move)."""
     ini = six_axes(tmp_path)
-    prog = program(tmp_path, "G21 G90\nG0 X0 Y0 Z-900\nG1 B90 F600\nM2\n")
-    trace = tmp_path / "t.csv"
-    s = run_program(prog, ini, trace=str(trace))
-    assert s.aborted is None
-    t = trace_rows(trace)
+    s, t = run_traced(tmp_path, ini, "G21 G90\nG0 X0 Y0 Z-900\nG1 B90 F600\nM2\n")
     rows = t["line"] == 3
     speed = np.diff(t["b"][rows]) / np.diff(t["t"][rows])
     assert speed.max() == pytest.approx(10.0, rel=1e-6)  # 90 deg at 10 deg/s
@@ -117,11 +118,7 @@ def test_a_pure_b_move_takes_its_feed_in_degrees_per_minute(tmp_path):
 def test_b_and_c_keep_to_their_joints_velocity_limits(tmp_path):
     """[JOINT_4]MAX_VELOCITY 30 deg/s: the tool slows so that B does not exceed it."""
     ini = six_axes(tmp_path, b={"v": 30})
-    prog = program(tmp_path, "G21 G90\nG0 X0 Y0 Z-900\nG1 X100 B90 F6000\nM2\n")
-    trace = tmp_path / "t.csv"
-    s = run_program(prog, ini, trace=str(trace))
-    assert s.aborted is None
-    t = trace_rows(trace)
+    s, t = run_traced(tmp_path, ini, "G21 G90\nG0 X0 Y0 Z-900\nG1 X100 B90 F6000\nM2\n")
     speed = np.abs(np.diff(t["b"])) / np.diff(t["t"])
     assert speed.max() <= 30.0 * 1.02
     assert speed.max() > 25.0  # and it does go at about its limit
@@ -272,12 +269,8 @@ def test_u_v_w_follow_the_path_in_mm_and_inches(tmp_path):
     """U V W are lengths: G20 scales them (W1 is 25.4 mm), B stays in degrees; each
     moves in proportion to the path, to joints 6-8."""
     ini = nine_axes(tmp_path)
-    prog = program(tmp_path, "G21 G90 G61\nG0 X0 Y0 Z-900\nG1 X100 U10 V-20 W5 B30 F6000\n"
+    s, t = run_traced(tmp_path, ini, "G21 G90 G61\nG0 X0 Y0 Z-900\nG1 X100 U10 V-20 W5 B30 F6000\n"
                    "G20 G1 X0 W1\nM2\n")
-    trace = tmp_path / "t.csv"
-    s = run_program(prog, ini, trace=str(trace))
-    assert s.aborted is None
-    t = trace_rows(trace)
     assert list(t)[-6:] == ["line", "b", "c", "u", "v", "w"]
     first = t["line"] == 3
     frac = t["x"][first] / 100.0
@@ -292,12 +285,8 @@ def test_a_move_of_u_v_w_alone_is_fed_along_their_path(tmp_path):
     """Without X Y Z, F applies to the U V W distance (mm/min), the rotary axes moving
     along (LinuxCNC's rule); with X Y Z, to the X Y Z distance alone."""
     ini = nine_axes(tmp_path)
-    prog = program(tmp_path, "G21 G90\nG0 X0 Y0 Z-900\nG1 U30 V40 B90 F600\n"
+    s, t = run_traced(tmp_path, ini, "G21 G90\nG0 X0 Y0 Z-900\nG1 U30 V40 B90 F600\n"
                    "G1 X50 U0 V0 F3000\nM2\n")
-    trace = tmp_path / "t.csv"
-    s = run_program(prog, ini, trace=str(trace))
-    assert s.aborted is None
-    t = trace_rows(trace)
     rows = t["line"] == 3
     uvw = np.hypot(np.diff(t["u"][rows]), np.diff(t["v"][rows])) / np.diff(t["t"][rows])
     assert uvw.max() == pytest.approx(10.0, rel=1e-6)  # 50 mm at 600 mm/min
