@@ -172,9 +172,14 @@ def test_every_non_synchronised_code_stops_the_chain_and_switches_at_the_stop(
     np.testing.assert_allclose(moving[0].points[-1, :3], [100, 0, -1000], atol=1e-9)
     kinds = {"spindle", "spindle-speed", "coolant", "output", "analog"}
     got = [(e.kind, e.detail) for e in events(blocks) if e.kind in kinds]
-    # the program's end adds its own spindle stop (LinuxCNC's M2 turns it off)
+    # the program's end adds its own spindle stop (LinuxCNC's M2 turns it off), and
+    # turns off the coolant left on (its MIST_OFF / FLOOD_OFF, as rs274's)
+    left_on = [("coolant", (which, False)) for which in ("mist", "flood")
+               if ("coolant", (which, True)) in expected]
     assert got[:len(expected)] == expected
-    assert got[len(expected):] == [("spindle", (False, 0, got[-1][1][2]))]
+    tail = got[len(expected):]
+    assert len(tail) == 1 + len(left_on) and tail[0][0] == "spindle"
+    assert tail == [("spindle", (False, 0, tail[0][1][2]))] + left_on
     for e in events(blocks):
         if e.kind in kinds and e.source.line < 7:
             assert e.time == pytest.approx(moving[0].t[-1], abs=1e-12)

@@ -173,3 +173,23 @@ def test_corners_with_arcs_are_rounded_inside_the_tolerance(tmp_path):
     speed = np.linalg.norm(np.diff(motion[0].points[:, :3], axis=0), axis=1) / np.diff(motion[0].t)
     corner = np.argmin(np.linalg.norm(motion[0].points[:, :2] - [0.0, 0.0], axis=1))
     assert speed[corner] > 50.0  # it rounds the corner at speed
+
+
+@pytest.mark.parametrize("length, feed", [(10.0, 600.0), (40.0, 6000.0), (0.5, 60.0),
+                                          (300.0, 60000.0)])
+def test_a_line_from_rest_takes_the_least_time_its_limits_allow(tmp_path, length, feed):
+    """A straight feed from rest to rest, where only the tool's limits bind (a short
+    move near the centre): the fastest profile accelerates at [TRAJ]
+    MAX_LINEAR_ACCELERATION to the feed (or as far as the length allows) and brakes
+    the same way; the plan takes that time to a servo period, and never less.  (The
+    ramp fits in a fraction of one grid step: the grid is refined there.)"""
+    prog = write(tmp_path, f"G21 G90 G61\nG0 X0 Y0 Z-1000\nG1 X{length} F{feed}\nM2\n")
+    robot, limits, t, pts, th, _, blocks = run(prog)
+    move = [b for b in blocks if len(b.t) > 1 and (b.lines == 3).all()]
+    taken = move[-1].t[-1] - move[0].t[0]
+    v, a = min(feed / 60.0, limits.linear_velocity), limits.linear_acceleration
+    least = length / v + v / a if length >= v * v / a else 2.0 * np.sqrt(length / a)
+    # joints within their limits (else the joints bind and this bound is not the one)
+    vel = check_limits(limits, t, th)
+    assert np.abs(vel).max() < 0.9 * min(limits.joint_velocity)
+    assert least - 1e-9 <= taken + 0.001 and taken <= least * 1.01 + 0.002

@@ -168,6 +168,11 @@ class Planner:
         # that a jump in curvature (a line into a blend) is seen from both sides
         starts = np.concatenate([[0.0], chain.ends[:-1]])
         grids = [np.linspace(0.0, piece.length, self._grid_points(piece)) for piece in pieces]
+        # from and to rest the speed ramps within a fraction of a grid step: finer steps
+        # there, else the profile (one acceleration a step) ramps over the whole step
+        if self.carry == 0.0:
+            grids[0] = _refined_at(grids[0], 0, self._ramp(pieces[0]))
+        grids[-1] = _refined_at(grids[-1], -1, self._ramp(pieces[-1]))
         paths = joint_paths(self.robot, list(zip(pieces, grids)))
         parts = [(local + offset, path) for local, offset, path in zip(grids, starts, paths)]
         first_row = np.cumsum([0] + [len(p[0]) for p in parts[:-1]])
@@ -241,6 +246,19 @@ class Planner:
         # window handed on mid-motion keeps its exact end time for the next one
         self.time = last_sample if rests and last_sample is not None else start_time + float(t[-1])
         self.position = chain.at(np.array([s[-1]]))[0]
+
+    def _ramp(self, piece: Piece) -> float:
+        """About the shortest distance (mm, deg) in which the piece's speed cap can be
+        reached from rest: cap^2 / (2 acceleration), the tool's acceleration or, for
+        the extra axes alone, the fastest of their joints'."""
+        cap = self.traverse if getattr(piece, "rapid", False) else piece.feed
+        cap = min(cap, self.limits.linear_velocity, 1e100)
+        acc = self.limits.linear_acceleration
+        if not math.isfinite(acc) or float(np.linalg.norm((piece.end - piece.start)[:3])) == 0.0:
+            acc = float(np.max(np.asarray(self.limits.joint_acceleration, float)))
+        if not (math.isfinite(acc) and acc > 0 and math.isfinite(cap)):
+            return 0.0
+        return cap * cap / (2.0 * acc)
 
     def _grid_points(self, piece: Piece) -> int:
         """Grid points on a piece: every ``spacing`` mm, and every degree its tangent
@@ -424,6 +442,26 @@ class Planner:
             events = []
             self.time = float(block.t[-1])
             yield block
+
+
+#: grid steps at a chain's end at rest: halved down to this share of the ramp distance
+RAMP_SHARE = 1.0 / 16
+MAX_RAMP_POINTS = 30
+
+
+def _refined_at(grid: np.ndarray, end: int, ramp: float) -> np.ndarray:
+    """``grid`` with points at h/2, h/4, ... from its first (``end`` 0) or last (-1)
+    point, h its step there, down to RAMP_SHARE of ``ramp`` (at most MAX_RAMP_POINTS)."""
+    if len(grid) < 2 or not ramp > 0:
+        return grid
+    h = float(grid[1] - grid[0]) if end == 0 else float(grid[-1] - grid[-2])
+    smallest = RAMP_SHARE * ramp
+    if not (h > 2 * smallest and math.isfinite(h)):
+        return grid
+    count = min(MAX_RAMP_POINTS, int(math.ceil(math.log2(h / smallest))))
+    offsets = h * 0.5 ** np.arange(1, count + 1)
+    extra = grid[0] + offsets if end == 0 else grid[-1] - offsets
+    return np.unique(np.concatenate([grid, extra]))
 
 
 def _held_to_the_interval_end(s: np.ndarray, cons: Constraints, curved: np.ndarray,
