@@ -183,14 +183,17 @@ def test_waits_end_at_the_same_edges_with_the_same_5399_on_deltakins(session):
     ours, our_marks = waits_on_deltakins(start * T, bool(part[start]))
     assert ours == theirs[1:]
     edges = changes(part)
+    # LinuxCNC's task (not real time) ends a wait some ms after the edge, tens of ms on
+    # a loaded machine: the edges are 1 s apart, so 200 periods still name the edge
+    late = 200
     for k, (mode, _) in enumerate(WAITS):
         lcnc = marks[k]
         edge = max(e for e in edges if e <= lcnc)  # the edge that ended it
-        assert 0 <= lcnc - edge <= 20 and part[edge] == (mode in (1, 3)), (k, lcnc, edge)
+        assert 0 <= lcnc - edge <= late and part[edge] == (mode in (1, 3)), (k, lcnc, edge)
         mine = round(our_marks[k] / T)  # (sample n of LinuxCNC's is about tick n + 1)
         assert abs(mine - edge) <= 3, (k, mine, edge)
     timed = marks[-1] - marks[-2]
-    assert TIMEOUT / T <= timed <= TIMEOUT / T + 20
+    assert TIMEOUT / T <= timed <= TIMEOUT / T + late
     assert our_marks[-1] - our_marks[-2] == pytest.approx(TIMEOUT, abs=1e-9)
 
 
