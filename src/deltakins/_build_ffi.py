@@ -4,23 +4,20 @@ The cdef is cut from csrc/deltakins.h between its cdef-begin and cdef-end marker
 the declarations Python sees are the ones the C compiler sees: they cannot drift.
 Run by setuptools through ``cffi_modules`` in setup.py.
 """
+import importlib.util
 from pathlib import Path
 
 from cffi import FFI
 
 ROOT = Path(__file__).resolve().parents[2]
 CSRC = ROOT / "csrc"
-SOURCES = ["dk_model.c", "dk_inverse.c", "dk_forward.c", "dk_analysis.c", "dk_gcode.c",
-           "dk_topp.c", "dk_hal.c", "dk_stepgen.c", "dk_parport.c", "dk_driver.c", "dk_motion.c",
-           "dk_sampler.c", "dk_workspace.c"]
-# -fno-trapping-math lets the compiler turn the kernels' selects into vector blends
-# and -fno-math-errno lets sqrt be one instruction (neither changes a result);
-# -ffp-contract=fast fuses a*b+c into one correctly rounded FMA where the target has
-# it: fewer roundings (more accurate, never less) and a third fewer instructions.
-# -fno-wrapv undoes the -fwrapv that Python's own CFLAGS put first (the C core has no
-# signed overflow to define; wrapping semantics cost the vectoriser about 10 %).
-CFLAGS = ["-std=c99", "-O3", "-ffp-contract=fast", "-fno-math-errno", "-fno-trapping-math",
-          "-fno-wrapv", "-Wall", "-Wextra"]
+# the source lists and flags, shared with the LinuxCNC module's build (loaded by path:
+# setuptools runs this file on its own, outside the package)
+_spec = importlib.util.spec_from_file_location("_csources", Path(__file__).with_name("_csources.py"))
+_csources = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(_csources)
+SOURCES = _csources.KINEMATICS_SOURCES + _csources.OTHER_SOURCES
+CFLAGS = _csources.CFLAGS
 
 
 def cdef_text(header: Path) -> str:
