@@ -9,19 +9,34 @@ import tempfile
 HALRUN = shutil.which("halrun")
 
 
-def halrun(path, cwd=None) -> subprocess.CompletedProcess:
+MODULE_DIR = "/usr/lib/linuxcnc/modules"
+# in private namespaces (LinuxCNC's fixed shared-memory keys and its processes stay in
+# them; --net, with its loopback up, or rtapi_app never becomes ready), with the
+# modules of a folder laid over LinuxCNC's (rtapi_app loads modules from there only)
+_ISOLATED = """ip link set lo up 2>/dev/null
+if [ -n "$DK_MODULES" ]; then
+    mount -t overlay overlay -o "lowerdir=$DK_MODULES:{modules}" {modules} || exit 97
+fi
+exec "$@"
+""".format(modules=MODULE_DIR)
+
+
+def halrun(path, cwd=None, modules=None) -> subprocess.CompletedProcess:
     """``halrun -f path`` as an unprivileged uid (rtapi_app refuses to run as root): its
     socket goes in a directory that uid may write.  The system's python3 comes first
-    on PATH: LinuxCNC's hal module is installed for it, not for a virtualenv's."""
+    on PATH: LinuxCNC's hal module is installed for it, not for a virtualenv's.
+    ``modules``: a folder of modules (deltakins.so) loadable as LinuxCNC's own."""
     fifo = tempfile.mkdtemp(prefix="deltakins-rtapi-", dir="/tmp")
     os.chmod(fifo, 0o777)
     env = dict(os.environ, RTAPI_UID="65534", RTAPI_FIFO_PATH=os.path.join(fifo, "fifo"),
-               PATH="/usr/bin:" + os.environ.get("PATH", ""))
+               PATH="/usr/bin:" + os.environ.get("PATH", ""), DK_MODULES=str(modules or ""))
     # one LinuxCNC session on the machine at a time: a second halrun finds the first's
     # shared memory ("Realtime already running"), so runs from parallel test sessions queue
     with open("/tmp/deltakins-halrun.lock", "w") as lock:
         fcntl.flock(lock, fcntl.LOCK_EX)
-        return subprocess.run([HALRUN, "-f", str(path)], capture_output=True, text=True, env=env,
+        return subprocess.run(["unshare", "--ipc", "--pid", "--fork", "--net", "--mount",
+                               "--mount-proc", "sh", "-c", _ISOLATED, "sh", HALRUN, "-f",
+                               str(path)], capture_output=True, text=True, env=env,
                               timeout=120, cwd=cwd)
 
 

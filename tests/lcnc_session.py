@@ -112,6 +112,17 @@ for _ in range(100):
 for state in (linuxcnc.STATE_ESTOP_RESET, linuxcnc.STATE_ON):
     c.state(state)
     c.wait_complete()
+if {home}:  # kinematics that are not trivkins run a program only once homed
+    c.mode(linuxcnc.MODE_MANUAL)
+    c.wait_complete()
+    c.home(-1)
+    c.wait_complete()
+    t0 = time.time()
+    while time.time() - t0 < 30:
+        s.poll()
+        if all(s.homed[:s.joints]):
+            break
+        time.sleep(0.05)
 c.mode(linuxcnc.MODE_AUTO)
 c.wait_complete()
 c.program_open("{dir}/program.ngc")
@@ -123,6 +134,8 @@ while time.time() - t0 < {timeout}:
     message = e.poll()
     if message:
         print("error", message[1], file=out, flush=True)
+        if message[0] in (linuxcnc.NML_ERROR, linuxcnc.OPERATOR_ERROR):
+            break  # the program has stopped
     started |= s.interp_state != linuxcnc.INTERP_IDLE
     if started and s.interp_state == linuxcnc.INTERP_IDLE:
         print("done", file=out, flush=True)
@@ -134,6 +147,10 @@ time.sleep(0.3)
 RUN = """#!/bin/bash
 export RTAPI_UID=65534 RTAPI_FIFO_PATH={dir}/rtapi/fifo PATH=/usr/bin:$PATH RUNTESTS=1
 ip link set lo up 2>/dev/null
+if [ -n "{modules}" ]; then  # more modules, loadable as LinuxCNC's own
+    mount -t overlay overlay -o "lowerdir={modules}:/usr/lib/linuxcnc/modules" \
+        /usr/lib/linuxcnc/modules || exit 97
+fi
 cd {dir}
 linuxcnc session.ini
 """
@@ -147,9 +164,14 @@ class Session:
     output: str                   # the launcher's output
 
 
-def run(program: str, pins: Dict[str, str], extra_hal: str = "", timeout: float = 150.0) -> Session:
+def run(program: str, pins: Dict[str, str], extra_hal: str = "", timeout: float = 150.0,
+        ini: str = INI, hal: str = HAL, modules: str = "", home: bool = False) -> Session:
     """``program`` (its text; ``{log}`` in it is the LOG file's path) on LinuxCNC;
-    ``pins``: name -> sampler letter (b, f, s, u) of each pin to sample, in order."""
+    ``pins``: name -> sampler letter (b, f, s, u) of each pin to sample, in order.
+    ``ini``, ``hal``: the machine's files (templates as INI and HAL: ``{dir}``,
+    ``{extra}``, ``{cfg}``, ``{nets}``); ``modules``: a folder of modules laid over
+    LinuxCNC's (rtapi_app loads them from its own folder only); ``home``: home every
+    joint first (where they are: the INI's joints have no home switches)."""
     folder = tempfile.mkdtemp(prefix="deltakins-lcnc-", dir="/tmp")
     try:
         os.chmod(folder, 0o777)
@@ -160,13 +182,13 @@ def run(program: str, pins: Dict[str, str], extra_hal: str = "", timeout: float 
                          if not name.startswith("=>") else f"net {name[2:]} => sampler.0.pin.{k}"
                          for k, name in enumerate(names))
         files = {
-            "session.ini": INI.format(dir=folder),
-            "session.hal": HAL.format(dir=folder, cfg="".join(pins.values()), nets=nets,
+            "session.ini": ini.format(dir=folder),
+            "session.hal": hal.format(dir=folder, cfg="".join(pins.values()), nets=nets,
                                       extra=textwrap.dedent(extra_hal)),
             "session.tbl": "",
-            "display.py": DISPLAY.format(dir=folder, timeout=timeout),
+            "display.py": DISPLAY.format(dir=folder, timeout=timeout, home=home),
             "sampler.sh": f"#!/bin/bash\nexec halsampler -c 0 > {folder}/samples.txt\n",
-            "run.sh": RUN.format(dir=folder),
+            "run.sh": RUN.format(dir=folder, modules=modules),
             "program.ngc": program.format(log=os.path.join(folder, "log.txt")),
         }
         for name, text in files.items():

@@ -297,6 +297,18 @@ def _jitter_histogram(jitter_us, width: int = 40) -> List[str]:
     return lines
 
 
+def cmd_linuxcnc_install(args) -> int:
+    from .linuxcnc import BuildError, install
+
+    try:
+        path = install(args.dest)
+    except BuildError as exc:
+        print(f"deltakins linuxcnc install: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    print(f"{path}: LinuxCNC's kinematics module deltakins ([KINS]KINEMATICS = deltakins)")
+    return EXIT_OK
+
+
 def cmd_latency_test(args) -> int:
     from .config import Ini
     from .hal import Hal
@@ -608,6 +620,19 @@ def build_parser() -> argparse.ArgumentParser:
     des.add_argument("--resolution", type=_positive, default=5.0, metavar="MM",
                      help="the verifying workspace scan's voxel (default 5 mm)")
     des.set_defaults(func=cmd_design)
+
+    lcnc = sub.add_parser("linuxcnc", help="deltakins' kinematics inside LinuxCNC 2.9",
+                          description="Build deltakins' kinematics as LinuxCNC's kinematics "
+                          "module deltakins.so ([KINS]KINEMATICS = deltakins), from the same C "
+                          "sources and flags as this package's.")
+    lsub = lcnc.add_subparsers(dest="linuxcnc_command", metavar="COMMAND")
+    lsub.required = True
+    inst = lsub.add_parser("install", help="build deltakins.so and put it where LinuxCNC loads it",
+                           description="Build deltakins.so (needs gcc, binutils and "
+                           "linuxcnc-uspace-dev's headers) into DIR, by default LinuxCNC's "
+                           "module folder (/usr/lib/linuxcnc/modules).")
+    inst.add_argument("--dest", metavar="DIR", help="the folder to put deltakins.so in")
+    inst.set_defaults(func=cmd_linuxcnc_install)
 
     for p in (ik, fk):
         p.add_argument("--config", metavar="INI", help="machine config ([KINS] geometry); "

@@ -1,0 +1,222 @@
+"""deltakins' kinematics as LinuxCNC 2.9's kinematics module (deltakins.so, built by
+``deltakins linuxcnc install`` from the package's own kinematics sources): loaded by
+LinuxCNC's halrun with its pins, and inside LinuxCNC's whole stack (task, motion,
+headless) in place of rotarydeltakins: the same joints for the same program, and the
+exact model's joints those of deltakins' own Delta.inverse.  The modules are laid over
+LinuxCNC's module folder in private namespaces (tests/halrun.py, lcnc_session.py)."""
+from __future__ import annotations
+
+import os
+
+import numpy as np
+import pytest
+
+import lcnc_session
+from halrun import HALRUN, halrun, table
+from hostile import deltakins, expect
+import deltakins as dk
+
+needs_halrun = pytest.mark.skipif(HALRUN is None, reason="LinuxCNC's halrun is not installed")
+needs_linuxcnc = pytest.mark.skipif(not lcnc_session.available(),
+                                    reason="LinuxCNC 2.9 (linuxcnc-uspace) not installed")
+
+KEYS = ("base-radius", "base-angle", "base-height", "axis-yaw", "axis-tilt", "theta-offset",
+        "l1", "l2", "platform-radius", "platform-angle", "platform-height")
+GEOMETRY = {"platformradius": 163.7, "thighlength": 524.0, "shinlength": 1244.0,
+            "footradius": 43.9}  # configs/sim.ini's R, l1, l2, r
+BIG = 2.0 ** 40  # halsampler prints %f: values are sampled times 2^40, divided back
+
+
+@pytest.fixture(scope="module")
+def modules():
+    """deltakins.so, built by the command a user runs, in a folder LinuxCNC's
+    unprivileged rtapi_app may read (pytest's tmp_path is root's alone)."""
+    import shutil
+    import tempfile
+
+    folder = tempfile.mkdtemp(prefix="deltakins-modules-", dir="/tmp")
+    os.chmod(folder, 0o755)
+    try:
+        p = deltakins("linuxcnc", "install", "--dest", folder, timeout=120)
+        expect(p, 0, "deltakins.so")
+        yield folder
+    finally:
+        shutil.rmtree(folder, ignore_errors=True)
+
+
+@needs_halrun
+def test_the_module_loads_with_its_pins(modules, tmp_path):
+    """loadrt deltakins: rotarydeltakins' four lengths (its defaults), toollength, exact,
+    the chains' keys (the nominal chains of the default lengths), status, fail-count,
+    with their types and directions."""
+    hal = tmp_path / "k.hal"
+    hal.write_text("loadrt deltakins\nshow pin\n")
+    pins = table(halrun(hal, modules=modules).stdout)
+    expected = {f"deltakins.{n}": ("float", "IN") for n in (*GEOMETRY, "toollength")}
+    expected.update({f"deltakins.chain.{i}.{k}": ("float", "IN") for i in range(3) for k in KEYS})
+    expected.update({"deltakins.exact": ("bit", "IN"), "deltakins.status": ("s32", "OUT"),
+                     "deltakins.fail-count": ("u32", "OUT")})
+    assert {n: v[:2] for n, v in pins.items()} == expected
+    values = {n: v[2] for n, v in pins.items()}
+    assert [values[f"deltakins.{n}"] for n in (*GEOMETRY, "toollength")] == ["10", "10", "14", "6", "0"]
+    for i in range(3):
+        chain = dk.Chain.nominal(i, R=10.0, r=6.0, l1=10.0, l2=14.0)
+        got = [float(values[f"deltakins.chain.{i}.{k}"]) for k in KEYS]
+        want = [getattr(chain, k.replace("-", "_")) for k in KEYS]
+        np.testing.assert_allclose(got, want, atol=1e-9)
+
+
+def test_a_dest_that_is_a_file_is_refused(tmp_path):
+    f = tmp_path / "file"
+    f.write_text("x")
+    expect(deltakins("linuxcnc", "install", "--dest", f, timeout=60), 2)
+
+
+# -- inside LinuxCNC's whole stack --------------------------------------------------------
+
+INI = lcnc_session.INI.split("[TRAJ]")[0] + """[TRAJ]
+COORDINATES = X Y Z A
+LINEAR_UNITS = mm
+ANGULAR_UNITS = degree
+DEFAULT_LINEAR_VELOCITY = 200
+MAX_LINEAR_VELOCITY = 200
+DEFAULT_LINEAR_ACCELERATION = 2000
+MAX_LINEAR_ACCELERATION = 2000
+NO_FORCE_HOMING = 1
+[KINS]
+KINEMATICS = {kins}
+JOINTS = 4
+""" + "".join(f"""[AXIS_{a}]
+MAX_VELOCITY = 200
+MAX_ACCELERATION = 2000
+MIN_LIMIT = {lo}
+MAX_LIMIT = {hi}
+""" for a, lo, hi in (("X", -1500, 1500), ("Y", -1500, 1500), ("Z", -1500, 0),
+                       ("A", -720, 720))) + "".join(f"""[JOINT_{j}]
+TYPE = ANGULAR
+MAX_VELOCITY = 2000
+MAX_ACCELERATION = 20000
+MIN_LIMIT = -720
+MAX_LIMIT = 720
+FERROR = 100
+MIN_FERROR = 100
+HOME_SEQUENCE = 0
+""" for j in range(4))
+
+PROGRAM = """G21 G90 G64 P0.5
+G0 X0 Y0 Z-900
+G1 X100 Y50 Z-950 A30 F6000
+G2 X150 Y0 I0 J-50
+G1 X-100 Y-80 Z-1000 A-45
+G3 X-100 Y80 I0 J80 Z-980
+G4 P0.2
+M2
+"""
+
+
+def _machine_hal(kins: str, exact=None) -> str:
+    """The session's extra HAL: joint 3's loopback, the geometry on the module's pins,
+    and the joints through scale (x 2^40) to the sampler."""
+    lines = ["net j3 joint.3.motor-pos-cmd => joint.3.motor-pos-fb", "loadrt scale count=7"]
+    lines += [f"setp {kins}.{name} {value}" for name, value in GEOMETRY.items()]
+    if exact is not None:
+        lines.append("setp deltakins.exact 1")
+        for i, chain in enumerate(exact._chains):
+            lines += [f"setp deltakins.chain.{i}.{k} {getattr(chain, k.replace('-', '_'))!r}"
+                      for k in KEYS]
+    for j in range(4):
+        lines += [f"addf scale.{j} servo-thread", f"setp scale.{j}.gain {BIG!r}",
+                  f"net jcmd{j} joint.{j}.pos-cmd => scale.{j}.in", f"net big{j} scale.{j}.out"]
+    for k, a in enumerate("xyz"):  # the commanded world point, likewise
+        lines += [f"addf scale.{4 + k} servo-thread", f"setp scale.{4 + k}.gain {BIG!r}",
+                  f"net wcmd{a} axis.{a}.pos-cmd => scale.{4 + k}.in",
+                  f"net big{a} scale.{4 + k}.out"]
+    return "\n".join(lines) + "\n"
+
+
+def _session(kins: str, modules, program=PROGRAM, exact=None, more_pins=None, done=True):
+    pins = {f"=>big{j}": "f" for j in range(4)}
+    pins.update({f"=>big{a}": "f" for a in "xyz"})
+    pins.update(more_pins or {})
+    s = lcnc_session.run(program, pins, extra_hal=_machine_hal(kins, exact),
+                         ini=INI.replace("{kins}", kins), modules=str(modules), timeout=120,
+                         home=True)
+    assert ("done" in s.display) == done, s.output[-3000:] + "\n".join(s.display)
+    joints = np.column_stack([s.rows[f"big{j}"] / BIG for j in range(4)])
+    s.world = np.column_stack([s.rows[f"big{a}"] / BIG for a in "xyz"])
+    return s, joints
+
+
+def _moving(joints):
+    """The samples from the first that moves on (homing leaves rounding noise of 1e-14
+    deg: not a move), to the program's end (it holds its last point after it)."""
+    first = int(np.argmax(np.any(np.abs(joints - joints[0]) > 1e-9, axis=1)))
+    moved = np.flatnonzero(np.any(joints[1:] != joints[:-1], axis=1))
+    return joints[first:moved[-1] + 2]
+
+
+@needs_linuxcnc
+def test_linuxcnc_runs_the_same_joints_with_deltakins_as_with_rotarydeltakins(modules):
+    """The same program (lines, arcs, blends, the A axis) in LinuxCNC with either
+    kinematics module: the joint commands agree sample for sample."""
+    _, theirs = _session("rotarydeltakins", modules)
+    _, ours = _session("deltakins", modules)
+    theirs, ours = _moving(theirs), _moving(ours)
+    assert len(theirs) == len(ours) and len(ours) > 2000  # the same trajectory, in time
+    assert np.abs(theirs - ours).max() <= 1e-11
+    assert np.ptp(ours[:, :3], axis=0).min() > 5.0 and np.ptp(ours[:, 3]) > 50.0  # it moved
+
+
+@needs_linuxcnc
+def test_the_exact_model_in_linuxcnc_is_deltakins_own(modules):
+    """A calibrated robot (chains with errors) on the module's pins, deltakins.exact
+    TRUE: at each point the program holds (a dwell), LinuxCNC's joint commands are
+    deltakins' own Delta.inverse of it, mapped to LinuxCNC's frame, to the bit."""
+    import dataclasses
+
+    rng = np.random.default_rng(15)
+    chains = [dataclasses.replace(c, base_radius=c.base_radius + rng.normal(0, 1),
+                                  base_height=rng.normal(0, 1), axis_yaw=rng.normal(0, 0.5),
+                                  axis_tilt=rng.normal(0, 0.5), theta_offset=rng.normal(0, 0.5),
+                                  l1=c.l1 + rng.normal(0, 1), l2=c.l2 + rng.normal(0, 1))
+              for c in (dk.Chain.nominal(i, 163.7, 43.9, 524.0, 1244.0) for i in range(3))]
+    exact = dk.Delta.exact(chains)
+    points = [(0.0, 0.0, -900.0), (120.0, -40.0, -1000.0), (-80.0, 150.0, -950.0)]
+    program = "G21 G90\n" + "".join(f"G0 X{x} Y{y} Z{z}\nG4 P0.3\n" for x, y, z in points) + "M2\n"
+    s, joints = _session("deltakins", modules, program, exact,
+                         {"deltakins.fail-count": "u"})
+    assert (s.rows["deltakins.fail-count"] == 0).all()
+    exact_hits = 0
+    still = np.flatnonzero(np.all(joints[1:] == joints[:-1], axis=1)
+                           & np.all(s.world[1:] == s.world[:-1], axis=1))
+    for x, y, z in points:  # LinuxCNC's (x, y) is deltakins' (y, -x)
+        at = still[np.abs(s.world[still] - [x, y, z]).max(axis=1) < 1e-9]
+        assert len(at) > 100, (x, y, z)  # it held there for the dwell
+        k = at[-1]
+        wx, wy, wz = s.world[k]
+        want = -exact.inverse([-wy, wx, wz])
+        assert np.abs(joints[k, :3] - want).max() <= 1e-12
+        if (s.world[k] == [x, y, z]).all():  # the planner put it exactly there: then
+            # LinuxCNC's command is its cubic filter's (p + 4 p + p) / 6 of deltakins'
+            # inverse, to the bit (the filter's sum rounds: not always p itself)
+            exact_hits += 1
+            np.testing.assert_array_equal(joints[k, :3], (want + 4 * want + want) / 6)
+    assert exact_hits >= 2
+
+
+@needs_linuxcnc
+def test_an_unreachable_point_is_refused_in_linuxcnc_with_the_chains_named(modules):
+    """A move out of the workspace: LinuxCNC stops the program; deltakins.status is the
+    C status of the failed inverse, DK_UNREACHABLE with the chains that cannot reach in
+    its bits 8-10, and deltakins.fail-count counts the failed calls."""
+    program = "G21 G90\nG0 X0 Y0 Z-900\nG1 Z-1900 F3000\nM2\n"
+    s, joints = _session("deltakins", modules, program,
+                         more_pins={"deltakins.status": "s", "deltakins.fail-count": "u"},
+                         done=False)
+    assert any("error" in line for line in s.display)
+    status = s.rows["deltakins.status"].astype(int)
+    assert status[0] == 0 and status[-1] != 0
+    code, chains = status[-1] & 0xFF, status[-1] >> 8
+    assert code == dk._kinematics.lib.DK_UNREACHABLE and chains == 0b111  # straight down: all three
+    assert s.rows["deltakins.fail-count"][-1] >= 1
+    assert np.abs(joints).max() < 90  # the joints never went where no pose is
