@@ -16,9 +16,11 @@ from halrun import HALRUN, halrun, table
 from hostile import deltakins, expect
 import deltakins as dk
 
-needs_halrun = pytest.mark.skipif(HALRUN is None, reason="LinuxCNC's halrun is not installed")
-needs_linuxcnc = pytest.mark.skipif(not lcnc_session.available(),
-                                    reason="LinuxCNC 2.9 (linuxcnc-uspace) not installed")
+_HEADERS = os.path.isfile("/usr/include/linuxcnc/kinematics.h")
+needs_halrun = pytest.mark.skipif(HALRUN is None or not _HEADERS,
+                                  reason="LinuxCNC's halrun or headers (-dev) are not installed")
+needs_linuxcnc = pytest.mark.skipif(not lcnc_session.available() or not _HEADERS,
+                                    reason="LinuxCNC 2.9 (linuxcnc-uspace, -dev) not installed")
 
 KEYS = ("base-radius", "base-angle", "base-height", "axis-yaw", "axis-tilt", "theta-offset",
         "l1", "l2", "platform-radius", "platform-angle", "platform-height")
@@ -114,11 +116,11 @@ M2
 """
 
 
-def _machine_hal(kins: str, exact=None) -> str:
+def _machine_hal(kins: str, exact=None, geometry=None) -> str:
     """The session's extra HAL: joint 3's loopback, the geometry on the module's pins,
     and the joints through scale (x 2^40) to the sampler."""
     lines = ["net j3 joint.3.motor-pos-cmd => joint.3.motor-pos-fb", "loadrt scale count=7"]
-    lines += [f"setp {kins}.{name} {value}" for name, value in GEOMETRY.items()]
+    lines += [f"setp {kins}.{name} {value}" for name, value in {**GEOMETRY, **(geometry or {})}.items()]
     if exact is not None:
         lines.append("setp deltakins.exact 1")
         for i, chain in enumerate(exact._chains):
@@ -134,11 +136,12 @@ def _machine_hal(kins: str, exact=None) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _session(kins: str, modules, program=PROGRAM, exact=None, more_pins=None, done=True):
+def _session(kins: str, modules, program=PROGRAM, exact=None, more_pins=None, done=True,
+             geometry=None):
     pins = {f"=>big{j}": "f" for j in range(4)}
     pins.update({f"=>big{a}": "f" for a in "xyz"})
     pins.update(more_pins or {})
-    s = lcnc_session.run(program, pins, extra_hal=_machine_hal(kins, exact),
+    s = lcnc_session.run(program, pins, extra_hal=_machine_hal(kins, exact, geometry),
                          ini=INI.replace("{kins}", kins), modules=str(modules), timeout=120,
                          home=True)
     assert ("done" in s.display) == done, s.output[-3000:] + "\n".join(s.display)
@@ -220,3 +223,17 @@ def test_an_unreachable_point_is_refused_in_linuxcnc_with_the_chains_named(modul
     assert code == dk._kinematics.lib.DK_UNREACHABLE and chains == 0b111  # straight down: all three
     assert s.rows["deltakins.fail-count"][-1] >= 1
     assert np.abs(joints).max() < 90  # the joints never went where no pose is
+
+
+@needs_linuxcnc
+@pytest.mark.parametrize("geometry", [{"shinlength": -1244.0}, {"thighlength": 0.0}])
+def test_a_bad_geometry_on_the_pins_is_refused_not_computed(modules, geometry):
+    """A length that makes no robot: every kinematics call fails with DK_BAD_GEOMETRY
+    (deltakins.status), nothing reaches a joint, the program does not run."""
+    program = "G21 G90\nG0 X0 Y0 Z-900\nM2\n"
+    s, joints = _session("deltakins", modules, program, geometry=geometry,
+                         more_pins={"deltakins.status": "s", "deltakins.fail-count": "u"},
+                         done=False)
+    assert (s.rows["deltakins.status"][-1:] == dk._kinematics.lib.DK_BAD_GEOMETRY).all()
+    assert s.rows["deltakins.fail-count"][-1] >= 1
+    assert np.isfinite(joints).all() and np.abs(joints).max() < 1e-9
