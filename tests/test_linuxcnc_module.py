@@ -237,3 +237,103 @@ def test_a_bad_geometry_on_the_pins_is_refused_not_computed(modules, geometry):
     assert (s.rows["deltakins.status"][-1:] == dk._kinematics.lib.DK_BAD_GEOMETRY).all()
     assert s.rows["deltakins.fail-count"][-1] >= 1
     assert np.isfinite(joints).all() and np.abs(joints).max() < 1e-9
+
+
+# -- deltakins linuxcnc config: the robot's own LinuxCNC configuration ----------------------
+
+CALIBRATED = """
+[CHAIN_0]
+BASE_RADIUS = 164.5
+BASE_HEIGHT = 0.8
+AXIS_YAW = 0.3
+THETA_OFFSET = -0.4
+L1 = 524.9
+[CHAIN_1]
+BASE_ANGLE = 120.6
+AXIS_TILT = -0.5
+L2 = 1243.2
+[CHAIN_2]
+PLATFORM_RADIUS = 44.6
+THETA_OFFSET = 0.7
+"""
+
+
+def _written_session(tmp_path, modules, config, program):
+    """The configuration ``deltakins linuxcnc config`` writes, run by LinuxCNC headless:
+    its INI and HAL as written, but the display (a script here) and the sampler."""
+    folder = tmp_path / "lcnc"
+    expect(deltakins("linuxcnc", "config", "--config", config, "-o", folder, "--name", "robot"),
+           0, "robot.ini")
+    ini = (folder / "robot.ini").read_text()
+    assert "KINEMATICS = deltakins" in ini
+    ini = (ini.replace("DISPLAY = axis", "DISPLAY = {dir}/display.py")
+           .replace("robot.var", "session.var").replace("robot.tbl", "session.tbl")
+           .replace("robot.hal", "session.hal"))
+    hal = (folder / "robot.hal").read_text() + "{extra}" + lcnc_session.HAL.split("{extra}")[1]
+    extra = "loadrt scale count=7\n" + "".join(
+        f"addf scale.{k} servo-thread\nsetp scale.{k}.gain {BIG!r}\n"
+        f"net c{k} {pin} => scale.{k}.in\nnet big{k} scale.{k}.out\n"
+        for k, pin in enumerate([f"joint.{j}.pos-cmd" for j in range(4)]
+                                + [f"axis.{a}.pos-cmd" for a in "xyz"]))
+    s = lcnc_session.run(program, {f"=>big{k}": "f" for k in range(7)}, extra_hal=extra,
+                         ini=ini, hal=hal, modules=str(modules), home=True,
+                         timeout=120)
+    assert "done" in s.display, s.output[-3000:] + "\n".join(s.display)
+    rows = np.column_stack([s.rows[f"big{k}"] / BIG for k in range(7)])
+    return folder, rows[:, :4], rows[:, 4:]
+
+
+@needs_linuxcnc
+@pytest.mark.parametrize("calibrated", [False, True])
+def test_the_written_configuration_runs_the_robot_in_linuxcnc(tmp_path, modules, calibrated):
+    """deltakins linuxcnc config of sim.ini (and of a calibrated copy: its [CHAIN_n]
+    become setp lines of the chain pins): LinuxCNC runs a program on it, and where it
+    holds a point its joints are deltakins' own inverse of it (LinuxCNC's sign) to 1e-12."""
+    from hostile import SIM, config
+
+    ini = config(tmp_path, extra=CALIBRATED) if calibrated else SIM
+    robot = dk.Delta.from_ini(ini)
+    assert robot.is_exact == calibrated
+    points = [(0.0, 0.0, -900.0), (150.0, -60.0, -1050.0), (-90.0, 200.0, -980.0)]
+    program = "G21 G90\n" + "".join(f"G1 X{x} Y{y} Z{z} F6000\nG4 P0.3\n" for x, y, z in points) + "M2\n"
+    folder, joints, world = _written_session(tmp_path, modules, ini, program)
+    assert ("setp deltakins.exact 1" in (folder / "robot.hal").read_text()) == calibrated
+    for x, y, z in points:
+        at = np.flatnonzero(np.abs(world - [x, y, z]).max(axis=1) < 1e-9)
+        assert len(at) > 100, (x, y, z)
+        k = at[-1]
+        want = -robot.inverse([-world[k, 1], world[k, 0], world[k, 2]])
+        assert np.abs(joints[k, :3] - want).max() <= 1e-12
+
+
+@pytest.mark.parametrize("name", ["../x", ".hidden", "a/b"])
+def test_a_config_name_with_a_folder_is_refused(tmp_path, name):
+    p = deltakins("linuxcnc", "config", "-o", tmp_path / "out", "--name", name, timeout=60)
+    expect(p, 2, "a file name, without a folder")
+    assert not (tmp_path / "out").exists()
+
+
+def test_the_written_configuration_keeps_linuxcncs_sign(tmp_path):
+    """The arms' limits and HOME negated (rotarydeltakins' theta), the A axis as it is;
+    no -0.0 in the file."""
+    from deltakins.config import Ini
+    from hostile import SIM
+
+    expect(deltakins("linuxcnc", "config", "--config", SIM, "-o", tmp_path, timeout=60), 0)
+    ours = Ini.read(SIM)
+    text = (tmp_path / "sim.ini").read_text()
+    assert "-0.0" not in text
+    sections = {}
+    current = None
+    for line in text.splitlines():
+        if line.startswith("["):
+            current = sections.setdefault(line.strip("[]"), {})
+        elif "=" in line and current is not None:
+            key, value = (s.strip() for s in line.split("=", 1))
+            current[key] = value
+    for j in range(3):
+        assert float(sections[f"JOINT_{j}"]["MIN_LIMIT"]) == -ours.number(f"JOINT_{j}", "MAX_LIMIT")
+        assert float(sections[f"JOINT_{j}"]["MAX_LIMIT"]) == -ours.number(f"JOINT_{j}", "MIN_LIMIT")
+    assert float(sections["JOINT_3"]["MAX_LIMIT"]) == ours.number("JOINT_3", "MAX_LIMIT")
+    assert sections["KINS"] == {"KINEMATICS": "deltakins", "JOINTS": "4"}
+    assert sections["TRAJ"]["COORDINATES"] == "X Y Z A"

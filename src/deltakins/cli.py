@@ -309,6 +309,21 @@ def cmd_linuxcnc_install(args) -> int:
     return EXIT_OK
 
 
+def cmd_linuxcnc_config(args) -> int:
+    from .linuxcnc import write_config
+
+    config = args.config or str(_default_config())
+    name = args.name or os.path.splitext(os.path.basename(config))[0]
+    if not name or any(c in name for c in "/\\\0") or name.startswith("."):
+        print(f"deltakins linuxcnc config: --name {name!r}: a file name, without a folder",
+              file=sys.stderr)
+        return EXIT_BAD_INPUT
+    path = write_config(config, args.output, name)
+    print(f"{path}: run it with linuxcnc {path} (deltakins.so installed: "
+          "deltakins linuxcnc install)")
+    return EXIT_OK
+
+
 def cmd_latency_test(args) -> int:
     from .config import Ini
     from .hal import Hal
@@ -633,6 +648,16 @@ def build_parser() -> argparse.ArgumentParser:
                            "module folder (/usr/lib/linuxcnc/modules).")
     inst.add_argument("--dest", metavar="DIR", help="the folder to put deltakins.so in")
     inst.set_defaults(func=cmd_linuxcnc_install)
+    lcfg = lsub.add_parser("config", help="write a LinuxCNC configuration for this robot",
+                           description="Write a LinuxCNC 2.9 configuration folder for the robot "
+                           "of INI (a calibrated INI's exact model included): NAME.ini (its "
+                           "joints, limits and [TRAJ] in LinuxCNC's frame, [KINS]KINEMATICS = "
+                           "deltakins), NAME.hal (the module's geometry and chain pins, motmod, "
+                           "the motors looped back), NAME.tbl; then: linuxcnc DIR/NAME.ini.")
+    lcfg.add_argument("--config", metavar="INI", help="the machine (default: configs/sim.ini)")
+    lcfg.add_argument("-o", "--output", metavar="DIR", required=True, help="the folder to write")
+    lcfg.add_argument("--name", help="the files' name (default: the INI's)")
+    lcfg.set_defaults(func=cmd_linuxcnc_config)
 
     for p in (ik, fk):
         p.add_argument("--config", metavar="INI", help="machine config ([KINS] geometry); "

@@ -114,3 +114,112 @@ def install(dest: Optional["str | os.PathLike[str]"] = None) -> Path:
         raise BuildError(f"{folder} does not exist: is LinuxCNC 2.9 (linuxcnc-uspace) "
                          "installed? (--dest DIR builds it anywhere)")
     return build_module(folder)
+
+
+# -- a LinuxCNC configuration for a deltakins machine ------------------------------------
+
+#: the chain pins' keys, in order (deltakins.chain.N.KEY), and the Chain fields they are
+CHAIN_PINS = ("base-radius", "base-angle", "base-height", "axis-yaw", "axis-tilt",
+              "theta-offset", "l1", "l2", "platform-radius", "platform-angle",
+              "platform-height")
+
+
+def _joint_limits(ini, j: int):
+    """[JOINT_j]'s limits in LinuxCNC's joint sign: the arms' angles are negated
+    (rotarydeltakins' theta), so their MIN and MAX swap; the extra axes pass through."""
+    lo, hi = ini.number(f"JOINT_{j}", "MIN_LIMIT"), ini.number(f"JOINT_{j}", "MAX_LIMIT")
+    home = ini.number(f"JOINT_{j}", "HOME", 0.0)
+    # (+ 0.0: no "-0.0" in the file)
+    return (-hi + 0.0, -lo + 0.0, -home + 0.0) if j < 3 else (lo, hi, home)
+
+
+def config_texts(ini_path: "str | os.PathLike[str]", name: str) -> dict:
+    """The files of a LinuxCNC 2.9 configuration for the machine of ``ini_path`` (a
+    deltakins INI, a calibrated one included): {file name: text}."""
+    from .config import Ini, joint_count
+    from .kinematics import Delta
+
+    ini = Ini.read(ini_path)
+    robot = Delta.from_ini(ini)
+    joints = joint_count(ini)
+    coordinates = ini.get("TRAJ", "COORDINATES") or "XYZA"[:max(3, joints)]
+    letters = [c for c in coordinates.upper() if not c.isspace()]
+    vmax, amax = ini.number("TRAJ", "MAX_LINEAR_VELOCITY"), ini.number("TRAJ", "MAX_LINEAR_ACCELERATION")
+    reach = robot.R + robot.l1 + robot.l2 + abs(robot.lE)
+    box = {"X": (-reach, reach), "Y": (-reach, reach), "Z": (-reach, robot.l1)}
+    text = [f"# LinuxCNC 2.9 configuration written by deltakins from {os.path.abspath(ini_path)}",
+            "[EMC]", "VERSION = 1.1", f"MACHINE = {name}",
+            "[DISPLAY]", "DISPLAY = axis", "CYCLE_TIME = 0.100",
+            "[TASK]", "TASK = milltask", "CYCLE_TIME = 0.001",
+            "[RS274NGC]", f"PARAMETER_FILE = {name}.var",
+            "[EMCMOT]", "EMCMOT = motmod", "COMM_TIMEOUT = 1.0",
+            f"SERVO_PERIOD = {int(ini.number('EMCMOT', 'SERVO_PERIOD', 1_000_000))}",
+            "[EMCIO]", "EMCIO = io", "CYCLE_TIME = 0.100", f"TOOL_TABLE = {name}.tbl",
+            "[HAL]", f"HALFILE = {name}.hal",
+            "[TRAJ]", f"COORDINATES = {' '.join(letters)}", "LINEAR_UNITS = mm",
+            "ANGULAR_UNITS = degree", f"DEFAULT_LINEAR_VELOCITY = {vmax!r}",
+            f"MAX_LINEAR_VELOCITY = {vmax!r}", f"DEFAULT_LINEAR_ACCELERATION = {amax!r}",
+            f"MAX_LINEAR_ACCELERATION = {amax!r}",
+            "[KINS]", "KINEMATICS = deltakins", f"JOINTS = {joints}"]
+    for letter in letters:
+        if letter in box:
+            lo, hi = box[letter]
+            v, a = vmax, amax
+        else:  # an extra axis: its joint's (joint n = axis n)
+            j = "XYZABCUVW".index(letter)
+            lo, hi, _ = _joint_limits(ini, j)
+            v, a = ini.number(f"JOINT_{j}", "MAX_VELOCITY"), ini.number(f"JOINT_{j}", "MAX_ACCELERATION")
+        text += [f"[AXIS_{letter}]", f"MIN_LIMIT = {lo!r}", f"MAX_LIMIT = {hi!r}",
+                 f"MAX_VELOCITY = {v!r}", f"MAX_ACCELERATION = {a!r}"]
+    for j in range(joints):
+        lo, hi, home = _joint_limits(ini, j)
+        ferror = ini.number(f"JOINT_{j}", "FERROR", 1.0)
+        text += [f"[JOINT_{j}]", f"TYPE = {'LINEAR' if j >= 6 else 'ANGULAR'}",
+                 f"MIN_LIMIT = {lo!r}", f"MAX_LIMIT = {hi!r}",
+                 f"MAX_VELOCITY = {ini.number(f'JOINT_{j}', 'MAX_VELOCITY')!r}",
+                 f"MAX_ACCELERATION = {ini.number(f'JOINT_{j}', 'MAX_ACCELERATION')!r}",
+                 f"FERROR = {ferror!r}",
+                 f"MIN_FERROR = {ini.number(f'JOINT_{j}', 'MIN_FERROR', ferror)!r}",
+                 # no home switches on the simulated motors: homed where they are,
+                 # at HOME (the arms' HOME in LinuxCNC's sign)
+                 f"HOME = {home!r}", f"HOME_OFFSET = {home!r}", "HOME_SEARCH_VEL = 0",
+                 "HOME_LATCH_VEL = 0", "HOME_SEQUENCE = 0"]
+    return {f"{name}.ini": "\n".join(text) + "\n", f"{name}.hal": _hal_text(robot, joints),
+            f"{name}.tbl": "", }
+
+
+def _hal_text(robot, joints: int) -> str:
+    lines = ["# deltakins' kinematics and motion; the motors looped back (a simulated machine)",
+             "loadrt [KINS]KINEMATICS",
+             "loadrt [EMCMOT]EMCMOT servo_period_nsec=[EMCMOT]SERVO_PERIOD num_joints=[KINS]JOINTS",
+             "addf motion-command-handler servo-thread",
+             "addf motion-controller servo-thread",
+             f"setp deltakins.platformradius {robot.R!r}",
+             f"setp deltakins.thighlength {robot.l1!r}",
+             f"setp deltakins.shinlength {robot.l2!r}",
+             f"setp deltakins.footradius {robot.r!r}",
+             f"setp deltakins.toollength {robot.lE!r}"]
+    if robot.is_exact:
+        lines.append("# the exact (calibrated) model: its chains, deltakins' frame and units")
+        lines.append("setp deltakins.exact 1")
+        for i, chain in enumerate(robot.chains):
+            lines += [f"setp deltakins.chain.{i}.{key} {getattr(chain, key.replace('-', '_'))!r}"
+                      for key in CHAIN_PINS]
+    lines += [f"net j{j}-pos joint.{j}.motor-pos-cmd => joint.{j}.motor-pos-fb"
+              for j in range(joints)]
+    lines += ["net estop-loop iocontrol.0.user-enable-out => iocontrol.0.emc-enable-in",
+              "net tool-prep-loop iocontrol.0.tool-prepare => iocontrol.0.tool-prepared",
+              "net tool-change-loop iocontrol.0.tool-change => iocontrol.0.tool-changed"]
+    return "\n".join(lines) + "\n"
+
+
+def write_config(ini_path: "str | os.PathLike[str]", out_dir: "str | os.PathLike[str]",
+                 name: Optional[str] = None) -> Path:
+    """Write the LinuxCNC configuration of :func:`config_texts` into ``out_dir``;
+    returns its INI's path (``linuxcnc PATH`` runs the robot)."""
+    name = name or Path(ini_path).stem
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    for file, text in config_texts(ini_path, name).items():
+        (out / file).write_text(text)
+    return out / f"{name}.ini"
