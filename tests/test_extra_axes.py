@@ -229,10 +229,12 @@ def test_motion_with_fewer_joints_than_the_machine_is_refused(tmp_path):
     expect(deltakins("run", prog, "--config", ini), 2, "num_joints=4", "joints 4-5")
 
 
-@pytest.mark.parametrize("word", ["B1e300", "C-1e300", "B[1e200*1e200]", "C[0/0]"])
-def test_hostile_values_for_b_and_c(tmp_path, word):
+@pytest.mark.parametrize("joints, word", [
+    (6, "B1e300"), (6, "C-1e300"), (6, "B[1e200*1e200]"), (6, "C[0/0]"),
+    (9, "U1e300"), (9, "W-1e300"), (9, "V[1e200*1e200]")])
+def test_hostile_values_for_the_extra_axes(tmp_path, joints, word):
     """Huge and non-finite values: refused with their line, nothing reaches a motor."""
-    ini = six_axes(tmp_path)
+    ini = six_axes(tmp_path) if joints == 6 else nine_axes(tmp_path)
     prog = program(tmp_path, f"G21 G90\nG0 X0 Y0 Z-900\nG1 X10 {word} F600\nM2\n")
     p = deltakins("run", prog, "--config", ini, timeout=60)
     assert p.returncode in (1, 2), p.stderr
@@ -322,15 +324,6 @@ def test_u_v_w_parameters_and_offsets_are_linuxcncs(tmp_path):
     messages = [c.args[0] for c in interpret(prog, axes="xyzabcuvw") if c.name == "MESSAGE"]
     # U: G92 makes it 0; V: the new G5X offset of 10 makes the same machine V -6
     assert messages == [" 0.000000 -6.000000 5.000000", " 3.000000 4.000000 5.000000"]
-
-
-@pytest.mark.parametrize("word", ["U1e300", "W-1e300", "V[1e200*1e200]"])
-def test_hostile_values_for_u_v_w(tmp_path, word):
-    ini = nine_axes(tmp_path)
-    prog = program(tmp_path, f"G21 G90\nG0 X0 Y0 Z-900\nG1 X10 {word} F600\nM2\n")
-    p = deltakins("run", prog, "--config", ini, timeout=60)
-    assert p.returncode in (1, 2), p.stderr
-    assert "p.ngc:3" in p.stderr + p.stdout
 
 
 def test_canon_takes_the_machines_axes_from_its_config(tmp_path):

@@ -123,7 +123,7 @@ def _machine_hal(kins: str, exact=None, geometry=None) -> str:
     lines += [f"setp {kins}.{name} {value}" for name, value in {**GEOMETRY, **(geometry or {})}.items()]
     if exact is not None:
         lines.append("setp deltakins.exact 1")
-        for i, chain in enumerate(exact._chains):
+        for i, chain in enumerate(exact.chains):
             lines += [f"setp deltakins.chain.{i}.{k} {getattr(chain, k.replace('-', '_'))!r}"
                       for k in KEYS]
     for j in range(4):

@@ -73,7 +73,7 @@ def build_module(dest: "str | os.PathLike[str]", include: Optional[Path] = None)
     if not (include / "kinematics.h").is_file() or not (include / "rtapi.h").is_file():
         raise BuildError(f"LinuxCNC's headers are not in {include} (kinematics.h, rtapi.h): "
                          "install linuxcnc-uspace-dev")
-    cc, ld, objcopy = _tool(sysconfig.get_config_var("CC").split()[0] or "cc"), _tool("ld"), \
+    cc, ld, objcopy = _tool((sysconfig.get_config_var("CC") or "cc").split()[0]), _tool("ld"), \
         _tool("objcopy")
     src = csrc_dir()
     dest = Path(dest)
