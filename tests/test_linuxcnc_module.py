@@ -337,3 +337,17 @@ def test_the_written_configuration_keeps_linuxcncs_sign(tmp_path):
     assert float(sections["JOINT_3"]["MAX_LIMIT"]) == ours.number("JOINT_3", "MAX_LIMIT")
     assert sections["KINS"] == {"KINEMATICS": "deltakins", "JOINTS": "4"}
     assert sections["TRAJ"]["COORDINATES"] == "X Y Z A"
+
+
+def test_the_configuration_never_writes_over_its_machine(tmp_path):
+    """-o the machine's own folder with its own name: its INI (and HAL file) are the
+    command's inputs, refused (exit 2), left as they were, no partial file beside."""
+    import shutil
+    from hostile import ROOT, SIM
+
+    shutil.copy(SIM, tmp_path / "sim.ini")
+    shutil.copy(ROOT / "hal" / "sim.hal", tmp_path / "sim.hal")
+    before = {p.name: p.read_bytes() for p in tmp_path.iterdir()}
+    p = deltakins("linuxcnc", "config", "--config", tmp_path / "sim.ini", "-o", tmp_path, timeout=60)
+    expect(p, 2, "is an input of this run")
+    assert {p.name: p.read_bytes() for p in tmp_path.iterdir()} == before

@@ -318,7 +318,13 @@ def cmd_linuxcnc_config(args) -> int:
         print(f"deltakins linuxcnc config: --name {name!r}: a file name, without a folder",
               file=sys.stderr)
         return EXIT_BAD_INPUT
-    path = write_config(config, args.output, name)
+    from .files import OutputError
+
+    try:
+        path = write_config(config, args.output, name)
+    except OutputError as exc:
+        print(f"deltakins linuxcnc config: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
     print(f"{path}: run it with linuxcnc {path} (deltakins.so installed: "
           "deltakins linuxcnc install)")
     return EXIT_OK

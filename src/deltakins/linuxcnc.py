@@ -101,9 +101,11 @@ def build_module(dest: "str | os.PathLike[str]", include: Optional[Path] = None)
         out = work / f"{MODULE_NAME}.so"
         _run([cc, "-shared", "-Bsymbolic", f"-Wl,--version-script,{script}", "-o", str(out),
               *map(str, objects), "-lm"], work)
-        target = dest / out.name
-        shutil.copyfile(out, target)
-        os.chmod(target, 0o644)
+        # whole or not at all: rtapi_app may be loading the previous one right now
+        target, part = dest / out.name, dest / f".{out.name}.part"
+        shutil.copyfile(out, part)
+        os.chmod(part, 0o644)
+        os.replace(part, target)
     return target
 
 
@@ -215,11 +217,24 @@ def _hal_text(robot, joints: int) -> str:
 
 def write_config(ini_path: "str | os.PathLike[str]", out_dir: "str | os.PathLike[str]",
                  name: Optional[str] = None) -> Path:
-    """Write the LinuxCNC configuration of :func:`config_texts` into ``out_dir``;
-    returns its INI's path (``linuxcnc PATH`` runs the robot)."""
+    """Write the LinuxCNC configuration of :func:`config_texts` into ``out_dir``, each
+    file whole or not at all (files.Outputs: a file that is the machine's INI or one of
+    its HAL files is refused, OutputError); returns its INI's path (``linuxcnc PATH``
+    runs the robot)."""
+    from .config import ConfigError, Ini
+    from .files import Outputs
+    from .run import halfiles
+
     name = name or Path(ini_path).stem
+    texts = config_texts(ini_path, name)
+    try:
+        inputs = [os.fspath(ini_path), *halfiles(Ini.read(ini_path))]
+    except ConfigError:  # (no HAL files to keep: only the INI is an input)
+        inputs = [os.fspath(ini_path)]
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    for file, text in config_texts(ini_path, name).items():
-        (out / file).write_text(text)
+    with Outputs(inputs) as outputs:
+        for file, text in texts.items():
+            with open(outputs.claim(out / file, "-o"), "w") as f:
+                f.write(text)
     return out / f"{name}.ini"
