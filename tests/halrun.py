@@ -21,11 +21,12 @@ exec "$@"
 """.format(modules=MODULE_DIR)
 
 
-def halrun(path, cwd=None, modules=None) -> subprocess.CompletedProcess:
+def halrun(path, cwd=None, modules=None, ini=None) -> subprocess.CompletedProcess:
     """``halrun -f path`` as an unprivileged uid (rtapi_app refuses to run as root): its
     socket goes in a directory that uid may write.  The system's python3 comes first
     on PATH: LinuxCNC's hal module is installed for it, not for a virtualenv's.
-    ``modules``: a folder of modules (deltakins.so) loadable as LinuxCNC's own."""
+    ``modules``: a folder of modules (deltakins.so) loadable as LinuxCNC's own;
+    ``ini``: the INI whose [SECTION]KEY the file names (halrun -i)."""
     fifo = tempfile.mkdtemp(prefix="deltakins-rtapi-", dir="/tmp")
     os.chmod(fifo, 0o777)
     env = dict(os.environ, RTAPI_UID="65534", RTAPI_FIFO_PATH=os.path.join(fifo, "fifo"),
@@ -35,8 +36,8 @@ def halrun(path, cwd=None, modules=None) -> subprocess.CompletedProcess:
     with open("/tmp/deltakins-halrun.lock", "w") as lock:
         fcntl.flock(lock, fcntl.LOCK_EX)
         return subprocess.run(["unshare", "--ipc", "--pid", "--fork", "--net", "--mount",
-                               "--mount-proc", "sh", "-c", _ISOLATED, "sh", HALRUN, "-f",
-                               str(path)], capture_output=True, text=True, env=env,
+                               "--mount-proc", "sh", "-c", _ISOLATED, "sh", HALRUN,
+                               *(["-i", str(ini)] if ini else []), "-f", str(path)], capture_output=True, text=True, env=env,
                               timeout=120, cwd=cwd)
 
 

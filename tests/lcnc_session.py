@@ -200,6 +200,9 @@ def run(program: str, pins: Dict[str, str], extra_hal: str = "", timeout: float 
                                "--mount", "--mount-proc", os.path.join(folder, "run.sh")],
                               capture_output=True, text=True, timeout=timeout + 90)
         samples = np.loadtxt(os.path.join(folder, "samples.txt"), ndmin=2)
+        if samples.shape[1] != len(names):  # the session did not run: say what it said
+            raise AssertionError(f"LinuxCNC's sampler gave {samples.shape[1]} columns, not "
+                                 f"{len(names)}:\n{(proc.stdout + proc.stderr)[-3000:]}")
         rows = {name.lstrip("=>"): samples[:, k] for k, name in enumerate(names)}
         return Session(rows, _lines(os.path.join(folder, "log.txt")),
                        _lines(os.path.join(folder, "display.log")), proc.stdout + proc.stderr)

@@ -7,6 +7,7 @@ LinuxCNC's module folder in private namespaces (tests/halrun.py, lcnc_session.py
 from __future__ import annotations
 
 import os
+import re
 
 import numpy as np
 import pytest
@@ -258,7 +259,8 @@ THETA_OFFSET = 0.7
 """
 
 
-def _written_session(tmp_path, modules, config, program):
+def _written_session(tmp_path, modules, config, program, more_pins=None, base_period=None,
+                     without_port=False):
     """The configuration ``deltakins linuxcnc config`` writes, run by LinuxCNC headless:
     its INI and HAL as written, but the display (a script here) and the sampler."""
     folder = tmp_path / "lcnc"
@@ -269,17 +271,32 @@ def _written_session(tmp_path, modules, config, program):
     ini = (ini.replace("DISPLAY = axis", "DISPLAY = {dir}/display.py")
            .replace("robot.var", "session.var").replace("robot.tbl", "session.tbl")
            .replace("robot.hal", "session.hal"))
-    hal = (folder / "robot.hal").read_text() + "{extra}" + lcnc_session.HAL.split("{extra}")[1]
+    if base_period is not None:  # (LinuxCNC's non-realtime threads: a base thread of
+        # 20 us busies the machine so that the session crawls)
+        ini = ini.replace("BASE_PERIOD = 20000", f"BASE_PERIOD = {base_period}")
+        # (and its threads run late: the open-loop stepgens lag by more than FERROR)
+        ini = re.sub(r"^(MIN_)?FERROR = .*$", lambda m: f"{m.group(1) or ''}FERROR = 100",
+                     ini, flags=re.M)
+    hal = (folder / "robot.hal").read_text()
+    if without_port:  # this machine has no parallel port for hal_parport to drive
+        hal = "".join(re.sub(r" parport\.0\.pin-01-out", "", line)  # (the drives' enable)
+                      for line in hal.splitlines(keepends=True)
+                      if "parport" not in line or "amp-enable-out" in line)
+    hal += "{extra}" + lcnc_session.HAL.split("{extra}")[1]
     extra = "loadrt scale count=7\n" + "".join(
         f"addf scale.{k} servo-thread\nsetp scale.{k}.gain {BIG!r}\n"
         f"net c{k} {pin} => scale.{k}.in\nnet big{k} scale.{k}.out\n"
         for k, pin in enumerate([f"joint.{j}.pos-cmd" for j in range(4)]
                                 + [f"axis.{a}.pos-cmd" for a in "xyz"]))
-    s = lcnc_session.run(program, {f"=>big{k}": "f" for k in range(7)}, extra_hal=extra,
+    pins = {f"=>big{k}": "f" for k in range(7)}
+    pins.update(more_pins or {})
+    s = lcnc_session.run(program, pins, extra_hal=extra,
                          ini=ini, hal=hal, modules=str(modules), home=True,
                          timeout=120)
     assert "done" in s.display, s.output[-3000:] + "\n".join(s.display)
     rows = np.column_stack([s.rows[f"big{k}"] / BIG for k in range(7)])
+    if more_pins:
+        return folder, rows[:, :4], rows[:, 4:], s
     return folder, rows[:, :4], rows[:, 4:]
 
 
@@ -351,3 +368,42 @@ def test_the_configuration_never_writes_over_its_machine(tmp_path):
     p = deltakins("linuxcnc", "config", "--config", tmp_path / "sim.ini", "-o", tmp_path, timeout=60)
     expect(p, 2, "is an input of this run")
     assert {p.name: p.read_bytes() for p in tmp_path.iterdir()} == before
+
+
+@needs_linuxcnc
+def test_the_written_stepper_configuration_steps_the_motors_as_deltakins(tmp_path, modules):
+    """From parport.ini: stepgen and hal_parport on the standard pinout, open loop.
+    Where LinuxCNC holds a point, each arm's stepgen count is SCALE times deltakins'
+    own joint angle there (deltakins' sign: the motors turn as deltakins drives them),
+    to a step."""
+    from deltakins.config import Ini
+    from hostile import PARPORT
+
+    ini = Ini.read(PARPORT)
+    robot = dk.Delta.from_ini(ini)
+    points = [(0.0, 0.0, -900.0), (150.0, -60.0, -1050.0)]
+    program = "G21 G90\n" + "".join(f"G1 X{x} Y{y} Z{z} F1200\nG4 P0.5\n" for x, y, z in points) + "M2\n"
+    counts = {f"stepgen.{j}.counts": "s" for j in range(3)}
+    folder, joints, world, s = _written_session(tmp_path, modules, PARPORT, program, counts,
+                                                base_period=100000, without_port=True)
+    hal = (folder / "robot.hal").read_text()
+    assert "loadrt stepgen" in hal and "parport.0.pin-03-out" in hal
+    # the whole file, the port's lines too, is one LinuxCNC's halcmd takes (its
+    # threads not started: there is no port here to write to; io's pins, which need
+    # LinuxCNC's task, were in the session above)
+    check = tmp_path / "check.hal"
+    body = "".join(line for line in hal.splitlines(keepends=True) if "iocontrol" not in line)
+    check.write_text("loadrt tpmod\nloadrt homemod\n" + body + "show pin\n")
+    p = halrun(check, modules=modules, ini=folder / "robot.ini")
+    assert p.returncode == 0, p.stdout + p.stderr
+    shown = table(p.stdout)
+    assert shown["parport.0.pin-03-out"][:2] == ("bit", "IN")
+    assert shown["parport.0.pin-14-out"][:2] == ("bit", "IN")  # the vacuum's
+    steps = np.column_stack([s.rows[f"stepgen.{j}.counts"] for j in range(3)])
+    for x, y, z in points:
+        at = np.flatnonzero(np.abs(world - [x, y, z]).max(axis=1) < 1e-9)
+        assert len(at) > 100, (x, y, z)
+        theta = robot.inverse([-y, x, z])
+        scale = np.array([ini.number(f"JOINT_{j}", "SCALE") for j in range(3)])
+        assert np.abs(steps[at[-1]] - scale * theta).max() <= 1.0, (steps[at[-1]], scale * theta)
+        assert np.abs(theta).max() > 5.0 or (x, y) == (0.0, 0.0)

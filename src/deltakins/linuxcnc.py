@@ -186,17 +186,101 @@ def config_texts(ini_path: "str | os.PathLike[str]", name: str) -> dict:
                  # at HOME (the arms' HOME in LinuxCNC's sign)
                  f"HOME = {home!r}", f"HOME_OFFSET = {home!r}", "HOME_SEARCH_VEL = 0",
                  "HOME_LATCH_VEL = 0", "HOME_SEQUENCE = 0"]
-    return {f"{name}.ini": "\n".join(text) + "\n", f"{name}.hal": _hal_text(robot, joints),
+    steppers = _is_stepper(ini, joints)
+    if steppers:
+        base = int(ini.number("EMCMOT", "BASE_PERIOD"))
+        at = text.index("[EMCIO]")
+        text[at:at] = [f"BASE_PERIOD = {base}"]
+        for j in range(joints):  # stepconf's keys, for the HAL file's [JOINT_n] lines
+            at = text.index(f"[JOINT_{j}]") + 1
+            text[at:at] = [f"{key} = {_stepper_value(ini, j, key)}" for key in STEPPER_KEYS]
+    return {f"{name}.ini": "\n".join(text) + "\n",
+            f"{name}.hal": _hal_text(robot, joints, ini if steppers else None),
             f"{name}.tbl": "", }
 
 
-def _hal_text(robot, joints: int) -> str:
-    lines = ["# deltakins' kinematics and motion; the motors looped back (a simulated machine)",
+#: a stepper machine's [JOINT_n] keys (stepconf's), copied to the LinuxCNC config
+STEPPER_KEYS = ("SCALE", "STEPGEN_MAXACCEL", "STEPLEN", "STEPSPACE", "DIRSETUP", "DIRHOLD")
+
+
+def _stepper_value(ini, j: int, key: str) -> str:
+    value = ini.number(f"JOINT_{j}", key, 0)
+    # the pulse timings are u32 HAL parameters in ns: halcmd reads them as integers
+    return str(int(value)) if key in _TIMINGS else repr(float(value))
+
+
+_TIMINGS = ("STEPLEN", "STEPSPACE", "DIRSETUP", "DIRHOLD")
+
+
+def _is_stepper(ini, joints: int) -> bool:
+    """A machine on step/dir drives (configs/parport.ini): every joint has stepconf's
+    pulse timing, STEPLEN, and there is a base thread."""
+    return (all(ini.get(f"JOINT_{j}", "STEPLEN") is not None for j in range(joints))
+            and bool(ini.number("EMCMOT", "BASE_PERIOD", 0)))
+
+
+def _motors_looped_back(joints: int) -> List[str]:
+    return ([f"net j{j}-pos joint.{j}.motor-pos-cmd => joint.{j}.motor-pos-fb"
+             for j in range(joints)])
+
+
+def _steppers(ini, joints: int) -> List[str]:
+    """stepgen and hal_parport on LinuxCNC's standard pinout (joint n step 3 + 2n, dir
+    2 + 2n, enable pin 1, the vacuum pin 14), open loop as stepconf wires them.  The
+    arms' position-scale is -SCALE: LinuxCNC's joint is -theta, the motor turns as in
+    deltakins."""
+    if joints > 4:
+        raise ValueError(f"[KINS]JOINTS = {joints}: the parallel port's standard pinout "
+                         "has step/dir pins for 4 joints")
+    lines = ['loadrt hal_parport cfg="0x378 out"',
+             f"loadrt stepgen step_type={','.join(['0'] * joints)}",
+             "setp parport.0.reset-time [JOINT_0]STEPLEN",
+             "addf parport.0.read base-thread", "addf stepgen.make-pulses base-thread",
+             "addf parport.0.write base-thread", "addf parport.0.reset base-thread",
+             "addf stepgen.capture-position servo-thread"]
+    for j in range(joints):
+        scale = ini.number(f"JOINT_{j}", "SCALE")
+        lines += [f"net j{j}-step stepgen.{j}.step => parport.0.pin-{3 + 2 * j:02d}-out",
+                  f"net j{j}-dir stepgen.{j}.dir => parport.0.pin-{2 + 2 * j:02d}-out",
+                  f"setp parport.0.pin-{3 + 2 * j:02d}-out-reset 1",
+                  f"net j{j}-pos-cmd joint.{j}.motor-pos-cmd => stepgen.{j}.position-cmd",
+                  f"net j{j}-pos-fb stepgen.{j}.position-fb => joint.{j}.motor-pos-fb",
+                  f"net j{j}-enable joint.{j}.amp-enable-out => stepgen.{j}.enable"
+                  + (" parport.0.pin-01-out" if j == 0 else ""),
+                  f"setp stepgen.{j}.position-scale {(-scale if j < 3 else scale) + 0.0!r}"]
+        lines += [f"setp stepgen.{j}.{param} [JOINT_{j}]{key}" for param, key in (
+            ("maxaccel", "STEPGEN_MAXACCEL"), ("steplen", "STEPLEN"),
+            ("stepspace", "STEPSPACE"), ("dirsetup", "DIRSETUP"), ("dirhold", "DIRHOLD"))]
+    return lines
+
+
+# the vacuum, as deltakins' own HAL files wire it: M3/M4, M7, M8 or M62/M64 P0
+_VACUUM = ["loadrt or2 count=3", "addf or2.0 servo-thread", "addf or2.1 servo-thread",
+           "addf or2.2 servo-thread", "net spindle-on spindle.0.on => or2.0.in0",
+           "net mist iocontrol.0.coolant-mist => or2.0.in1",
+           "net flood iocontrol.0.coolant-flood => or2.1.in0",
+           "net dout-00 motion.digital-out-00 => or2.1.in1",
+           "net spindle-or-mist or2.0.out => or2.2.in0",
+           "net flood-or-dout or2.1.out => or2.2.in1"]
+
+
+def _hal_text(robot, joints: int, steppers=None) -> str:
+    """The HAL file: the module and its pins, motmod, and the motors: looped back, or,
+    with ``steppers`` (the stepper machine's Ini), stepgen and the parallel port."""
+    threads = ("base_period_nsec=[EMCMOT]BASE_PERIOD " if steppers is not None else "")
+    lines = ["# deltakins' kinematics and motion; the motors "
+             + ("on step/dir drives on the parallel port" if steppers is not None
+                else "looped back (a simulated machine)"),
              "loadrt [KINS]KINEMATICS",
-             "loadrt [EMCMOT]EMCMOT servo_period_nsec=[EMCMOT]SERVO_PERIOD num_joints=[KINS]JOINTS",
-             "addf motion-command-handler servo-thread",
-             "addf motion-controller servo-thread",
-             f"setp deltakins.platformradius {robot.R!r}",
+             f"loadrt [EMCMOT]EMCMOT {threads}servo_period_nsec=[EMCMOT]SERVO_PERIOD "
+             "num_joints=[KINS]JOINTS"]
+    if steppers is not None:
+        lines += _steppers(steppers, joints)
+    lines += ["addf motion-command-handler servo-thread",
+             "addf motion-controller servo-thread"]
+    if steppers is not None:
+        lines.append("addf stepgen.update-freq servo-thread")
+    lines += [f"setp deltakins.platformradius {robot.R!r}",
              f"setp deltakins.thighlength {robot.l1!r}",
              f"setp deltakins.shinlength {robot.l2!r}",
              f"setp deltakins.footradius {robot.r!r}",
@@ -207,8 +291,10 @@ def _hal_text(robot, joints: int) -> str:
         for i, chain in enumerate(robot.chains):
             lines += [f"setp deltakins.chain.{i}.{key} {getattr(chain, key.replace('-', '_'))!r}"
                       for key in CHAIN_PINS]
-    lines += [f"net j{j}-pos joint.{j}.motor-pos-cmd => joint.{j}.motor-pos-fb"
-              for j in range(joints)]
+    if steppers is None:
+        lines += _motors_looped_back(joints)
+    lines += _VACUUM + ["net vacuum or2.2.out" + (" => parport.0.pin-14-out"
+                                                  if steppers is not None else "")]
     lines += ["net estop-loop iocontrol.0.user-enable-out => iocontrol.0.emc-enable-in",
               "net tool-prep-loop iocontrol.0.tool-prepare => iocontrol.0.tool-prepared",
               "net tool-change-loop iocontrol.0.tool-change => iocontrol.0.tool-changed"]
