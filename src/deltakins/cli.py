@@ -659,7 +659,8 @@ def build_parser() -> argparse.ArgumentParser:
                            "of INI (a calibrated INI's exact model included): NAME.ini (its "
                            "joints, limits and [TRAJ] in LinuxCNC's frame, [KINS]KINEMATICS = "
                            "deltakins), NAME.hal (the module's geometry and chain pins, motmod, "
-                           "the motors looped back), NAME.tbl; then: linuxcnc DIR/NAME.ini.")
+                           "the motors looped back, or for a stepper machine stepgen and "
+                           "hal_parport), NAME.tbl; then: linuxcnc DIR/NAME.ini.")
     lcfg.add_argument("--config", metavar="INI", help="the machine (default: configs/sim.ini)")
     lcfg.add_argument("-o", "--output", metavar="DIR", required=True, help="the folder to write")
     lcfg.add_argument("--name", help="the files' name (default: the INI's)")
