@@ -407,3 +407,17 @@ def test_the_written_stepper_configuration_steps_the_motors_as_deltakins(tmp_pat
         scale = np.array([ini.number(f"JOINT_{j}", "SCALE") for j in range(3)])
         assert np.abs(steps[at[-1]] - scale * theta).max() <= 1.0, (steps[at[-1]], scale * theta)
         assert np.abs(theta).max() > 5.0 or (x, y) == (0.0, 0.0)
+
+
+def test_a_stepper_machine_beyond_the_ports_pins_is_refused(tmp_path):
+    """Five stepper joints: the parallel port's standard pinout has four."""
+    from hostile import PARPORT, config
+
+    joint4 = ("\n[JOINT_4]\nTYPE = ANGULAR\nHOME = 0\nMIN_LIMIT = -90\nMAX_LIMIT = 90\n"
+              "MAX_VELOCITY = 90\nMAX_ACCELERATION = 900\nSCALE = 10\nSTEPGEN_MAXACCEL = 1000\n"
+              "STEPLEN = 2000\nSTEPSPACE = 2000\nDIRSETUP = 1000\nDIRHOLD = 1000\nFERROR = 1\n"
+              "MIN_FERROR = 0.1\n")
+    ini = config(tmp_path, {"KINS": {"JOINTS": "5"}}, base=PARPORT, extra=joint4)
+    p = deltakins("linuxcnc", "config", "--config", ini, "-o", tmp_path / "out", timeout=60)
+    expect(p, 2, "step/dir pins for 4 joints")
+    assert not (tmp_path / "out").exists() or not any((tmp_path / "out").iterdir())

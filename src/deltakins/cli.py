@@ -322,7 +322,9 @@ def cmd_linuxcnc_config(args) -> int:
 
     try:
         path = write_config(config, args.output, name)
-    except OutputError as exc:
+    except (OutputError, ValueError) as exc:
+        if isinstance(exc, ConfigError):
+            raise  # FILE:LINE: message, as every command says it
         print(f"deltakins linuxcnc config: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     print(f"{path}: run it with linuxcnc {path} (deltakins.so installed: "
