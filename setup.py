@@ -32,5 +32,5 @@ class build_py_with_default_machine(build_py):
             shutil.copy(os.path.join("csrc", name), path)
 
 
-setup(cffi_modules=["src/deltakins/_build_ffi.py:ffibuilder"],
+setup(cffi_modules=[f"src/deltakins/_build_ffi.py:{name.lstrip('_')}" for name in _csources.EXTENSIONS],
       cmdclass={"build_py": build_py_with_default_machine})

@@ -1,4 +1,4 @@
-"""Benchmark the workspace scan (csrc/dk_workspace.c) against the same scan in numpy,
+"""Benchmark the workspace scan (csrc/workspace/dk_workspace.c) against the same scan in numpy,
 and time the full ``deltakins workspace`` report for configs/sim.ini.
 
     python benchmarks/bench_workspace.py [--resolution MM] [--numpy-points N]

@@ -163,7 +163,7 @@ def test_a_reader_before_its_writer_in_a_batch(monkeypatch):
 def probes(batch, capacity=100_000, emptied=None):
     """A base and a servo thread, each with a C probe noting (time, thread) in one log;
     with ``emptied`` (a list), a full log is emptied into it by the probes' retry."""
-    from deltakins._kinematics import ffi
+    from deltakins._hal import ffi
     hal = core.Hal()
     hal.batch = batch
     log = ffi.new("dk_hal_probe_log *")
@@ -189,7 +189,7 @@ def probes(batch, capacity=100_000, emptied=None):
 
 
 def order_log(batch, seconds):
-    from deltakins._kinematics import ffi
+    from deltakins._hal import ffi
     hal, log, entries = probes(batch)
     hal.advance(seconds)
     hal.advance(seconds)
@@ -225,7 +225,7 @@ def test_a_failing_c_function_stops_the_threads_at_its_tick():
 
 def test_a_retried_failure_goes_on_from_the_same_call():
     # the servo probe's retry empties the full log: nothing is lost or repeated
-    from deltakins._kinematics import ffi
+    from deltakins._hal import ffi
     seen = []
     hal, log, entries = probes(True, capacity=64, emptied=seen)
     reference, _, _ = order_log(False, 0.0105)
@@ -271,7 +271,7 @@ def test_parameters_changed_between_batches_are_followed(monkeypatch):
 
 
 def test_run_threads_checks_its_arguments():
-    from deltakins._kinematics import ffi, lib
+    from deltakins._hal import ffi, lib
     bad = -lib.DK_BAD_ARGUMENT
     threads = ffi.new("dk_hal_thread[2]")
     failed = ffi.new("ptrdiff_t[2]")

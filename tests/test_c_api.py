@@ -8,7 +8,7 @@ import pytest
 from conftest import ROOT, WILLIAMS
 
 import deltakins as dk
-from deltakins._kinematics import ffi, lib
+from deltakins._kins import ffi, lib
 
 
 def model(**geo):
@@ -144,6 +144,36 @@ def test_nominal_model_places_chains_exactly():
     assert m.chain[2].e1[0] == -0.5 and m.chain[0].e2[2] == 1.0 and m.chain[1].e1[2] == 0.0
 
 
+def test_every_c_file_is_in_one_extension():
+    """csrc/ by subsystem: each C file of the core is compiled into exactly one of the
+    extensions (deltakins._kins, _gcode, _planner, _hal), each header it lists exists,
+    and the LinuxCNC module builds from the kinematics' own sources."""
+    from deltakins import _csources
+
+    listed = [s for e in _csources.EXTENSIONS.values() for s in e["sources"]]
+    on_disk = sorted(str(p.relative_to(ROOT / "csrc")) for p in (ROOT / "csrc").rglob("*.c")
+                     if p.parent.name != "linuxcnc")
+    assert sorted(listed) == on_disk
+    for e in _csources.EXTENSIONS.values():
+        assert all((ROOT / "csrc" / h).is_file() for h in e["headers"])
+    assert set(_csources.KINEMATICS_SOURCES) <= set(_csources.EXTENSIONS["_kins"]["sources"])
+    for name in _csources.EXTENSIONS:
+        __import__(f"deltakins.{name}")
+
+
+def test_the_build_fails_on_a_missing_file(monkeypatch):
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("_build_ffi_check", ROOT / "src/deltakins/_build_ffi.py")
+    build = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(build)
+    monkeypatch.setitem(build._csources.EXTENSIONS, "_kins",
+                        {**build._csources.EXTENSIONS["_kins"],
+                         "sources": ["kins/dk_nothing.c"]})
+    with pytest.raises(FileNotFoundError, match="dk_nothing.c"):
+        build.builder("_kins")
+
+
 def test_standalone_c_program(tmp_path):
     """The core builds and runs from a plain C program: no Python headers, no globals."""
     cc = shutil.which("cc") or shutil.which("gcc")
@@ -151,7 +181,10 @@ def test_standalone_c_program(tmp_path):
         pytest.skip("no C compiler")
     csrc = ROOT / "csrc"
     exe = tmp_path / "standalone"
-    sources = [str(p) for p in sorted(csrc.glob("*.c"))]
+    # every C file of the core, each subsystem's (the LinuxCNC module's glue needs
+    # LinuxCNC's headers: it has its own test)
+    sources = [str(p) for p in sorted(csrc.rglob("*.c")) if p.parent.name != "linuxcnc"]
+    assert len(sources) >= 14
     subprocess.run([cc, "-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-pedantic",
                     "-I", str(csrc), str(ROOT / "tests/c/standalone.c"), *sources, "-lm",
                     "-o", str(exe)], check=True, capture_output=True)

@@ -114,6 +114,13 @@ S, P = SIM, PARPORT
 #: ``{KEY}`` in the text is the line of another key of the section.
 CASES = [
     (S, "KINS", "KINEMATICS", "trivkins", "must be 'rotarydeltakins' or 'deltakins'"),
+    (S, "KINS", "KINEMATICS", "rotarydeltakins extra=1", "has the module argument 'extra=1', "
+     "which deltakins does not know (rotarydeltakins takes none)"),
+    (S, "KINS", "KINEMATICS", "deltakins conventions=rotarydelta", "has conventions=rotarydelta: "
+     "deltakins runs in its own frame and joint sign, conventions=seed (rotarydelta is "
+     "LinuxCNC's, for its motion)"),
+    (S, "KINS", "KINEMATICS", "deltakins conventions=seed x", "has the module argument 'x', "
+     "which deltakins does not know (deltakins takes conventions=seed)"),
     (S, "KINS", "JOINTS", "2", "must be between 3 and 9 " + JOINTS_WHY),
     (S, "KINS", "JOINTS", "99", "must be between 3 and 9 " + JOINTS_WHY),
     (S, "KINS", "JOINTS", "10", "must be between 3 and 9 " + JOINTS_WHY),
@@ -263,7 +270,7 @@ def test_a_value_at_the_edge_of_its_rule_is_accepted(tmp_path):
              (P, "EMCMOT", "BASE_PERIOD", str(limits.MIN_THREAD_PERIOD_NS)),
              (S, "DISPLAY", "SAMPLE_PERIOD", str(limits.MIN_THREAD_PERIOD_NS)),
              (S, "EMCMOT", "SERVO_PERIOD", str(limits.MAX_THREAD_PERIOD_NS)),
-             (S, "KINS", "JOINTS", "3"), (S, "KINS", "KINEMATICS", "rotarydeltakins extra=1"),
+             (S, "KINS", "JOINTS", "3"), (S, "KINS", "KINEMATICS", "deltakins conventions=seed"),
              (S, "KINS", "SWING_LIMIT", "90"), (S, "KINS", "MIN_CONDITIONING", "0"),
              (S, "KINS", "LINK_RADIUS", "0"), (S, "KINS", "lE", "-35.5"), (S, "KINS", "r", "0"),
              (S, "JOINT_0", "SCALE", "-80"), (S, "JOINT_0", "MIN_FERROR", "1.0"),
@@ -318,7 +325,7 @@ def test_rules_across_keys_and_sections_of_deltakins_own(tmp_path):
 
 
 def test_the_schema_and_the_c_model_agree_on_every_chain_parameter():
-    """Each [CHAIN_n] rule at its bounds against csrc/dk_model.c (the model built without
+    """Each [CHAIN_n] rule at its bounds against csrc/kins/dk_model.c (the model built without
     the schema): accepted just inside, refused just outside, by both."""
     nominal = dk.Delta()
     fields = dict(dk.CHAIN_KEYS)
@@ -345,7 +352,7 @@ def test_the_schema_and_the_c_model_agree_on_every_chain_parameter():
 
 
 def test_the_schemas_bounds_are_the_c_headers():
-    header = (ROOT / "csrc" / "dk_chain.h").read_text()
+    header = (ROOT / "csrc" / "kins" / "dk_chain.h").read_text()
     defined = dict(re.findall(r"#define (DK_MAX_\w+) ([0-9e.]+)", header))
     assert float(defined["DK_MAX_LENGTH"]) == schema.MAX_LENGTH
     assert float(defined["DK_MAX_ANGLE"]) == schema.MAX_ANGLE

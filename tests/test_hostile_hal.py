@@ -22,7 +22,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from deltakins import limits
-from deltakins._kinematics import ffi, lib
+from deltakins._hal import ffi, lib
 from deltakins.hal import Hal, Halcmd, HalError, HalFileError
 from deltakins.hal.core import STRETCH_TICKS
 from deltakins.hal.motion import Motion

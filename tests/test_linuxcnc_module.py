@@ -69,6 +69,27 @@ def test_the_module_loads_with_its_pins(modules, tmp_path):
         np.testing.assert_allclose(got, want, atol=1e-9)
 
 
+@needs_halrun
+@pytest.mark.parametrize("value", ["bogus", "", "SEED", "seed2"])
+def test_an_unknown_convention_is_refused_by_name(modules, tmp_path, value):
+    """conventions= is rotarydelta or seed; anything else: loadrt fails, saying so."""
+    hal = tmp_path / "k.hal"
+    hal.write_text(f"loadrt deltakins conventions={value}\nshow pin\n")
+    p = halrun(hal, modules=modules)
+    assert p.returncode != 0
+    assert "rotarydelta" in p.stdout + p.stderr and "deltakins.status" not in p.stdout
+
+
+@needs_halrun
+@pytest.mark.parametrize("value", ["rotarydelta", "seed"])
+def test_both_conventions_load(modules, tmp_path, value):
+    hal = tmp_path / "k.hal"
+    hal.write_text(f"loadrt deltakins conventions={value}\nshow pin deltakins.status\n")
+    p = halrun(hal, modules=modules)
+    assert p.returncode == 0, p.stdout + p.stderr
+    assert "deltakins.status" in table(p.stdout)
+
+
 def test_a_dest_that_is_a_file_is_refused(tmp_path):
     f = tmp_path / "file"
     f.write_text("x")
@@ -221,7 +242,7 @@ def test_an_unreachable_point_is_refused_in_linuxcnc_with_the_chains_named(modul
     status = s.rows["deltakins.status"].astype(int)
     assert status[0] == 0 and status[-1] != 0
     code, chains = status[-1] & 0xFF, status[-1] >> 8
-    assert code == dk._kinematics.lib.DK_UNREACHABLE and chains == 0b111  # straight down: all three
+    assert code == dk._kins.lib.DK_UNREACHABLE and chains == 0b111  # straight down: all three
     assert s.rows["deltakins.fail-count"][-1] >= 1
     assert np.abs(joints).max() < 90  # the joints never went where no pose is
 
@@ -235,7 +256,7 @@ def test_a_bad_geometry_on_the_pins_is_refused_not_computed(modules, geometry):
     s, joints = _session("deltakins", modules, program, geometry=geometry,
                          more_pins={"deltakins.status": "s", "deltakins.fail-count": "u"},
                          done=False)
-    assert (s.rows["deltakins.status"][-1:] == dk._kinematics.lib.DK_BAD_GEOMETRY).all()
+    assert (s.rows["deltakins.status"][-1:] == dk._kins.lib.DK_BAD_GEOMETRY).all()
     assert s.rows["deltakins.fail-count"][-1] >= 1
     assert np.isfinite(joints).all() and np.abs(joints).max() < 1e-9
 
@@ -267,7 +288,7 @@ def _written_session(tmp_path, modules, config, program, more_pins=None, base_pe
     expect(deltakins("linuxcnc", "config", "--config", config, "-o", folder, "--name", "robot"),
            0, "robot.ini")
     ini = (folder / "robot.ini").read_text()
-    assert "KINEMATICS = deltakins" in ini
+    assert "KINEMATICS = deltakins conventions=seed" in ini
     ini = (ini.replace("DISPLAY = axis", "DISPLAY = {dir}/display.py")
            .replace("robot.var", "session.var").replace("robot.tbl", "session.tbl")
            .replace("robot.hal", "session.hal"))
@@ -305,7 +326,8 @@ def _written_session(tmp_path, modules, config, program, more_pins=None, base_pe
 def test_the_written_configuration_runs_the_robot_in_linuxcnc(tmp_path, modules, calibrated):
     """deltakins linuxcnc config of sim.ini (and of a calibrated copy: its [CHAIN_n]
     become setp lines of the chain pins): LinuxCNC runs a program on it, and where it
-    holds a point its joints are deltakins' own inverse of it (LinuxCNC's sign) to 1e-12."""
+    holds a point its joints are deltakins' own inverse of it to 1e-12 (conventions=seed:
+    the program's coordinates and the joint angles are deltakins')."""
     from hostile import SIM, config
 
     ini = config(tmp_path, extra=CALIBRATED) if calibrated else SIM
@@ -319,8 +341,9 @@ def test_the_written_configuration_runs_the_robot_in_linuxcnc(tmp_path, modules,
         at = np.flatnonzero(np.abs(world - [x, y, z]).max(axis=1) < 1e-9)
         assert len(at) > 100, (x, y, z)
         k = at[-1]
-        want = -robot.inverse([-world[k, 1], world[k, 0], world[k, 2]])
+        want = robot.inverse(world[k])
         assert np.abs(joints[k, :3] - want).max() <= 1e-12
+        assert np.abs(want).max() > 5.0 or (x, y) == (0.0, 0.0)
 
 
 @pytest.mark.parametrize("name", ["../x", ".hidden", "a/b"])
@@ -330,16 +353,14 @@ def test_a_config_name_with_a_folder_is_refused(tmp_path, name):
     assert not (tmp_path / "out").exists()
 
 
-def test_the_written_configuration_keeps_linuxcncs_sign(tmp_path):
-    """The arms' limits and HOME negated (rotarydeltakins' theta), the A axis as it is;
-    no -0.0 in the file."""
+def test_the_written_configuration_keeps_deltakins_frame_and_sign(tmp_path):
+    """conventions=seed: the joints' limits and HOME those of the deltakins INI."""
     from deltakins.config import Ini
     from hostile import SIM
 
     expect(deltakins("linuxcnc", "config", "--config", SIM, "-o", tmp_path, timeout=60), 0)
     ours = Ini.read(SIM)
     text = (tmp_path / "sim.ini").read_text()
-    assert "-0.0" not in text
     sections = {}
     current = None
     for line in text.splitlines():
@@ -348,11 +369,10 @@ def test_the_written_configuration_keeps_linuxcncs_sign(tmp_path):
         elif "=" in line and current is not None:
             key, value = (s.strip() for s in line.split("=", 1))
             current[key] = value
-    for j in range(3):
-        assert float(sections[f"JOINT_{j}"]["MIN_LIMIT"]) == -ours.number(f"JOINT_{j}", "MAX_LIMIT")
-        assert float(sections[f"JOINT_{j}"]["MAX_LIMIT"]) == -ours.number(f"JOINT_{j}", "MIN_LIMIT")
-    assert float(sections["JOINT_3"]["MAX_LIMIT"]) == ours.number("JOINT_3", "MAX_LIMIT")
-    assert sections["KINS"] == {"KINEMATICS": "deltakins", "JOINTS": "4"}
+    for j in range(4):
+        for key in ("MIN_LIMIT", "MAX_LIMIT", "HOME", "MAX_VELOCITY", "MAX_ACCELERATION"):
+            assert float(sections[f"JOINT_{j}"][key]) == ours.number(f"JOINT_{j}", key), (j, key)
+    assert sections["KINS"] == {"KINEMATICS": "deltakins conventions=seed", "JOINTS": "4"}
     assert sections["TRAJ"]["COORDINATES"] == "X Y Z A"
 
 
@@ -374,8 +394,7 @@ def test_the_configuration_never_writes_over_its_machine(tmp_path):
 def test_the_written_stepper_configuration_steps_the_motors_as_deltakins(tmp_path, modules):
     """From parport.ini: stepgen and hal_parport on the standard pinout, open loop.
     Where LinuxCNC holds a point, each arm's stepgen count is SCALE times deltakins'
-    own joint angle there (deltakins' sign: the motors turn as deltakins drives them),
-    to a step."""
+    own joint angle there (the motors turn as deltakins drives them), to a step."""
     from deltakins.config import Ini
     from hostile import PARPORT
 
@@ -403,7 +422,7 @@ def test_the_written_stepper_configuration_steps_the_motors_as_deltakins(tmp_pat
     for x, y, z in points:
         at = np.flatnonzero(np.abs(world - [x, y, z]).max(axis=1) < 1e-9)
         assert len(at) > 100, (x, y, z)
-        theta = robot.inverse([-y, x, z])
+        theta = robot.inverse([x, y, z])
         scale = np.array([ini.number(f"JOINT_{j}", "SCALE") for j in range(3)])
         assert np.abs(steps[at[-1]] - scale * theta).max() <= 1.0, (steps[at[-1]], scale * theta)
         assert np.abs(theta).max() > 5.0 or (x, y) == (0.0, 0.0)

@@ -1,4 +1,4 @@
-"""motion-controller in C (csrc/dk_motion.c) against the Python motion module it
+"""motion-controller in C (csrc/hal/components/dk_motion.c) against the Python motion module it
 replaced (with the events applied at their samples' times, as motion applies them
 since it has synchronised outputs, and LinuxCNC's I/O and spindle pins beside): the
 same pins, trace, events, aborts and following errors, to the bit, on
@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 from conftest import ROOT
 
-from deltakins._kinematics import ffi, lib
+from deltakins._hal import ffi, lib
 from deltakins.config import Ini
 from deltakins.gcode import interpret
 from deltakins.hal import Hal, Halcmd

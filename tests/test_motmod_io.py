@@ -619,7 +619,7 @@ def test_an_analog_input_that_is_not_a_number_is_a_fault():
 
 
 def test_the_c_function_refuses_a_broken_wait_or_input():
-    from deltakins._kinematics import ffi, lib
+    from deltakins._hal import ffi, lib
     hal, m = machine([move(0.0, 5)])
     hal.advance(T)
     c = m._c

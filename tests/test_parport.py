@@ -192,7 +192,7 @@ def test_batched_reset_after_a_write_outside_the_batch():
 
 
 def test_port_functions_check_their_arguments():
-    from deltakins._kinematics import ffi, lib
+    from deltakins._hal import ffi, lib
     bad = -lib.DK_BAD_ARGUMENT
     for funct in (lib.dk_parport_read_funct, lib.dk_parport_write_funct, lib.dk_parport_reset_funct):
         assert funct(ffi.NULL, 0, 20000) == bad

@@ -1,4 +1,4 @@
-"""LinuxCNC's sampler (the real-time FIFO, csrc/dk_sampler.c) and halsampler (the user
+"""LinuxCNC's sampler (the real-time FIFO, csrc/hal/components/dk_sampler.c) and halsampler (the user
 program that prints it): conformance with LinuxCNC 2.9's halrun, the FIFO's full /
 overrun / curr-depth behaviour, the reader API, and the errors."""
 import math
@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from halrun import HALRUN, functions, halrun, table
 
-from deltakins._kinematics import ffi, lib
+from deltakins._hal import ffi, lib
 from deltakins.hal import Halcmd, HalFileError
 from deltakins.hal.core import HalError
 from deltakins.hal.halsampler import Options, lines

@@ -294,7 +294,7 @@ def test_the_step_rate_limit_matches_linuxcnc(tmp_path):
 # -- the driver model on its own ------------------------------------------------------
 
 def test_the_driver_counts_and_flags_each_kind_of_violation():
-    from deltakins._kinematics import ffi, lib
+    from deltakins._hal import ffi, lib
     d = ffi.new("dk_driver *")
     lib.dk_driver_init(d)
     d.step_pin, d.dir_pin = 3, 2

@@ -5,7 +5,7 @@ import math
 import re
 
 import pytest
-from deltakins._kinematics import ffi, lib
+from deltakins._hal import ffi, lib
 from halrun import HALRUN, halrun
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st

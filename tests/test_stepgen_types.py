@@ -8,7 +8,7 @@ import shutil
 from collections import Counter
 
 import pytest
-from deltakins._kinematics import ffi, lib
+from deltakins._hal import ffi, lib
 from halrun import HALRUN, halrun, table
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st

@@ -15,7 +15,7 @@ from conftest import ROOT
 from reference import RefDelta
 
 import deltakins as dk
-from deltakins._kinematics import ffi, lib
+from deltakins._kins import ffi, lib
 from deltakins.cli import main
 from deltakins.workspace import (JOINTS, REACHABLE, USABLE, WORKSPACE, Limits, evaluate,
                                  largest_cylinder, ray_exit, report, scan)

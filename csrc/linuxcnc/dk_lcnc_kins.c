@@ -4,9 +4,12 @@
  * from this file and exactly the kinematics sources the Python extension compiles,
  * with the same compiler flags, so that LinuxCNC's joints are deltakins' to the bit.
  *
- * The frame and joint sign are LinuxCNC's rotarydeltakins' (so a config changes only
- * the module's name): theta_lcnc = -theta, (x, y)_lcnc = (y, -x), z the same.  Joints
- * 3..8 are A B C U V W unchanged.  Pins (float in unless said):
+ * The frame and joint sign are by default LinuxCNC's rotarydeltakins' (so a config
+ * changes only the module's name): theta_lcnc = -theta, (x, y)_lcnc = (y, -x), z the
+ * same.  "loadrt deltakins conventions=seed" keeps deltakins' own (the seed's) frame
+ * and sign instead: the programs and joint angles of "deltakins run", as the configs
+ * "deltakins linuxcnc config" writes use it.  Joints 3..8 are A B C U V W unchanged.
+ * Pins (float in unless said):
  *   deltakins.platformradius, thighlength, shinlength, footradius: rotarydeltakins'
  *     (R, l1, l2, r), its defaults 10, 10, 14, 6;  deltakins.toollength: lE (0);
  *   deltakins.exact (bit in): the chains below instead of the four lengths;
@@ -23,7 +26,7 @@
 #include "hal.h"
 #include "kinematics.h"
 
-#include "deltakins.h"
+#include "kins/dk_kins.h"
 
 MODULE_AUTHOR("deltakins");
 MODULE_DESCRIPTION("rotary delta kinematics: deltakins' nominal and exact models");
@@ -56,6 +59,11 @@ typedef struct {
    shared memory) is reached through this pointer, set once at load. */
 static dk_lcnc *kins;
 static int comp_id;
+/* 1: deltakins' frame and joint sign; 0: rotarydeltakins' (read once, at load) */
+static int seed_frame;
+
+static char *conventions = "rotarydelta";
+RTAPI_MP_STRING(conventions, "frame and joint sign: rotarydelta (LinuxCNC's) or seed (deltakins')");
 
 static void chain_values(const dk_chain_params *c, double *v)
 {
@@ -134,12 +142,13 @@ int kinematicsForward(const double *joint, struct EmcPose *world,
     if (status != DK_OK)
         return failed(status);
     double xyz[3];
-    status = dk_forward1(&kins->model, -joint[0], -joint[1], -joint[2], xyz,
-                         DK_PLATFORM_BELOW);
+    const double sign = seed_frame ? 1.0 : -1.0;
+    status = dk_forward1(&kins->model, sign * joint[0], sign * joint[1], sign * joint[2],
+                         xyz, DK_PLATFORM_BELOW);
     if (status != DK_OK)
         return failed(status);
-    world->tran.x = xyz[1];
-    world->tran.y = -xyz[0];
+    world->tran.x = seed_frame ? xyz[0] : xyz[1];
+    world->tran.y = seed_frame ? xyz[1] : -xyz[0];
     world->tran.z = xyz[2];
     world->a = joint[3];
     world->b = joint[4];
@@ -160,13 +169,15 @@ int kinematicsInverse(const struct EmcPose *world, double *joint,
     if (status != DK_OK)
         return failed(status);
     double theta[3];
-    status = dk_inverse1(&kins->model, -world->tran.y, world->tran.x, world->tran.z, theta,
-                         DK_ELBOW_OUT);
+    const double x = seed_frame ? world->tran.x : -world->tran.y;
+    const double y = seed_frame ? world->tran.y : world->tran.x;
+    status = dk_inverse1(&kins->model, x, y, world->tran.z, theta, DK_ELBOW_OUT);
     if (status != DK_OK)
         return failed(status);
-    joint[0] = -theta[0];
-    joint[1] = -theta[1];
-    joint[2] = -theta[2];
+    const double sign = seed_frame ? 1.0 : -1.0;
+    joint[0] = sign * theta[0];
+    joint[1] = sign * theta[1];
+    joint[2] = sign * theta[2];
     joint[3] = world->a;
     joint[4] = world->b;
     joint[5] = world->c;
@@ -223,8 +234,24 @@ static void set_defaults(dk_lcnc *k)
     k->have_model = 0;
 }
 
+static int equal(const char *a, const char *b)
+{
+    while (*a != '\0' && *a == *b) {
+        a++;
+        b++;
+    }
+    return *a == *b;
+}
+
 int rtapi_app_main(void)
 {
+    if (conventions == NULL || !(equal(conventions, "rotarydelta") || equal(conventions, "seed"))) {
+        rtapi_print_msg(RTAPI_MSG_ERR, "deltakins: conventions=%s: it is rotarydelta "
+                        "(LinuxCNC's frame and joint sign, the default) or seed (deltakins')\n",
+                        conventions == NULL ? "(none)" : conventions);
+        return -EINVAL;
+    }
+    seed_frame = equal(conventions, "seed");
     comp_id = hal_init("deltakins");
     if (comp_id < 0)
         return comp_id;

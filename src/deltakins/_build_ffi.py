@@ -1,8 +1,10 @@
-"""cffi build script (out-of-line API mode) for the C kinematics core in csrc/.
+"""cffi build scripts (out-of-line API mode): one extension per subsystem of csrc/, as
+_csources.EXTENSIONS lists them (deltakins._kins, _gcode, _planner, _hal).
 
-The cdef is cut from csrc/deltakins.h between its cdef-begin and cdef-end markers, so
-the declarations Python sees are the ones the C compiler sees: they cannot drift.
-Run by setuptools through ``cffi_modules`` in setup.py.
+Each cdef is cut from its headers between their cdef-begin and cdef-end markers, so
+the declarations Python sees are the ones the C compiler sees: they cannot drift.  A
+file that is not there fails the build.  Run by setuptools through ``cffi_modules`` in
+setup.py (one entry per extension: ``_build_ffi.py:kins`` ...).
 """
 import importlib.util
 from pathlib import Path
@@ -16,8 +18,13 @@ CSRC = ROOT / "csrc"
 _spec = importlib.util.spec_from_file_location("_csources", Path(__file__).with_name("_csources.py"))
 _csources = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(_csources)
-SOURCES = _csources.KINEMATICS_SOURCES + _csources.OTHER_SOURCES
-CFLAGS = _csources.CFLAGS
+
+
+def _existing(name: str) -> Path:
+    path = CSRC / name
+    if not path.is_file():
+        raise FileNotFoundError(f"csrc/{name}: listed in _csources.py but not there")
+    return path
 
 
 def cdef_text(header: Path) -> str:
@@ -27,20 +34,26 @@ def cdef_text(header: Path) -> str:
     return text[begin:end]
 
 
-# deltakins.h is the core's interface; the headers after it declare more of it (each
-# includes deltakins.h and has its own cdef markers)
-HEADERS = ["deltakins.h", "dk_motion.h", "dk_sampler.h", "dk_workspace.h"]
+def builder(name: str) -> FFI:
+    spec = _csources.EXTENSIONS[name]
+    ffi = FFI()
+    ffi.cdef("".join(cdef_text(_existing(h)) for h in spec["headers"]))
+    ffi.set_source(
+        f"deltakins.{name}",
+        "".join(f'#include "{h}"\n' for h in spec["headers"]),
+        sources=[str(_existing(s).relative_to(ROOT)) for s in spec["sources"]],
+        include_dirs=[str(CSRC.relative_to(ROOT))],
+        extra_compile_args=spec["flags"],
+        libraries=["m"],
+    )
+    return ffi
 
-ffibuilder = FFI()
-ffibuilder.cdef("".join(cdef_text(CSRC / h) for h in HEADERS if (CSRC / h).exists()))
-ffibuilder.set_source(
-    "deltakins._kinematics",
-    "".join(f'#include "{h}"\n' for h in HEADERS if (CSRC / h).exists()),
-    sources=[str((CSRC / s).relative_to(ROOT)) for s in SOURCES if (CSRC / s).exists()],
-    include_dirs=[str(CSRC.relative_to(ROOT))],
-    extra_compile_args=CFLAGS,
-    libraries=["m"],
-)
+
+kins = builder("_kins")
+gcode = builder("_gcode")
+planner = builder("_planner")
+hal = builder("_hal")
 
 if __name__ == "__main__":
-    ffibuilder.compile(verbose=True)
+    for ffi in (kins, gcode, planner, hal):
+        ffi.compile(verbose=True)

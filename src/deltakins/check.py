@@ -24,7 +24,7 @@ from typing import Dict, List, Optional, Sequence, Tuple, Union
 import numpy as np
 
 from .config import ConfigError, Ini, joint_count, point_width
-from ._kinematics import lib
+from ._kins import lib
 from .kinematics import Delta
 from .planner import Arc, Line
 

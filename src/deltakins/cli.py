@@ -659,8 +659,9 @@ def build_parser() -> argparse.ArgumentParser:
     lcfg = lsub.add_parser("config", help="write a LinuxCNC configuration for this robot",
                            description="Write a LinuxCNC 2.9 configuration folder for the robot "
                            "of INI (a calibrated INI's exact model included): NAME.ini (its "
-                           "joints, limits and [TRAJ] in LinuxCNC's frame, [KINS]KINEMATICS = "
-                           "deltakins), NAME.hal (the module's geometry and chain pins, motmod, "
+                           "joints, limits and [TRAJ]; [KINS]KINEMATICS = deltakins conventions=seed: "
+                           "deltakins' frame and joint sign, so that the programs and joint "
+                           "angles are those of deltakins run), NAME.hal (the module's geometry and chain pins, motmod, "
                            "the motors looped back, or for a stepper machine stepgen and "
                            "hal_parport), NAME.tbl; then: linuxcnc DIR/NAME.ini.")
     lcfg.add_argument("--config", metavar="INI", help="the machine (default: configs/sim.ini)")

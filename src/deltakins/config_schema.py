@@ -31,7 +31,7 @@ runs each thread on the multiples of its own period (hal.core.Hal._run_threads),
 LinuxCNC rounds the servo period to a multiple of the base period.
 
 Bounds that are not physical ones keep the arithmetic finite: lengths within the C
-model's 1e9 mm (csrc/dk_chain.h, DK_MAX_LENGTH), rates within 1e12 units/s, times in
+model's 1e9 mm (csrc/kins/dk_chain.h, DK_MAX_LENGTH), rates within 1e12 units/s, times in
 ns within an int64.  :func:`describe` lists the table, a line per key.
 """
 from __future__ import annotations
@@ -44,9 +44,9 @@ from typing import Callable, Dict, List, Optional, Sequence, Tuple
 from . import limits
 from .config import ConfigError
 
-#: The C model's bound on lengths and radii, mm (csrc/dk_chain.h DK_MAX_LENGTH).
+#: The C model's bound on lengths and radii, mm (csrc/kins/dk_chain.h DK_MAX_LENGTH).
 MAX_LENGTH = 1e9
-#: The C kernels' bound on joint angles, deg (csrc/dk_chain.h DK_MAX_ANGLE).
+#: The C kernels' bound on joint angles, deg (csrc/kins/dk_chain.h DK_MAX_ANGLE).
 MAX_ANGLE = 1e15
 #: Speeds, accelerations, torques: beyond any machine (1e12 mm/s is 3000 times the
 #: speed of light), and squares of them stay finite.
@@ -156,6 +156,31 @@ class Choice:
     def describe(self) -> str:
         names = [repr(o) for o in self.options]
         return names[0] if len(names) == 1 else ", ".join(names[:-1]) + " or " + names[-1]
+
+
+@dataclass(frozen=True)
+class Kinematics:
+    """[KINS]KINEMATICS: the module's name and its arguments, each one deltakins acts
+    on: rotarydeltakins has none (LinuxCNC's takes none either); deltakins'
+    ``conventions=seed`` is the frame and joint sign deltakins runs in."""
+
+    def parse(self, text: str) -> str:
+        name, *args = text.split()
+        if name not in ("rotarydeltakins", "deltakins"):
+            raise Bad(f"must be {self.describe()}")
+        for arg in args:
+            if name == "deltakins" and arg == "conventions=seed":
+                continue
+            if name == "deltakins" and arg.startswith("conventions="):
+                raise Bad(f"has {arg}: deltakins runs in its own frame and joint sign, "
+                          "conventions=seed (rotarydelta is LinuxCNC's, for its motion)")
+            raise Bad(f"has the module argument {arg!r}, which deltakins does not know "
+                      + ("(deltakins takes conventions=seed)" if name == "deltakins"
+                         else "(rotarydeltakins takes none)"))
+        return name
+
+    def describe(self) -> str:
+        return "'rotarydeltakins' or 'deltakins'"
 
 
 @dataclass(frozen=True)
@@ -383,9 +408,10 @@ def _obstacle_shape(v: Values) -> None:
 # -- the table ----------------------------------------------------------------------------
 
 KINS = Section({
-    "KINEMATICS": Key(Choice(("rotarydeltakins", "deltakins"), first_word=True),
+    "KINEMATICS": Key(Kinematics(),
                       "the kinematics: deltakins' exact model or LinuxCNC's rotarydeltakins "
-                      "geometry (module arguments may follow the name)"),
+                      "geometry (deltakins may be followed by conventions=seed, its own "
+                      "frame, as deltakins linuxcnc config writes it)"),
     "JOINTS": Key(Integer(3, 9), "the joints: the three arms, then the extra axes A (the "
                   "tool's rotation, joint 3), B C (joints 4, 5, deg), U V W (joints 6-8, mm)",
                   "deltakins drives a rotary delta: 3 arms and up to 6 extra axes, as "
@@ -407,7 +433,7 @@ KINS = Section({
                                    positive=True),
 }, rules=(_less("ELBOW_MIN", "ELBOW_MAX"),), meaning="the robot's kinematics")
 
-#: [CHAIN_0]..[CHAIN_2], the exact model (Delta.from_ini): csrc/dk_model.c's
+#: [CHAIN_0]..[CHAIN_2], the exact model (Delta.from_ini): csrc/kins/dk_model.c's
 #: params_valid, so that a value the model refuses is reported at its own line.
 CHAIN = Section({
     "BASE_RADIUS": _length("the chain's base pivot from the base centre"),

@@ -27,7 +27,7 @@ from typing import NamedTuple, Optional, Sequence, Tuple
 
 import numpy as np
 
-from ._kinematics import ffi, lib
+from ._kins import ffi, lib
 from ._parallel import run_split
 from .config import ConfigError, Ini
 

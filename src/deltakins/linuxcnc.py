@@ -126,13 +126,15 @@ CHAIN_PINS = ("base-radius", "base-angle", "base-height", "axis-yaw", "axis-tilt
               "platform-height")
 
 
+#: the module's load line in the written configs: deltakins' own frame and joint sign,
+#: so that the machine's programs, limits and joint angles are those of deltakins run
+KINEMATICS = "deltakins conventions=seed"
+
+
 def _joint_limits(ini, j: int):
-    """[JOINT_j]'s limits in LinuxCNC's joint sign: the arms' angles are negated
-    (rotarydeltakins' theta), so their MIN and MAX swap; the extra axes pass through."""
-    lo, hi = ini.number(f"JOINT_{j}", "MIN_LIMIT"), ini.number(f"JOINT_{j}", "MAX_LIMIT")
-    home = ini.number(f"JOINT_{j}", "HOME", 0.0)
-    # (+ 0.0: no "-0.0" in the file)
-    return (-hi + 0.0, -lo + 0.0, -home + 0.0) if j < 3 else (lo, hi, home)
+    """[JOINT_j]'s MIN_LIMIT, MAX_LIMIT and HOME (conventions=seed: deltakins' own)."""
+    return (ini.number(f"JOINT_{j}", "MIN_LIMIT"), ini.number(f"JOINT_{j}", "MAX_LIMIT"),
+            ini.number(f"JOINT_{j}", "HOME", 0.0))
 
 
 def config_texts(ini_path: "str | os.PathLike[str]", name: str) -> dict:
@@ -162,7 +164,7 @@ def config_texts(ini_path: "str | os.PathLike[str]", name: str) -> dict:
             "ANGULAR_UNITS = degree", f"DEFAULT_LINEAR_VELOCITY = {vmax!r}",
             f"MAX_LINEAR_VELOCITY = {vmax!r}", f"DEFAULT_LINEAR_ACCELERATION = {amax!r}",
             f"MAX_LINEAR_ACCELERATION = {amax!r}",
-            "[KINS]", "KINEMATICS = deltakins", f"JOINTS = {joints}"]
+            "[KINS]", f"KINEMATICS = {KINEMATICS}", f"JOINTS = {joints}"]
     for letter in letters:
         if letter in box:
             lo, hi = box[letter]
@@ -183,7 +185,7 @@ def config_texts(ini_path: "str | os.PathLike[str]", name: str) -> dict:
                  f"FERROR = {ferror!r}",
                  f"MIN_FERROR = {ini.number(f'JOINT_{j}', 'MIN_FERROR', ferror)!r}",
                  # no home switches on the simulated motors: homed where they are,
-                 # at HOME (the arms' HOME in LinuxCNC's sign)
+                 # at HOME
                  f"HOME = {home!r}", f"HOME_OFFSET = {home!r}", "HOME_SEARCH_VEL = 0",
                  "HOME_LATCH_VEL = 0", "HOME_SEQUENCE = 0"]
     steppers = _is_stepper(ini, joints)
@@ -226,9 +228,9 @@ def _motors_looped_back(joints: int) -> List[str]:
 
 def _steppers(ini, joints: int) -> List[str]:
     """stepgen and hal_parport on LinuxCNC's standard pinout (joint n step 3 + 2n, dir
-    2 + 2n, enable pin 1, the vacuum pin 14), open loop as stepconf wires them.  The
-    arms' position-scale is -SCALE: LinuxCNC's joint is -theta, the motor turns as in
-    deltakins."""
+    2 + 2n, enable pin 1, the vacuum pin 14), open loop as stepconf wires them,
+    position-scale SCALE (the joints are deltakins' angles: the motors turn as in
+    deltakins)."""
     if joints > 4:
         raise ValueError(f"[KINS]JOINTS = {joints}: the parallel port's standard pinout "
                          "has step/dir pins for 4 joints")
@@ -247,7 +249,7 @@ def _steppers(ini, joints: int) -> List[str]:
                   f"net j{j}-pos-fb stepgen.{j}.position-fb => joint.{j}.motor-pos-fb",
                   f"net j{j}-enable joint.{j}.amp-enable-out => stepgen.{j}.enable"
                   + (" parport.0.pin-01-out" if j == 0 else ""),
-                  f"setp stepgen.{j}.position-scale {(-scale if j < 3 else scale) + 0.0!r}"]
+                  f"setp stepgen.{j}.position-scale {scale!r}"]
         lines += [f"setp stepgen.{j}.{param} [JOINT_{j}]{key}" for param, key in (
             ("maxaccel", "STEPGEN_MAXACCEL"), ("steplen", "STEPLEN"),
             ("stepspace", "STEPSPACE"), ("dirsetup", "DIRSETUP"), ("dirhold", "DIRHOLD"))]

@@ -4,7 +4,7 @@
 #include <math.h>
 #include <stdio.h>
 
-#include "deltakins.h"
+#include "kins/dk_kins.h"
 
 int main(void)
 {

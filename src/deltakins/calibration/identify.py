@@ -47,7 +47,7 @@ class Geometry:
 
 
 def geometry(q) -> Geometry:
-    """The vectors of the model (as csrc/dk_model.c builds them) and their derivatives."""
+    """The vectors of the model (as csrc/kins/dk_model.c builds them) and their derivatives."""
     c = np.asarray(q, dtype=float).reshape(3, P.PER_CHAIN)
     f = {name: c[:, k] for k, name in enumerate(P.FIELDS)}
     gb = np.radians(f["base_angle"])

@@ -22,7 +22,7 @@ from typing import Any, Callable, Dict, Iterator, List, Optional, Sequence, Tupl
 import numpy as np
 
 from .. import files, limits
-from .._kinematics import ffi, lib
+from .._gcode import ffi, lib
 from .canon import Canon
 from .errors import GCodeError, ProgramError
 from .reader import _DIGITS, MAX_LINE, WORD_LETTERS, Block, LineReader, ParamKey, split_comments
@@ -205,7 +205,7 @@ class Interpreter:
         self.preamble = preamble
         # lines executed before an endless loop is assumed (None: the default limit)
         self.max_lines = _max_lines(max_lines)
-        self.fast = fast  # plain motion lines through csrc/dk_gcode.c
+        self.fast = fast  # plain motion lines through csrc/gcode/dk_gcode.c
         self._fast_buf: Any = None  # cffi buffers, made when first needed
         self.executed = 0
         self.out: List[Canon] = []

@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 from typing import Callable, Dict, NamedTuple, Union
 
-from .._kinematics import ffi, lib
+from .._hal import ffi, lib
 from . import parport, sampler, stepdriver, stepgen
 from .core import BIT, FLOAT, IN, OUT, RW, S32, U32, Component, Hal, HalError, show_number
 
@@ -29,7 +29,7 @@ class CFunction(NamedTuple):
 
 
 def _gate(c: Component, op: int, inputs) -> CFunction:
-    """A logic gate in C (csrc/dk_hal.c dk_logic_funct), so that a servo thread with
+    """A logic gate in C (csrc/hal/components/dk_logic.c), so that a servo thread with
     one in it still runs all in C."""
     g = ffi.new("dk_logic *")
     g.op = op
@@ -56,7 +56,7 @@ def _not(c: Component):
 
 
 def _partsensor(c: Component):
-    """A part sensor on a conveyor (deltakins', not LinuxCNC's; csrc/dk_hal.c): pins
+    """A part sensor on a conveyor (deltakins', not LinuxCNC's; csrc/hal/components/dk_logic.c): pins
     ``out`` (a part is there), ``pick`` (in: a rising edge takes the part away: wire
     the gripper to it), ``enable`` (in, TRUE: the conveyor runs), ``parts``,
     ``picked``, ``missed`` (s32 counts); parameters ``first`` (s of HAL time: the

@@ -30,7 +30,7 @@ import re
 from typing import Callable, Dict, List, Optional, Tuple, Union
 
 from .. import limits
-from .._kinematics import ffi, lib
+from .._hal import ffi, lib
 
 BIT, FLOAT, S32, U32, S64, U64 = "bit", "float", "s32", "u32", "s64", "u64"
 STRETCH_TICKS = 1 << 16  # ticks of the fastest thread in one stretch of Hal.advance

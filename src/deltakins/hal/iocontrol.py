@@ -31,7 +31,7 @@ from __future__ import annotations
 
 from typing import List
 
-from .._kinematics import ffi
+from .._hal import ffi
 from .core import BIT, IN, OUT, S32, Component, Hal, HalError
 
 NAME = "iocontrol"

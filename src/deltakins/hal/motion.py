@@ -37,7 +37,7 @@ make theirs with ``loadrt threads``); ``traj_period_nsec=``, ``base_thread_fp=``
 ``key=`` are taken and mean nothing here; ``unlock_joints_mask=`` and
 ``num_extrajoints=`` only as 0.  Any other argument is refused.
 
-motion-controller is C (csrc/dk_motion.c), so that a servo thread of C functions runs
+motion-controller is C (csrc/hal/components/dk_motion.c), so that a servo thread of C functions runs
 its ticks without Python.  Python feeds it the trajectory a block at a time: the C
 function asks for the next block when it has used up the current one, for its trace
 to be emptied when it is full, and for the events due when the next sample reaches
@@ -87,7 +87,7 @@ from typing import Callable, Deque, Dict, Iterator, List, NamedTuple, Optional, 
 
 import numpy as np
 
-from .._kinematics import ffi, lib
+from .._hal import ffi, lib
 from .core import (BIT, FLOAT, IN, IO, OUT, S32, Component, Hal, HalError, c_integer,
                    show_number)
 

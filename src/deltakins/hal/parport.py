@@ -18,7 +18,7 @@ from typing import Dict, List, Optional, Tuple
 import numpy as np
 
 from .. import limits
-from .._kinematics import ffi, lib
+from .._hal import ffi, lib
 from .core import BIT, IN, OUT, RW, U32, Component, Hal, HalError, c_integer
 
 DATA_PINS = tuple(range(2, 10))          # bits 0-7 of base+0
@@ -58,7 +58,7 @@ class _Inputs(MutableMapping):
 
 class PortRegisters:
     """Three 8-bit registers as the CPU sees them, and the levels on the connector:
-    a view of the C port (csrc/dk_parport.c) that hal_parport's functions write."""
+    a view of the C port (csrc/hal/components/dk_parport.c) that hal_parport's functions write."""
 
     def __init__(self, base: int, input_pins=STATUS_PINS):
         self.base = base
@@ -272,7 +272,7 @@ class Parport:
 
 
 def _word_bit(pin: int) -> int:
-    """A connector pin's bit in the two output registers' word (csrc/deltakins.h)."""
+    """A connector pin's bit in the two output registers' word (csrc/hal/components/dk_parport.h)."""
     return DATA_PINS.index(pin) if pin in DATA_PINS else 8 + CONTROL_PINS.index(pin)
 
 

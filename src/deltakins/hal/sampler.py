@@ -1,5 +1,5 @@
 """LinuxCNC's ``sampler``: FIFOs of samples of HAL pins, taken in real time by a C
-function (csrc/dk_sampler.c) and read by a user program (``halsampler``, see
+function (csrc/hal/components/dk_sampler.c) and read by a user program (``halsampler``, see
 :mod:`.halsampler`, or Python through :meth:`Sampler.read`).
 
 ``loadrt sampler depth=D0[,D1...] cfg=S0[,S1...]`` makes ``sampler.0``, ``sampler.1``...
@@ -24,7 +24,7 @@ from typing import Dict, List, Optional, Tuple, Union
 import numpy as np
 
 from .. import limits
-from .._kinematics import ffi, lib
+from .._hal import ffi, lib
 from .core import BIT, FLOAT, IN, IO, OUT, S32, U32, Component, Function, Hal, HalError, c_integer
 
 MAX_CHANNELS = 8                      # LinuxCNC's MAX_SAMPLERS

@@ -1,5 +1,5 @@
 """Stepper drivers behind the emulated parallel port: what turns the port's step/dir
-lines into motor angles (csrc/dk_driver.c).
+lines into motor angles (csrc/hal/components/dk_driver.c).
 
 ``loadrt stepdriver count=3 port=0`` puts three drivers behind ``parport.0``.  Each
 (``stepdriver.N``) reads the two connector pins it is wired to (``step-pin``,
@@ -18,7 +18,7 @@ from __future__ import annotations
 
 from typing import Dict, List
 
-from .._kinematics import ffi, lib
+from .._hal import ffi, lib
 from .core import BIT, FLOAT, OUT, RO, RW, S32, U32, Component, Hal, HalError, c_integer
 
 _PINS = (("counts", S32), ("position-fb", FLOAT), ("violations", S32))

@@ -1,6 +1,6 @@
 """LinuxCNC's ``stepgen`` HAL component: software step generation in position mode,
 step types 0 (step/dir), 1 (up/down) and 2 (quadrature), on the C core of
-csrc/dk_stepgen.c.
+csrc/hal/components/dk_stepgen.c.
 
 ``loadrt stepgen step_type=0,1,2`` makes channels stepgen.0 .. stepgen.2 in one
 component, with LinuxCNC 2.9's pins and parameters for each channel's type (names,
@@ -24,7 +24,7 @@ from __future__ import annotations
 import math
 from typing import Dict, List, Tuple
 
-from .._kinematics import ffi, lib
+from .._hal import ffi, lib
 from .core import BIT, FLOAT, IN, OUT, RO, RW, S32, U32, Component, Hal, HalError, c_integer, show_number
 
 _PINS = (("counts", S32, OUT), ("enable", BIT, IN), ("position-cmd", FLOAT, IN),

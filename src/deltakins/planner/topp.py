@@ -24,7 +24,7 @@ from typing import Optional, Sequence
 
 import numpy as np
 
-from .._kinematics import ffi, lib
+from .._planner import ffi, lib
 
 POLYGON = 16  # sides of the tool-acceleration polygon (inscribed: at most 2 % conservative)
 
@@ -77,7 +77,7 @@ def path_constraints(dtheta: np.ndarray, ddtheta: np.ndarray, curvature: np.ndar
 
 def topp(s: np.ndarray, cons: Constraints, x_start: float = 0.0, x_end: float = 0.0) -> np.ndarray:
     """x = (ds/dt)^2 at every grid point: time-optimal, from x_start to x_end (the two
-    passes run in C, csrc/dk_topp.c).
+    passes run in C, csrc/planner/dk_topp.c).
 
     Raises ValueError when no admissible profile exists (a limit that cannot be met
     even at rest, e.g. a joint acceleration needed to hold the path)."""

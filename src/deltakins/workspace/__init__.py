@@ -14,7 +14,7 @@ For an optimiser calling this many times: ``scan(robot, limits, 20.0)`` (0.7M po
 ~30 ms) and ``largest_cylinder(ws, refine=False)`` (the grid's cylinder, ~1 ms) give
 the volumes, GCI, speeds and the cylinder to about a voxel.
 
-The per-point work is C (csrc/dk_workspace.c); see :mod:`.scan` for the definitions
+The per-point work is C (csrc/workspace/dk_workspace.c); see :mod:`.scan` for the definitions
 (workspace, usable, conditioning, speed, force) and :mod:`.cylinder` for the largest
 regular workspace.  Plots: :mod:`.plots` (matplotlib); rerun: :mod:`.record`.
 """

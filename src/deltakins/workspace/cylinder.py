@@ -8,7 +8,7 @@ usable workspace, the figure industrial deltas are specified by (e.g. Ø1130 x 2
 2. Refined on the continuous kinematics: a disc at height z is usable if and only if
    every ray from the axis leaves the usable set no nearer than its radius, so the
    disc radius r(z) is the least, over the directions, of the distance at which the
-   ray leaves it.  That distance is found in C (csrc/dk_workspace.c,
+   ray leaves it.  That distance is found in C (csrc/workspace/dk_workspace.c,
    dk_ws_ray_exit): from 2 voxels inside the grid's disc (the grid is trusted there:
    no hole in the usable set is thinner than a voxel) outwards in half-voxel steps,
    then bisected to ``tol`` (1e-5 mm); 360 directions (36 first, whose least exit

@@ -1,4 +1,4 @@
-"""The workspace scan: the C kernels of csrc/dk_workspace.c over points, grids and rays.
+"""The workspace scan: the C kernels of csrc/workspace/dk_workspace.c over points, grids and rays.
 
 A point of the **workspace** is one the inverse kinematics solves with every actuated
 joint inside ``[JOINT_n]MIN_LIMIT..MAX_LIMIT``; it is **usable** when, besides, the
@@ -23,7 +23,7 @@ from typing import Callable, Dict, List, NamedTuple, Optional, Sequence, Tuple
 import numpy as np
 
 from .. import limits as resource
-from .._kinematics import ffi, lib
+from .._kins import ffi, lib
 from .._parallel import run_split
 from ..config import ConfigError, Ini
 from ..kinematics import Delta
@@ -292,7 +292,7 @@ class WorkspaceScan:
     voxel of a node the cube of side ``resolution`` centred on it.
 
     ``flags`` (nz, ny, nx) uint8 per node; ``stats`` (nz, DK_WS_NSTATS) per z slice
-    (see csrc/dk_workspace.h); ``maps`` the float32 value maps when asked for."""
+    (see csrc/workspace/dk_workspace.h); ``maps`` the float32 value maps when asked for."""
 
     robot: Delta
     limits: Limits

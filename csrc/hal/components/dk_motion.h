@@ -42,12 +42,12 @@
  *      the tick's time; every later planned time is shifted by the time held
  *      (shift), so the trajectory goes on where it stopped.  A wait that would hold
  *      past time_limit_ns (the HAL's time limit) aborts the program.
- * Pins are pointers, as a C HAL component's are (see dk_hal_funct in deltakins.h).
+ * Pins are pointers, as a C HAL component's are (see dk_hal_funct in hal/dk_hal.h).
  */
 #ifndef DK_MOTION_H
 #define DK_MOTION_H
 
-#include "deltakins.h"
+#include "hal/dk_hal.h"
 
 #ifdef __cplusplus
 extern "C" {

@@ -6,7 +6,7 @@
  * functions run in the base thread, tens of thousands of times a second, so they are
  * C on the pins' memory (dk_hal.c runs them).
  */
-#include "deltakins.h"
+#include "dk_parport.h"
 
 #define DATA_OFFSET 0
 #define CONTROL_OFFSET 2

@@ -7,7 +7,8 @@
  * inside the base period), and each driver looks at its two lines.  That is what
  * makes the timing checks exact to the ns, independent of the base period.
  */
-#include "deltakins.h"
+#include "dk_driver.h"
+#include "dk_parport.h"
 
 int dk_parport_line_bit(uint32_t pin)
 {

@@ -41,7 +41,7 @@
 #ifndef DK_WORKSPACE_H
 #define DK_WORKSPACE_H
 
-#include "deltakins.h"
+#include "kins/dk_kins.h"
 
 #ifdef __cplusplus
 extern "C" {

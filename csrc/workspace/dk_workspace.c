@@ -10,7 +10,7 @@
  * the compiler vectorises (DK_KERNEL: picked per instruction set at load time).
  */
 #include "dk_workspace.h"
-#include "dk_chain.h"
+#include "kins/dk_chain.h"
 
 #define WS_B DK_BLOCK
 #define WS_SQRT3 1.7320508075688772

@@ -2,7 +2,7 @@
  * dk_inverse.c - closed-form inverse kinematics: each chain independently solves
  * A cos(theta) + B sin(theta) = C (seed eq. 14) and takes the chosen root.
  */
-#include "deltakins.h"
+#include "dk_kins.h"
 #include "dk_chain.h"
 
 /* One chain's constants, hoisted out of the loop: d = P + o, A = d.a, B = d.b. */

@@ -18,12 +18,12 @@
  *   - the sample-num pin is exported and never written, as in 2.9.
  * Besides LinuxCNC's row (the sample number, then every pin) each row keeps the HAL
  * time of its tick.  Pins are pointers, as a C HAL component's are (see dk_hal_funct
- * in deltakins.h); every value is stored as a double (exact for bit, s32 and u32).
+ * in hal/dk_hal.h); every value is stored as a double (exact for bit, s32 and u32).
  */
 #ifndef DK_SAMPLER_H
 #define DK_SAMPLER_H
 
-#include "deltakins.h"
+#include "hal/dk_hal.h"
 
 #ifdef __cplusplus
 extern "C" {

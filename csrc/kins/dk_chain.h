@@ -5,7 +5,7 @@
 #ifndef DK_CHAIN_H
 #define DK_CHAIN_H
 
-#include "deltakins.h"
+#include "dk_kins.h"
 #include "dk_math.h"
 
 /* The roots of A cos t + B sin t = C in closed form, scaled by rho^2 = A^2 + B^2:

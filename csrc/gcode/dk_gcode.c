@@ -13,7 +13,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "deltakins.h"
+#include "dk_gcode.h"
 
 #define PI_2 1.57079632679489661923
 

@@ -6,7 +6,7 @@
  */
 #include <math.h>
 
-#include "deltakins.h"
+#include "dk_topp.h"
 
 /* min and max of x over {a u + b x <= c (m rows), 0 <= x <= xmax,
    lo <= x + 2 delta u <= hi}; 0 if empty. */

@@ -9,7 +9,7 @@
  * e = u_1 x u_2, and the two solutions are q0 +- e sqrt(l2_0^2 - |q0|^2) / |e|.
  * This form holds for arbitrary centres and radii, i.e. for the exact model.
  */
-#include "deltakins.h"
+#include "dk_kins.h"
 #include "dk_chain.h"
 
 /* Centres closer to collinear than this (sine of the angle between u_1 and u_2,

@@ -4,7 +4,7 @@
  */
 #include <string.h>
 
-#include "deltakins.h"
+#include "dk_kins.h"
 #include "dk_chain.h"
 
 int dk_chain_nominal(dk_chain_params *out, int i, double R, double r,

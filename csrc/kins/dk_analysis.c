@@ -3,7 +3,7 @@
  * eq. 14: f_i . xdot = l1_i (f_i . a'_i) thetadot_i), singularity classification and
  * conditioning, and the passive joint angles of the parallelograms.
  */
-#include "deltakins.h"
+#include "dk_kins.h"
 #include "dk_chain.h"
 
 typedef struct chain_pose {

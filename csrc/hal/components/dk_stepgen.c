@@ -22,7 +22,7 @@
  */
 #include <math.h>
 
-#include "deltakins.h"
+#include "dk_stepgen.h"
 
 #define HALF_COUNT ((int64_t)1 << (DK_STEPGEN_PICKOFF - 1))
 #define ONE_COUNT ((int64_t)1 << DK_STEPGEN_PICKOFF)

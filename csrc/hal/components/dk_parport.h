@@ -1,0 +1,63 @@
+/*
+ * dk_parport.h - hal_parport over an emulated PC parallel port.
+ */
+#ifndef DK_PARPORT_H
+#define DK_PARPORT_H
+
+#include "hal/dk_hal.h"
+
+/* cdef-begin: the text from here to cdef-end is also cffi's cdef (no preprocessor
+   directives but integer #defines, no macros in declarations). */
+
+/* -- hal_parport: the emulated port and its HAL functions ------------------------------
+
+   The two output registers as one 16-bit word: bit b of the data register (base+0)
+   is bit b, bit b of the control register (base+2) is bit 8 + b.  Connector pins
+   are numbered 1..17 (index pin - 1 in the arrays). */
+#define DK_PARPORT_DATA 1     /* 'registers' bits: the register has output pins */
+#define DK_PARPORT_CONTROL 2
+#define DK_PARPORT_LINES 12   /* word bits 0-7 data, 8-11 control */
+#define DK_PARPORT_PINS 17
+
+typedef struct dk_parport {
+    int64_t base;             /* the port's address */
+    uint32_t registers;       /* DK_PARPORT_* bits: the registers written */
+    uint32_t hw_flip;         /* word bits the hardware inverts (control pins 1, 14, 17) */
+    _Bool *out[DK_PARPORT_LINES];       /* pin-NN-out per word bit; NULL: not an output */
+    _Bool invert[DK_PARPORT_LINES];     /* pin-NN-out-invert */
+    _Bool reset[DK_PARPORT_LINES];      /* pin-NN-out-reset */
+    uint32_t reset_time;      /* ns after write that reset writes */
+    _Bool *in[DK_PARPORT_PINS];         /* pin-NN-in; NULL: not an input */
+    _Bool *in_not[DK_PARPORT_PINS];     /* pin-NN-in-not */
+    _Bool levels[DK_PARPORT_PINS];      /* the levels driven into the connector's inputs */
+    uint8_t data, control;    /* the registers */
+    uint8_t written;          /* DK_PARPORT_* bits: registers written at least once */
+    _Bool wrote;              /* write has run: last_write_ns is valid */
+    int64_t last_write_ns;
+    int64_t write_count;      /* every register write */
+    /* (time ns, address, value) of every write that changes its register (or is its
+       first): what the lines do.  The owner empties it; a function that could
+       overflow it fails (-DK_BAD_ARGUMENT) before writing anything. */
+    int64_t *log;
+    ptrdiff_t log_len, log_capacity;  /* in triples */
+    /* what is behind the connector (a stepper driver model): called after every write
+       that changed a line, with the time and the levels of the output lines on the
+       wire (the word's bits, after the invert parameters and the hardware's
+       inversions); NULL: nothing */
+    void (*on_change)(void *arg, int64_t time_ns, uint32_t wire);
+    void *on_change_arg;
+} dk_parport;
+
+/* parport.N.read (inputs to their pins), parport.N.write (the out pins, inverted as
+   asked, to the registers at now_ns) and parport.N.reset (reset_time after the last
+   write, the -reset lines back to their HAL 'false'), arg a dk_parport. */
+int dk_parport_read_funct(void *arg, int64_t now_ns, int64_t period_ns);
+int dk_parport_write_funct(void *arg, int64_t now_ns, int64_t period_ns);
+int dk_parport_reset_funct(void *arg, int64_t now_ns, int64_t period_ns);
+/* One register write (offset 0 or 2), logged as the functions' are.  Returns DK_OK or
+   -DK_BAD_ARGUMENT (bad offset, full log). */
+int dk_parport_store(dk_parport *port, int64_t time_ns, int offset, uint32_t value);
+
+/* cdef-end */
+
+#endif /* DK_PARPORT_H */
