@@ -205,7 +205,6 @@ def test_a_word_for_an_axis_the_machine_lacks_is_refused(tmp_path, changes, text
 
 @pytest.mark.parametrize("changes, fragment", [
     ({"KINS": {"JOINTS": "10"}}, "[KINS]JOINTS = 10 must be between 3 and 9"),
-    ({"KINS": {"JOINTS": "7"}}, "no [JOINT_4] section"),
     ({"TRAJ": {"COORDINATES": "XYZABCQ"}}, "names 'Q', no axis"),
     ({"JOINT_3": {"TYPE": "LINEAR"}}, "[JOINT_3]TYPE = LINEAR must be 'ANGULAR'"),
     ({"TRAJ": {"COORDINATES": "XYZBB"}}, "twice"),
@@ -214,6 +213,20 @@ def test_configs_beyond_the_extra_axes_are_refused(tmp_path, changes, fragment):
     ini = config(tmp_path, changes)
     prog = program(tmp_path, "G21 G90\nG0 X0 Y0 Z-900\nM2\n")
     expect(deltakins("check", prog, "--config", ini), 2, fragment)
+
+
+def test_a_joint_without_its_section_has_linuxcncs_defaults(tmp_path):
+    """[KINS]JOINTS = 5 and no [JOINT_4]: LinuxCNC's defaults, MAX_VELOCITY 1 and
+    MAX_ACCELERATION 1 (units/s, /s^2), so B turns 2 deg in no less than 3 s (a
+    triangle of 1 deg/s^2 reaches 1 deg/s at 1 deg, then back down)."""
+    ini = six_axes(tmp_path, joints=5, coordinates="XYZAB")
+    text = ini.read_text()
+    cut, end = text.index("[JOINT_4]"), text.index("[JOINT_5]")
+    ini.write_text(text[:cut] + text[end:])  # ([JOINT_5]: a joint past JOINTS, unread)
+    assert "[JOINT_4]" not in ini.read_text()
+    s, rows = run_traced(tmp_path, ini, "G21 G90\nG0 X0 Y0 Z-900\nG1 B2 F6000\nM2\n")
+    assert s.duration >= 3.0 - 0.01
+    assert abs(rows["b"][-1] - 2.0) < 1e-9
 
 
 def test_motion_with_fewer_joints_than_the_machine_is_refused(tmp_path):

@@ -116,11 +116,12 @@ CASES = [
     (S, "KINS", "KINEMATICS", "trivkins", "must be 'rotarydeltakins' or 'deltakins'"),
     (S, "KINS", "KINEMATICS", "rotarydeltakins extra=1", "has the module argument 'extra=1', "
      "which deltakins does not know (rotarydeltakins takes none)"),
-    (S, "KINS", "KINEMATICS", "deltakins conventions=rotarydelta", "has conventions=rotarydelta: "
-     "deltakins runs in its own frame and joint sign, conventions=seed (rotarydelta is "
-     "LinuxCNC's, for its motion)"),
+    (S, "KINS", "KINEMATICS", "deltakins conventions=bogus", "has conventions=bogus: the "
+     "conventions are rotarydelta (LinuxCNC's frame and joint sign, the default) or seed "
+     "(deltakins' own)"),
     (S, "KINS", "KINEMATICS", "deltakins conventions=seed x", "has the module argument 'x', "
-     "which deltakins does not know (deltakins takes conventions=seed)"),
+     "which deltakins does not know (deltakins takes conventions=rotarydelta or "
+     "conventions=seed)"),
     (S, "KINS", "JOINTS", "2", "must be between 3 and 9 " + JOINTS_WHY),
     (S, "KINS", "JOINTS", "99", "must be between 3 and 9 " + JOINTS_WHY),
     (S, "KINS", "JOINTS", "10", "must be between 3 and 9 " + JOINTS_WHY),
@@ -176,7 +177,12 @@ CASES = [
     (S, "TRAJ", "COORDINATES", "XYZQ", "names 'Q', no axis (LinuxCNC's are X Y Z A B C U V W)"),
     (S, "TRAJ", "MAX_PROGRAM_TIME", "0", "must be > 0 and <= 1e+09 s (times in ns fit an int64)"),
     (S, "TRAJ", "MAX_PROGRAM_TIME", "1e10", "must be > 0 and <= 1e+09 s (times in ns fit an int64)"),
-    (S, "TRAJ", "LINEAR_UNITS", "inch", "must be mm or metric (or the number 1): deltakins works in mm"),
+    (S, "TRAJ", "LINEAR_UNITS", "cm", "must be mm, metric, in, inch or imperial (or LinuxCNC's "
+     "units per mm: 1 or 1/25.4): deltakins' machines are metric or inch"),
+    (S, "TRAJ", "LINEAR_UNITS", "0.1", "must be mm, metric, in, inch or imperial (or LinuxCNC's "
+     "units per mm: 1 or 1/25.4): deltakins' machines are metric or inch"),
+    (S, "TRAJ", "LINEAR_UNITS", "nan", "must be mm, metric, in, inch or imperial (or LinuxCNC's "
+     "units per mm: 1 or 1/25.4): deltakins' machines are metric or inch"),
     (S, "TRAJ", "ANGULAR_UNITS", "rad", "must be deg or degree (or the number 1): deltakins works in "
                                         "degrees"),
     (S, "JOINT_0", "TYPE", "LINEAR", "must be 'ANGULAR' (the arms and A B C turn (ANGULAR); "
@@ -230,6 +236,17 @@ CASES = [
     (S, "OBSTACLE_1", "Z_MAX", "2e9", "must be >= -1e+09 and <= 1e+09 mm"),
     (S, "OBSTACLE_0", "RADIUS", "40", "is a cylinder's key, and [OBSTACLE_0] is a box"),
     (S, "OBSTACLE_1", "MIN", "0 0 0", "is a box's key, and [OBSTACLE_1] is a cylinder"),
+    (S, "AXIS_X", "MAX_VELOCITY", "0", "must be > 0 and <= 1e+12 mm/s"),
+    (S, "AXIS_A", "MAX_ACCELERATION", "-5", "must be > 0 and <= 1e+12 deg/s^2"),
+    (S, "AXIS_Z", "MIN_LIMIT", "nan", "is not finite"),
+    (S, "AXIS_W", "MAX_LIMIT", "x", "is not a number"),
+    (S, "EMCIO", "EMCIO", "iov2", "must be 'io' (deltakins has LinuxCNC's io)"),
+    (S, "HAL", "HALUI", "", "has no value (LinuxCNC's halui: not loaded (its GUI-side "
+     "controls), said in one line)"),
+    (S, "HAL", "POSTGUI_HALFILE", "", "has no value (a halcmd file LinuxCNC runs once its GUI "
+     "is up: not run (its pins are the GUI's), said in one line)"),
+    (S, "HAL", "SHUTDOWN", "", "has no value (a halcmd file LinuxCNC runs as it shuts down: "
+     "not run, said in one line)"),
     # the empty value of any key the table lists
     (S, "HAL", "HALFILE", "", "has no value (a halcmd file the machine is wired by (run in order))"),
     (P, "STEPDRIVER", "MODEL", "", "has no value (the stepper driver's name (a note))"),
@@ -258,7 +275,7 @@ def test_a_broken_rule_is_refused_at_its_line(tmp_path, base, section, key, valu
 
 
 def test_every_key_of_the_table_has_a_broken_case():
-    tested = {(re.sub(r"_\d+\Z", "_n", c[1]), c[2]) for c in CASES}
+    tested = {(re.sub(r"\AAXIS_[A-Z]\Z", "AXIS_L", re.sub(r"_\d+\Z", "_n", c[1])), c[2]) for c in CASES}
     table = {(re.sub(r"_\d+\Z", "_n", line[1:line.index("]")]), line[line.index("]") + 1:line.index(":")])
              for line in schema.describe()}
     assert table - tested == set()
@@ -278,6 +295,8 @@ def test_a_value_at_the_edge_of_its_rule_is_accepted(tmp_path):
              (S, "JOINT_0", "HOME", "85"), (S, "JOINT_3", "MIN_LIMIT", "-1e99"),
              (S, "CHAIN_0", "AXIS_TILT", "89.999"), (S, "CHAIN_0", "THETA_OFFSET", "-180"),
              (S, "TRAJ", "LINEAR_UNITS", "MM"), (S, "TRAJ", "LINEAR_UNITS", "1.0"),
+             (S, "TRAJ", "LINEAR_UNITS", "inch"), (S, "TRAJ", "LINEAR_UNITS", "Imperial"),
+             (S, "TRAJ", "LINEAR_UNITS", "0.03937007874015748"),
              (S, "TRAJ", "ANGULAR_UNITS", "degree"), (S, "HAL", "USER_TIMEOUT", "3600"),
              (S, "RS274NGC", "SUBROUTINE_PATH", "subs::../more:"),
              (S, "RS274NGC", "MAX_EXECUTED_LINES", str(2**63 - 1)),
@@ -366,7 +385,7 @@ def test_every_key_the_package_reads_is_in_the_table():
     read = set()
     for source in (ROOT / "src" / "deltakins").rglob("*.py"):
         for section, key in call.findall(source.read_text()):
-            read.add((re.sub(r"\{\w\}", "0", section), key))
+            read.add((re.sub(r"\{\w\}", "X" if section.startswith("AXIS_") else "0", section), key))
     for hal in (ROOT / "hal").glob("*.hal"):
         read |= set(re.findall(r"\[([A-Z][A-Z0-9_]*)\]([A-Za-z0-9_]+)", hal.read_text()))
     assert len(read) >= 30

@@ -728,13 +728,15 @@ def test_options_from_ini(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path / "lib")
     options = options_from_ini(machine)
     assert options == {"search_path": [str(config / "subs"), str(tmp_path / "lib")],
-                       "max_lines": 2500, "axes": "xyz"}  # (no [JOINT_3]: no A axis)
+                       "max_lines": 2500, "axes": "xyz",  # (no [JOINT_3]: no A axis)
+                       "machine_units": "mm", "units": "mm"}  # ([TRAJ]LINEAR_UNITS)
     prog = write(tmp_path, "G21\no<x> call\no<y> call\no1 while [1]\no1 endwhile\nM2\n")
     commands, error = run(prog, **options)
     assert str(error) == f"{prog}:5: {endless(2500)}"  # lines 1-3, then 4 5 4 5 ...: the 2501st
     assert [c.args[:2] for c in commands if c.name == "STRAIGHT_TRAVERSE"] == [(5.0, 0.0), (5.0, 6.0)]
     assert options_from_ini(ini(tmp_path, "[EMC]\nX = 1\n")) == {
-        "search_path": [], "max_lines": limits.MAX_EXECUTED_LINES, "axes": "xyz"}
+        "search_path": [], "max_lines": limits.MAX_EXECUTED_LINES, "axes": "xyz",
+        "machine_units": "mm", "units": "mm"}
 
 
 @pytest.mark.parametrize("value", ["0", "-5", "1e6", "1.5", "abc", "", "10 000", "0x10"])

@@ -196,7 +196,8 @@ def test_linuxcnc_runs_the_same_joints_with_deltakins_as_with_rotarydeltakins(mo
 def test_the_exact_model_in_linuxcnc_is_deltakins_own(modules):
     """A calibrated robot (chains with errors) on the module's pins, deltakins.exact
     TRUE: at each point the program holds (a dwell), LinuxCNC's joint commands are
-    deltakins' own Delta.inverse of it, mapped to LinuxCNC's frame, to the bit."""
+    deltakins' own Delta.inverse of it (in LinuxCNC's frame, the module's default), to
+    the bit."""
     import dataclasses
 
     rng = np.random.default_rng(15)
@@ -206,6 +207,7 @@ def test_the_exact_model_in_linuxcnc_is_deltakins_own(modules):
                                   l1=c.l1 + rng.normal(0, 1), l2=c.l2 + rng.normal(0, 1))
               for c in (dk.Chain.nominal(i, 163.7, 43.9, 524.0, 1244.0) for i in range(3))]
     exact = dk.Delta.exact(chains)
+    theirs = exact.with_frame("rotarydelta")
     points = [(0.0, 0.0, -900.0), (120.0, -40.0, -1000.0), (-80.0, 150.0, -950.0)]
     program = "G21 G90\n" + "".join(f"G0 X{x} Y{y} Z{z}\nG4 P0.3\n" for x, y, z in points) + "M2\n"
     s, joints = _session("deltakins", modules, program, exact,
@@ -214,12 +216,14 @@ def test_the_exact_model_in_linuxcnc_is_deltakins_own(modules):
     exact_hits = 0
     still = np.flatnonzero(np.all(joints[1:] == joints[:-1], axis=1)
                            & np.all(s.world[1:] == s.world[:-1], axis=1))
-    for x, y, z in points:  # LinuxCNC's (x, y) is deltakins' (y, -x)
+    for x, y, z in points:
         at = still[np.abs(s.world[still] - [x, y, z]).max(axis=1) < 1e-9]
         assert len(at) > 100, (x, y, z)  # it held there for the dwell
         k = at[-1]
         wx, wy, wz = s.world[k]
-        want = -exact.inverse([-wy, wx, wz])
+        want = theirs.inverse([wx, wy, wz])
+        # (the seed's frame through the mapping: the same to rounding)
+        assert np.abs(want + exact.inverse([-wy, wx, wz])).max() <= 1e-12
         assert np.abs(joints[k, :3] - want).max() <= 1e-12
         if (s.world[k] == [x, y, z]).all():  # the planner put it exactly there: then
             # LinuxCNC's command is its cubic filter's (p + 4 p + p) / 6 of deltakins'

@@ -105,12 +105,37 @@ def test_waiting_for_a_component_that_never_becomes_ready(tmp_path):
 
 def test_unknown_programs_and_options(tmp_path):
     hal_file = tmp_path / "x.hal"
-    for line, message in (("loadusr halui", "no user component 'halui'"),
+    for line, message in (("loadusr nosuchprogram", "no user component 'nosuchprogram'"),
                           ("loadusr -Q x.py", "unknown option '-Q'"),
                           ("unloadusr nobody", "no user component 'nobody'")):
         hal_file.write_text(line + "\n")
         with pytest.raises(HalFileError, match=message):
             run(hal_file)
+
+
+def test_linuxcncs_gui_programs_are_their_pins_or_skipped_with_a_note(tmp_path):
+    """rotarydelta (the vismach model) and hal_manualtoolchange: their components and
+    pins, as LinuxCNC's; halui and another machine's vismach model: skipped, one note
+    each; none of them an error."""
+    from deltakins.hal import Hal, Halcmd
+
+    hal_file = tmp_path / "gui.hal"
+    hal_file.write_text("loadusr -W rotarydelta\nloadusr -W hal_manualtoolchange\n"
+                        "loadusr halui\nloadusr -W pumagui\n"
+                        "net c hal_manualtoolchange.changed\nnet g rotarydelta.pfr\n")
+    hal = Hal()
+    Halcmd(hal, out=lambda s: None).run_file(str(hal_file))
+    pins = {name: (p.type, p.dir) for name, p in hal.pins.items()}
+    assert pins == {**{f"rotarydelta.{n}": ("float", "in") for n in
+                       ("joint0", "joint1", "joint2", "pfr", "tl", "sl", "fr")},
+                    "hal_manualtoolchange.number": ("s32", "in"),
+                    "hal_manualtoolchange.change": ("bit", "in"),
+                    "hal_manualtoolchange.change_button": ("bit", "in"),
+                    "hal_manualtoolchange.changed": ("bit", "out")}
+    assert len(hal.notes) == 2
+    assert hal.notes[0].startswith("loadusr halui: skipped")
+    assert hal.notes[1].startswith("loadusr pumagui: skipped")
+    hal.close()
 
 
 def test_unloadusr_stops_a_script_and_wait_runs_one_to_its_end(tmp_path):

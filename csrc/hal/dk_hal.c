@@ -118,3 +118,11 @@ int dk_hal_probe_funct(void *arg, int64_t now_ns, int64_t period_ns)
     e[1] = probe->tag;
     return DK_OK;
 }
+
+int dk_hal_nothing_funct(void *arg, int64_t now_ns, int64_t period_ns)
+{
+    (void)arg;
+    (void)now_ns;
+    (void)period_ns;
+    return DK_OK;
+}

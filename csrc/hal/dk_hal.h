@@ -72,6 +72,11 @@ typedef struct dk_hal_probe {
 
 int dk_hal_probe_funct(void *arg, int64_t now_ns, int64_t period_ns);
 
+/* A function that does nothing (DK_OK): one that exists where LinuxCNC has it, with
+   no work here (motion-command-handler: deltakins' motion takes its commands from
+   the planner, not from task's NML). */
+int dk_hal_nothing_funct(void *arg, int64_t now_ns, int64_t period_ns);
+
 /* cdef-end */
 
 #endif /* DK_HAL_H */

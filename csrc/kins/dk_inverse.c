@@ -101,7 +101,8 @@ ptrdiff_t dk_inverse(const dk_model *m, ptrdiff_t n, const double *xyz, double *
 {
     if (dk_args_bad(m, n, xyz, branch) || (n > 0 && !theta))
         return -DK_BAD_ARGUMENT;
-    const double s = branch == DK_ELBOW_OUT ? 1.0 : -1.0;
+    /* (with theta negated, LinuxCNC's frame reaches the same assembly by the other root) */
+    const double s = (branch == DK_ELBOW_OUT) == (m->frame != DK_FRAME_ROTARYDELTA) ? 1.0 : -1.0;
     double x[DK_BLOCK], y[DK_BLOCK], z[DK_BLOCK];
     double input[DK_BLOCK];
     double t0[DK_BLOCK], t1[DK_BLOCK], t2[DK_BLOCK], unreach[DK_BLOCK];

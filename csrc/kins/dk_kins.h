@@ -73,10 +73,21 @@ typedef struct dk_chain {
     double l1l1_l2l2; /* l1^2 - l2^2, mm^2 */
 } dk_chain;
 
+/* The world frame and joint sign a model works in.  DK_FRAME_SEED: the seed's (chain
+   0 on +x, theta > 0 raises the elbow).  DK_FRAME_ROTARYDELTA: LinuxCNC's
+   rotarydeltakins' ((x, y) = (y_seed, -x_seed), theta = -theta_seed).  The chain
+   parameters are always given in the seed's frame; a model in LinuxCNC's has its
+   chain vectors turned by -90 deg about z (exactly: a swap and a negation), e2 and
+   the offsets negated, and its elbow branches named as in the seed (the same
+   assembly).  The passive angles are the same in both. */
+#define DK_FRAME_SEED 0
+#define DK_FRAME_ROTARYDELTA 1
+
 typedef struct dk_model {
     dk_chain chain[3];
     dk_chain_params params[3];
     double lE;        /* mm: tool length below the platform */
+    int frame;        /* DK_FRAME_SEED or DK_FRAME_ROTARYDELTA */
 } dk_model;
 
 /* The nominal chain i (0, 1, 2) of a robot with base radius R, platform radius r,
@@ -88,8 +99,13 @@ int dk_chain_nominal(dk_chain_params *out, int i, double R, double r,
    DK_BAD_GEOMETRY (the model is then left zeroed), or DK_BAD_ARGUMENT. */
 int dk_model_init(dk_model *m, const dk_chain_params *params, double lE);
 
+/* dk_model_init in a world frame (DK_FRAME_*; another value is DK_BAD_ARGUMENT). */
+int dk_model_init_frame(dk_model *m, const dk_chain_params *params, double lE, int frame);
+
 /* The nominal robot: dk_chain_nominal for each chain, then dk_model_init. */
 int dk_model_nominal(dk_model *m, double R, double r, double l1, double l2, double lE);
+int dk_model_nominal_frame(dk_model *m, double R, double r, double l1, double l2, double lE,
+                           int frame);
 
 /* Inverse kinematics: tool points (n x 3, mm) to joint angles (n x 3, deg, wrapped to
    (-180, 180]).  branch: DK_ELBOW_OUT or DK_ELBOW_IN.  status may be NULL. */

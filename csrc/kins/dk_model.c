@@ -89,9 +89,30 @@ static void chain_from_params(dk_chain *c, const dk_chain_params *p)
     c->l1l1_l2l2 = (p->l1 - p->l2) * (p->l1 + p->l2);
 }
 
+/* The chain in LinuxCNC's rotarydeltakins frame (see dk_kins.h): every vector turned
+   by -90 deg about z, (x, y) -> (y, -x), exact; e2 and the offset negated, so that
+   theta is the seed's negated. */
+static void chain_to_rotarydelta(dk_chain *c)
+{
+    double *v[5] = {c->base, c->e1, c->e2, c->axis, c->joint};
+    for (int k = 0; k < 5; k++) {
+        double x = v[k][0];
+        v[k][0] = v[k][1];
+        v[k][1] = -x;
+    }
+    for (int j = 0; j < 3; j++)
+        c->e2[j] = -c->e2[j];
+    c->offset = -c->offset;
+}
+
 int dk_model_init(dk_model *m, const dk_chain_params *params, double lE)
 {
-    if (!m || !params)
+    return dk_model_init_frame(m, params, lE, DK_FRAME_SEED);
+}
+
+int dk_model_init_frame(dk_model *m, const dk_chain_params *params, double lE, int frame)
+{
+    if (!m || !params || (frame != DK_FRAME_SEED && frame != DK_FRAME_ROTARYDELTA))
         return DK_BAD_ARGUMENT;
     memset(m, 0, sizeof *m);
     if (!(fabs(lE) <= DK_MAX_LENGTH))
@@ -102,19 +123,28 @@ int dk_model_init(dk_model *m, const dk_chain_params *params, double lE)
     for (int i = 0; i < 3; i++) {
         m->params[i] = params[i];
         chain_from_params(&m->chain[i], &params[i]);
+        if (frame == DK_FRAME_ROTARYDELTA)
+            chain_to_rotarydelta(&m->chain[i]);
     }
     m->lE = lE;
+    m->frame = frame;
     return DK_OK;
 }
 
 int dk_model_nominal(dk_model *m, double R, double r, double l1, double l2, double lE)
+{
+    return dk_model_nominal_frame(m, R, r, l1, l2, lE, DK_FRAME_SEED);
+}
+
+int dk_model_nominal_frame(dk_model *m, double R, double r, double l1, double l2, double lE,
+                           int frame)
 {
     dk_chain_params p[3];
     if (!m)
         return DK_BAD_ARGUMENT;
     for (int i = 0; i < 3; i++)
         dk_chain_nominal(&p[i], i, R, r, l1, l2);
-    return dk_model_init(m, p, lE);
+    return dk_model_init_frame(m, p, lE, frame);
 }
 
 const char *dk_status_message(int32_t status)

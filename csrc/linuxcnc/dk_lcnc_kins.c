@@ -59,8 +59,9 @@ typedef struct {
    shared memory) is reached through this pointer, set once at load. */
 static dk_lcnc *kins;
 static int comp_id;
-/* 1: deltakins' frame and joint sign; 0: rotarydeltakins' (read once, at load) */
-static int seed_frame;
+/* DK_FRAME_ROTARYDELTA or DK_FRAME_SEED (conventions=, read once at load): the model
+   itself is built in it, so that deltakins' Delta in the same frame is this to the bit */
+static int frame = DK_FRAME_ROTARYDELTA;
 
 static char *conventions = "rotarydelta";
 RTAPI_MP_STRING(conventions, "frame and joint sign: rotarydelta (LinuxCNC's) or seed (deltakins')");
@@ -115,9 +116,10 @@ static int current_model(dk_lcnc *k)
         dk_chain_params params[3];
         for (int n = 0; n < 3; n++)
             chain_params(v + N_LENGTHS + N_KEYS * n, &params[n]);
-        k->built_status = dk_model_init(&k->model, params, v[4]);
+        k->built_status = dk_model_init_frame(&k->model, params, v[4], frame);
     } else {
-        k->built_status = dk_model_nominal(&k->model, v[0], v[3], v[1], v[2], v[4]);
+        k->built_status = dk_model_nominal_frame(&k->model, v[0], v[3], v[1], v[2], v[4],
+                                                 frame);
     }
     for (int i = 0; i < N_VALUES; i++)
         k->built[i] = v[i];
@@ -142,13 +144,11 @@ int kinematicsForward(const double *joint, struct EmcPose *world,
     if (status != DK_OK)
         return failed(status);
     double xyz[3];
-    const double sign = seed_frame ? 1.0 : -1.0;
-    status = dk_forward1(&kins->model, sign * joint[0], sign * joint[1], sign * joint[2],
-                         xyz, DK_PLATFORM_BELOW);
+    status = dk_forward1(&kins->model, joint[0], joint[1], joint[2], xyz, DK_PLATFORM_BELOW);
     if (status != DK_OK)
         return failed(status);
-    world->tran.x = seed_frame ? xyz[0] : xyz[1];
-    world->tran.y = seed_frame ? xyz[1] : -xyz[0];
+    world->tran.x = xyz[0];
+    world->tran.y = xyz[1];
     world->tran.z = xyz[2];
     world->a = joint[3];
     world->b = joint[4];
@@ -169,15 +169,13 @@ int kinematicsInverse(const struct EmcPose *world, double *joint,
     if (status != DK_OK)
         return failed(status);
     double theta[3];
-    const double x = seed_frame ? world->tran.x : -world->tran.y;
-    const double y = seed_frame ? world->tran.y : world->tran.x;
-    status = dk_inverse1(&kins->model, x, y, world->tran.z, theta, DK_ELBOW_OUT);
+    status = dk_inverse1(&kins->model, world->tran.x, world->tran.y, world->tran.z, theta,
+                         DK_ELBOW_OUT);
     if (status != DK_OK)
         return failed(status);
-    const double sign = seed_frame ? 1.0 : -1.0;
-    joint[0] = sign * theta[0];
-    joint[1] = sign * theta[1];
-    joint[2] = sign * theta[2];
+    joint[0] = theta[0];
+    joint[1] = theta[1];
+    joint[2] = theta[2];
     joint[3] = world->a;
     joint[4] = world->b;
     joint[5] = world->c;
@@ -251,7 +249,7 @@ int rtapi_app_main(void)
                         conventions == NULL ? "(none)" : conventions);
         return -EINVAL;
     }
-    seed_frame = equal(conventions, "seed");
+    frame = equal(conventions, "seed") ? DK_FRAME_SEED : DK_FRAME_ROTARYDELTA;
     comp_id = hal_init("deltakins");
     if (comp_id < 0)
         return comp_id;

@@ -23,10 +23,13 @@ from typing import Dict, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
-from .config import ConfigError, Ini, joint_count, point_width
+from .config import ConfigError, Ini, joint_count, machine_units, point_width
 from ._kins import lib
 from .kinematics import Delta
 from .planner import Arc, Line
+
+AXES = "XYZABCUVW"  # a point's coordinates, in order
+MM_PER_INCH = 25.4
 
 STEP = 1.0  # mm between checked points along a move
 CHUNK = 100_000  # points checked at once at most
@@ -153,11 +156,22 @@ class CheckConfig:
     obstacles: List[Obstacle]
     ini: Ini
     joints: int = 4           # [KINS]JOINTS: 3, or 4-9 with the extra axes A B C U V W
+    units: str = "mm"         # [TRAJ]LINEAR_UNITS: the lengths' unit, "mm" or "in"
+    # per coordinate of a point (x y z a ...): [AXIS_L]MIN_LIMIT, MAX_LIMIT (no key: none)
+    axis_min: Optional[np.ndarray] = None
+    axis_max: Optional[np.ndarray] = None
+
+    @property
+    def step(self) -> float:
+        """Machine units between checked points along a move (STEP mm)."""
+        return STEP / (MM_PER_INCH if self.units == "in" else 1.0)
 
     @classmethod
-    def from_ini(cls, path) -> "CheckConfig":
+    def from_ini(cls, path, robot: Optional[Delta] = None) -> "CheckConfig":
+        """``robot``: the machine's kinematics where they are not [KINS]'s alone (the
+        geometry on the kinematics module's HAL pins)."""
         ini = path if isinstance(path, Ini) else Ini.read(path)
-        robot = Delta.from_ini(ini)
+        robot = robot if robot is not None else Delta.from_ini(ini)
         joints = joint_count(ini)
         width = point_width(ini)
         # without the 4th axis A stays at 0: any A motion is beyond its (absent) joint
@@ -171,7 +185,9 @@ class CheckConfig:
                    ini.number("KINS", "ELBOW_MAX", math.inf),
                    ini.number("KINS", "MIN_CONDITIONING", 0.0),
                    ini.number("KINS", "LINK_RADIUS", 0.0),
-                   obstacles_from_ini(ini), ini, joints)
+                   obstacles_from_ini(ini), ini, joints, machine_units(ini),
+                   np.array([ini.number(f"AXIS_{a}", "MIN_LIMIT", -math.inf) for a in AXES[:width]]),
+                   np.array([ini.number(f"AXIS_{a}", "MAX_LIMIT", math.inf) for a in AXES[:width]]))
 
 
 class Report:
@@ -196,9 +212,10 @@ class Report:
         return sorted((v for _, v in self.worst.values()), key=lambda v: (v.file, v.line, v.kind))
 
 
-def unit(joint: int) -> str:
-    """A joint's unit: the arms and A B C turn (deg), U V W (joints 6-8) slide (mm)."""
-    return "mm" if joint >= 6 else "deg"
+def unit(joint: int, units: str = "mm") -> str:
+    """A joint's unit: the arms and A B C turn (deg), U V W (joints 6-8) slide (the
+    machine's length unit)."""
+    return units if joint >= 6 else "deg"
 
 
 def _fmt(p) -> str:
@@ -218,7 +235,8 @@ def check_points(cfg: CheckConfig, pts: np.ndarray, file: str, line: int, report
                else "too far out to compute" if (status[k] & 0xff) == lib.DK_OUT_OF_RANGE
                else "no pose there")
         report.add(file, line, "workspace", float(out.sum()),
-                   f"outside the workspace at {_fmt(pts[k])} mm ({why})", pts[k])
+                   f"outside the workspace at {_fmt(pts[k])} {cfg.units} ({why})", pts[k])
+    _axis_limits(cfg, pts, file, line, report)
     ok = ~out
     if not ok.any():
         return
@@ -234,23 +252,23 @@ def check_points(cfg: CheckConfig, pts: np.ndarray, file: str, line: int, report
                 where = (f"[JOINT_{j}]{name} = {bound:g}" if j < cfg.joints else
                          "the machine's range: it has no 4th axis ([KINS]JOINTS = 3), A stays 0")
                 report.add(file, line, f"joint_limit_{j}", float(excess[k]),
-                           f"joint {j} at {th4[k, j]:.3f} {unit(j)} is beyond {where} at {_fmt(p[k])} mm",
+                           f"joint {j} at {th4[k, j]:.3f} {unit(j, cfg.units)} is beyond {where} at {_fmt(p[k])} {cfg.units}",
                            p[k])
     swing, elbow = robot.passive_angles(p)
     sw = np.abs(swing).max(axis=1)
     if (sw > cfg.swing_limit).any():
         k = int(np.argmax(sw))
         report.add(file, line, "swing", float(sw[k]), f"passive swing {sw[k]:.2f} deg is beyond "
-                   f"[KINS]SWING_LIMIT = {cfg.swing_limit:g} at {_fmt(p[k])} mm", p[k])
+                   f"[KINS]SWING_LIMIT = {cfg.swing_limit:g} at {_fmt(p[k])} {cfg.units}", p[k])
     lo, hi = elbow.min(axis=1), elbow.max(axis=1)
     if (lo < cfg.elbow_min).any():
         k = int(np.argmin(lo))
         report.add(file, line, "elbow_min", float(-lo[k]), f"elbow angle {lo[k]:.2f} deg is below "
-                   f"[KINS]ELBOW_MIN = {cfg.elbow_min:g} at {_fmt(p[k])} mm", p[k])
+                   f"[KINS]ELBOW_MIN = {cfg.elbow_min:g} at {_fmt(p[k])} {cfg.units}", p[k])
     if (hi > cfg.elbow_max).any():
         k = int(np.argmax(hi))
         report.add(file, line, "elbow_max", float(hi[k]), f"elbow angle {hi[k]:.2f} deg is above "
-                   f"[KINS]ELBOW_MAX = {cfg.elbow_max:g} at {_fmt(p[k])} mm", p[k])
+                   f"[KINS]ELBOW_MAX = {cfg.elbow_max:g} at {_fmt(p[k])} {cfg.units}", p[k])
     if cfg.min_conditioning > 0:
         cond = robot.condition_number(p)
         inv = 1.0 / cond
@@ -258,9 +276,27 @@ def check_points(cfg: CheckConfig, pts: np.ndarray, file: str, line: int, report
             k = int(np.argmin(inv))
             report.add(file, line, "singularity", float(-inv[k]), f"too close to a singularity: "
                        f"conditioning 1/cond(J) = {inv[k]:.4f} < [KINS]MIN_CONDITIONING = "
-                       f"{cfg.min_conditioning:g} at {_fmt(p[k])} mm", p[k])
+                       f"{cfg.min_conditioning:g} at {_fmt(p[k])} {cfg.units}", p[k])
     if cfg.obstacles:
         _collisions(cfg, p, th, file, line, report)
+
+
+def _axis_limits(cfg: CheckConfig, pts: np.ndarray, file: str, line: int,
+                 report: Report) -> None:
+    """[AXIS_L]MIN_LIMIT and MAX_LIMIT, LinuxCNC's soft limits on the program's axes."""
+    if cfg.axis_min is None:
+        return
+    for c in range(min(pts.shape[1], len(cfg.axis_min))):
+        with np.errstate(invalid="ignore"):
+            over, under = pts[:, c] - cfg.axis_max[c], cfg.axis_min[c] - pts[:, c]
+        for excess, bound, name in ((over, cfg.axis_max[c], "MAX_LIMIT"),
+                                    (under, cfg.axis_min[c], "MIN_LIMIT")):
+            if (excess > 1e-9).any():
+                k = int(np.nanargmax(excess))
+                what = "deg" if 3 <= c < 6 else cfg.units
+                report.add(file, line, f"axis_limit_{AXES[c]}", float(excess[k]),
+                           f"{AXES[c]} at {pts[k, c]:.4f} {what} is beyond [AXIS_{AXES[c]}]{name} "
+                           f"= {bound:g} at {_fmt(pts[k])} {cfg.units}", pts[k])
 
 
 def _collisions(cfg: CheckConfig, p: np.ndarray, th: np.ndarray, file: str, line: int,
@@ -284,11 +320,11 @@ def _collisions(cfg: CheckConfig, p: np.ndarray, th: np.ndarray, file: str, line
             who = who_names[0] if len(who_names) == 1 else ", ".join(who_names[:-1]) + " and " + who_names[-1]
             report.add(file, line, f"collision {ob.name}", float(sum(h.sum() for _, h in hits)),
                        f"the {who} collide{'s' if len(who_names) == 1 else ''} with [{ob.name}] "
-                       f"({ob.kind}) at tool point {_fmt(p[first])} mm", p[first])
+                       f"({ob.kind}) at tool point {_fmt(p[first])} {cfg.units}", p[first])
 
 
 def check_move(cfg: CheckConfig, item: Union[Line, Arc], report: Report) -> None:
-    """The geometric checks of one move, every STEP mm along it, in chunks of at most
+    """The geometric checks of one move, every STEP mm (cfg.step) along it, in chunks of at most
     CHUNK points (memory does not grow with the move); a move that has left the
     workspace is not followed further (what lies beyond says nothing more)."""
     file, line = item.source.file, item.source.line
@@ -297,7 +333,7 @@ def check_move(cfg: CheckConfig, item: Union[Line, Arc], report: Report) -> None
     if not math.isfinite(length):  # ends beyond what a double can span: they say enough
         check_points(cfg, np.array([item.start, item.end]), file, line, report)
         return
-    n = max(2, int(math.ceil(length / STEP)) + 1)
+    n = max(2, int(math.ceil(length / cfg.step)) + 1)
     for lo in range(0, n, CHUNK):
         k = np.arange(lo, min(lo + CHUNK, n), dtype=float)
         pts = item.at(length * k / (n - 1))

@@ -163,6 +163,8 @@ def cmd_hal(args) -> int:
     cmd = Halcmd(hal, ini=ini)
     try:
         cmd.run_file(args.file)
+        for note in hal.notes:
+            print(f"{args.file}: {note}", file=sys.stderr)
     except (HalFileError, HalError) as exc:
         print(str(exc), file=sys.stderr)
         return EXIT_BAD_INPUT
@@ -209,7 +211,9 @@ def cmd_run(args) -> int:
     print(f"{args.program}: {s.duration:.3f} s of motion, {s.samples} servo periods, "
           f"{s.lines} lines")
     print(f"  peak joint speeds: {speeds} deg/s")
-    print(f"  max following error: {ferr} deg; max path error {s.max_path_error:.2e} mm")
+    print(f"  max following error: {ferr} deg; max path error {s.max_path_error:.2e} {s.units}")
+    if s.units != "mm":
+        print(f"  the machine's lengths in {s.units} ([TRAJ]LINEAR_UNITS), the trace's in mm")
     print(f"  outputs switched: {len(s.outputs)}")
     if s.joint_steps:
         for j in s.joint_steps:
@@ -217,7 +221,7 @@ def cmd_run(args) -> int:
                   f"{j.violations} timing violation{'' if j.violations == 1 else 's'}, "
                   f"largest following error {_short(s.max_following_error[j.joint], '.3g')} deg")
         if math.isfinite(s.pose_error):
-            print(f"  final pose error (FK of the motors' angles): {s.pose_error:.3g} mm")
+            print(f"  final pose error (FK of the motors' angles): {s.pose_error:.3g} {s.units}")
         bad = sum(j.violations for j in s.joint_steps)
         if bad:
             print(f"{args.program}: warning: {bad} step/dir edges broke the drivers' timing "

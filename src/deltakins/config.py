@@ -128,8 +128,11 @@ class Ini:
         return number
 
     def number(self, section: str, key: str, default: Optional[float] = None) -> float:
-        """``[section]key`` as a finite float, or ``default``; ConfigError if the key is
-        missing and there is no default."""
+        """``[section]key`` as a finite float, or ``default``, or LinuxCNC's own default
+        for it (LINUXCNC_DEFAULTS: a [JOINT_n]MAX_VELOCITY LinuxCNC reads as 1, say);
+        ConfigError if the key is missing and there is none."""
+        if default is None:
+            default = LINUXCNC_DEFAULTS.get((section.rstrip("0123456789"), key))
         value = self.getfloat(section, key, default, required=default is None)
         assert value is not None
         return value
@@ -191,6 +194,23 @@ def _section_name(line: str, path: str, number: int) -> str:
     if not m or not m.group(1).strip():
         raise ConfigError(path, number, f"bad section header {_quoted(line)}")
     return m.group(1).strip()
+
+
+#: (section without its number, key) -> the value LinuxCNC 2.9 takes where the INI has
+#: none (its inijoint.cc, iniaxis.cc and emccfg.h)
+LINUXCNC_DEFAULTS = {
+    ("JOINT_", "MAX_VELOCITY"): 1.0, ("JOINT_", "MAX_ACCELERATION"): 1.0,
+    ("JOINT_", "MIN_LIMIT"): -1e99, ("JOINT_", "MAX_LIMIT"): 1e99,
+    ("JOINT_", "FERROR"): 1.0, ("JOINT_", "HOME"): 0.0,
+}
+
+
+def machine_units(ini: Ini) -> str:
+    """[TRAJ]LINEAR_UNITS as "mm" or "in" (mm where it is not given)."""
+    from .config_schema import linear_unit
+
+    text = ini.get("TRAJ", "LINEAR_UNITS")
+    return "mm" if text is None else linear_unit(text)
 
 
 def joint_count(ini: Ini) -> int:

@@ -161,22 +161,23 @@ class Choice:
 @dataclass(frozen=True)
 class Kinematics:
     """[KINS]KINEMATICS: the module's name and its arguments, each one deltakins acts
-    on: rotarydeltakins has none (LinuxCNC's takes none either); deltakins'
-    ``conventions=seed`` is the frame and joint sign deltakins runs in."""
+    on: rotarydeltakins has none (LinuxCNC's takes none either); deltakins takes
+    ``conventions=rotarydelta`` (its default: LinuxCNC's frame and joint sign) or
+    ``conventions=seed`` (deltakins' own)."""
 
     def parse(self, text: str) -> str:
         name, *args = text.split()
         if name not in ("rotarydeltakins", "deltakins"):
             raise Bad(f"must be {self.describe()}")
         for arg in args:
-            if name == "deltakins" and arg == "conventions=seed":
+            if name == "deltakins" and arg in ("conventions=seed", "conventions=rotarydelta"):
                 continue
             if name == "deltakins" and arg.startswith("conventions="):
-                raise Bad(f"has {arg}: deltakins runs in its own frame and joint sign, "
-                          "conventions=seed (rotarydelta is LinuxCNC's, for its motion)")
+                raise Bad(f"has {arg}: the conventions are rotarydelta (LinuxCNC's frame and "
+                          "joint sign, the default) or seed (deltakins' own)")
             raise Bad(f"has the module argument {arg!r}, which deltakins does not know "
-                      + ("(deltakins takes conventions=seed)" if name == "deltakins"
-                         else "(rotarydeltakins takes none)"))
+                      + ("(deltakins takes conventions=rotarydelta or conventions=seed)"
+                         if name == "deltakins" else "(rotarydeltakins takes none)"))
         return name
 
     def describe(self) -> str:
@@ -201,6 +202,39 @@ class Units:
 
     def describe(self) -> str:
         return " or ".join(self.names) + " (or the number 1)"
+
+
+#: [TRAJ]LINEAR_UNITS' names, as LinuxCNC reads them, and the unit each is
+LINEAR_UNIT_NAMES = {"mm": "mm", "metric": "mm", "in": "in", "inch": "in", "imperial": "in"}
+
+
+def linear_unit(text: str) -> str:
+    """The machine's length unit, "mm" or "in", of a LINEAR_UNITS value: a name, or
+    LinuxCNC's number of units per mm (1, or 1/25.4).  Raises Bad."""
+    name = LINEAR_UNIT_NAMES.get(text.strip().lower())
+    if name is not None:
+        return name
+    try:
+        per_mm = float(text)
+    except ValueError:
+        per_mm = math.nan
+    if per_mm == 1.0:
+        return "mm"
+    if abs(per_mm * 25.4 - 1.0) <= 1e-9:
+        return "in"
+    raise Bad("must be mm, metric, in, inch or imperial (or LinuxCNC's units per mm: 1 "
+              "or 1/25.4): deltakins' machines are metric or inch")
+
+
+@dataclass(frozen=True)
+class LinearUnits:
+    """[TRAJ]LINEAR_UNITS: mm or inch, as LinuxCNC names them (see linear_unit)."""
+
+    def parse(self, text: str) -> str:
+        return linear_unit(text)
+
+    def describe(self) -> str:
+        return "mm, metric, in, inch or imperial"
 
 
 @dataclass(frozen=True)
@@ -409,9 +443,10 @@ def _obstacle_shape(v: Values) -> None:
 
 KINS = Section({
     "KINEMATICS": Key(Kinematics(),
-                      "the kinematics: deltakins' exact model or LinuxCNC's rotarydeltakins "
-                      "geometry (deltakins may be followed by conventions=seed, its own "
-                      "frame, as deltakins linuxcnc config writes it)"),
+                      "the kinematics module: rotarydeltakins (LinuxCNC's frame and joint "
+                      "sign: (x, y) = (y_seed, -x_seed), theta = -theta_seed), deltakins "
+                      "(the same frame, and the exact model) or deltakins conventions=seed "
+                      "(deltakins' own frame, the seed's)"),
     "JOINTS": Key(Integer(3, 9), "the joints: the three arms, then the extra axes A (the "
                   "tool's rotation, joint 3), B C (joints 4, 5, deg), U V W (joints 6-8, mm)",
                   "deltakins drives a rotary delta: 3 arms and up to 6 extra axes, as "
@@ -469,8 +504,9 @@ TRAJ = Section({
     "MAX_PROGRAM_TIME": Key(Real(0.0, MAX_SECONDS, "s", lo_open=True),
                             "seconds of motion a program may plan (limits.MAX_PROGRAM_TIME)",
                             "times in ns fit an int64"),
-    "LINEAR_UNITS": Key(Units(("mm", "metric"), "deltakins works in mm"),
-                        "LinuxCNC's machine length unit"),
+    "LINEAR_UNITS": Key(LinearUnits(), "LinuxCNC's machine length unit: the unit of every "
+                        "length in the INI and the HAL (the geometry, the limits, the "
+                        "speeds), of the trace and of a program until its G20 or G21"),
     "ANGULAR_UNITS": Key(Units(("deg", "degree"), "deltakins works in degrees"),
                          "LinuxCNC's machine angle unit"),
 }, meaning="the trajectory planner")
@@ -520,8 +556,33 @@ DISPLAY = Section({
     "SAMPLE_PERIOD": _period("the virtual robot's and the sampler's thread period"),
 }, meaning="the virtual robot")
 
+def _axis(u: str) -> Section:
+    """An [AXIS_L] section: LinuxCNC's limits of one of the program's axes."""
+    return Section({
+        "MIN_LIMIT": Key(Real(unit=u), "the axis' lower soft limit: a move below it is "
+                         "refused (check)", "any finite value: LinuxCNC's +-1e99 means none"),
+        "MAX_LIMIT": Key(Real(unit=u), "the axis' upper soft limit"),
+        "MAX_VELOCITY": _rate(f"{u}/s", "the axis' top speed (planner)"),
+        "MAX_ACCELERATION": _rate(f"{u}/s^2", "the axis' top acceleration (planner)"),
+    }, rules=(_less("MIN_LIMIT", "MAX_LIMIT"),), meaning="one of the program's axes")
+
+
+#: [AXIS_X]..[AXIS_W]: x y z u v w in the machine's length unit, a b c in deg
+AXIS_SECTIONS = {f"AXIS_{a}": _axis("deg" if a in "ABC" else "mm") for a in "XYZABCUVW"}
+
+EMCIO = Section({
+    "EMCIO": Key(Choice(("io",)), "LinuxCNC's io, loaded before the HAL files as its "
+                 "launcher loads it (iocontrol's pins)", "deltakins has LinuxCNC's io"),
+}, meaning="LinuxCNC's I/O controller")
+
 HAL = Section({
     "HALFILE": Key(Text(), "a halcmd file the machine is wired by (run in order)", many=True),
+    "HALUI": Key(Text(), "LinuxCNC's halui: not loaded (its GUI-side controls), said in "
+                 "one line"),
+    "POSTGUI_HALFILE": Key(Text(), "a halcmd file LinuxCNC runs once its GUI is up: not "
+                           "run (its pins are the GUI's), said in one line", many=True),
+    "SHUTDOWN": Key(Text(), "a halcmd file LinuxCNC runs as it shuts down: not run, said "
+                    "in one line", many=True),
     "USER_TIMEOUT": Key(Real(0.0, limits.MAX_HAL_TIME, "s", lo_open=True),
                         "wall-clock seconds a user component may keep control "
                         "(limits.USER_TIMEOUT)", "no longer than a HAL session may run"),
@@ -558,7 +619,7 @@ OBSTACLE = Section({
 #: check.obstacles_from_ini takes them).
 SECTIONS: Dict[str, Section] = {
     "KINS": KINS, "EMCMOT": EMCMOT, "TRAJ": TRAJ, "DISPLAY": DISPLAY, "HAL": HAL,
-    "RS274NGC": RS274NGC, "STEPDRIVER": STEPDRIVER,
+    "RS274NGC": RS274NGC, "STEPDRIVER": STEPDRIVER, "EMCIO": EMCIO, **AXIS_SECTIONS,
     **{f"JOINT_{j}": JOINT for j in range(6)},
     **{f"JOINT_{j}": LINEAR_JOINT for j in range(6, 9)},
     **{f"CHAIN_{i}": CHAIN for i in range(3)},
@@ -634,7 +695,7 @@ def describe() -> List[str]:
     names = list(SECTIONS) + ["OBSTACLE_n"]
     for name in names:
         section = section_of(name)
-        shown = re.sub(r"_\d+\Z", "_n", name)
+        shown = re.sub(r"\AAXIS_[A-Z]\Z", "AXIS_L", re.sub(r"_\d+\Z", "_n", name))
         if shown in seen:
             continue
         seen.add(shown)

@@ -42,6 +42,18 @@ DEFAULT_GEOMETRY = {"R": 163.7, "r": 43.9, "l1": 524.0, "l2": 1244.0, "lE": 0.0}
 _F64 = np.dtype(np.float64)
 _ELBOW = {"out": lib.DK_ELBOW_OUT, "in": lib.DK_ELBOW_IN}
 _PLATFORM = {"below": lib.DK_PLATFORM_BELOW, "above": lib.DK_PLATFORM_ABOVE}
+#: the world frames a Delta works in (see Delta)
+FRAMES = {"seed": lib.DK_FRAME_SEED, "rotarydelta": lib.DK_FRAME_ROTARYDELTA}
+
+
+def frame_of(kinematics: Optional[str]) -> str:
+    """The frame of a [KINS]KINEMATICS value, as LinuxCNC's module of that name works:
+    rotarydeltakins, and deltakins by default, in rotarydeltakins' frame and joint sign;
+    ``deltakins conventions=seed`` in the seed's.  No value: the seed's (deltakins'
+    own Python API)."""
+    if kinematics is None:
+        return "seed"
+    return "seed" if "conventions=seed" in kinematics.split()[1:] else "rotarydelta"
 
 
 class WorkspaceError(ValueError):
@@ -290,10 +302,16 @@ class Delta:
 
     def __init__(self, R: float = DEFAULT_GEOMETRY["R"], r: float = DEFAULT_GEOMETRY["r"],
                  l1: float = DEFAULT_GEOMETRY["l1"], l2: float = DEFAULT_GEOMETRY["l2"],
-                 lE: float = DEFAULT_GEOMETRY["lE"], *, chains: Optional[Sequence[Chain]] = None):
+                 lE: float = DEFAULT_GEOMETRY["lE"], *, chains: Optional[Sequence[Chain]] = None,
+                 frame: str = "seed"):
         """Nominal robot from R (base radius), r (platform radius), l1 (upper arm), l2
         (forearm), lE (tool length below the platform), all mm.  With ``chains`` (three
-        :class:`Chain`), the exact model; R, r, l1, l2 then name its nominal design."""
+        :class:`Chain`), the exact model; R, r, l1, l2 then name its nominal design.
+
+        ``frame``: the world frame and joint sign of its points and angles: ``"seed"``
+        (the seed's: chain 0 on +x, theta > 0 raises the elbow) or ``"rotarydelta"``
+        (LinuxCNC's rotarydeltakins: (x, y) = (y_seed, -x_seed), theta = -theta_seed).
+        The chains' parameters are in the seed's frame either way."""
         R, r, l1, l2, lE = (_number(v, name) for v, name in
                             ((R, "R"), (r, "r"), (l1, "l1"), (l2, "l2"), (lE, "lE")))
         if chains is None:
@@ -304,11 +322,14 @@ class Delta:
         self._nominal = {"R": R, "r": r, "l1": l1, "l2": l2}
         self._chains = chains
         self._lE = lE
+        if frame not in FRAMES:
+            raise ValueError(f"frame must be one of {', '.join(map(repr, FRAMES))}, not {frame!r}")
+        self._frame = frame
         params = ffi.new("dk_chain_params[3]")
         for i, (c, p) in enumerate(zip(chains, params)):
             c._to_c(p, i)
         self._model = ffi.new("dk_model *")
-        status = lib.dk_model_init(self._model, params, self._lE)
+        status = lib.dk_model_init_frame(self._model, params, self._lE, FRAMES[frame])
         if status != lib.DK_OK:
             raise ValueError(f"bad geometry: {self._describe()}: lengths must be positive and "
                              "finite, axis errors below 90 deg, offsets within 180 deg")
@@ -316,7 +337,7 @@ class Delta:
     # -- construction ----------------------------------------------------------------
 
     @classmethod
-    def exact(cls, chains: Sequence[Chain], lE: float = 0.0) -> "Delta":
+    def exact(cls, chains: Sequence[Chain], lE: float = 0.0, *, frame: str = "seed") -> "Delta":
         """The exact model from three chains; the nominal R, r, l1, l2 are their means."""
         chains = tuple(chains)
         if len(chains) != 3 or not all(isinstance(c, Chain) for c in chains):
@@ -324,11 +345,17 @@ class Delta:
         mean = lambda name: sum(_number(getattr(c, name), f"chain {i} {name}")  # noqa: E731
                                 for i, c in enumerate(chains)) / 3.0
         return cls(mean("base_radius"), mean("platform_radius"), mean("l1"), mean("l2"),
-                   lE, chains=chains)
+                   lE, chains=chains, frame=frame)
+
+    def with_frame(self, frame: str) -> "Delta":
+        """The same robot in another world frame (see Delta): its points turned about
+        z and its angles' sign as that frame has them."""
+        return Delta(**self._nominal, lE=self._lE, chains=self._chains if self.is_exact else None,
+                     frame=frame)
 
     def with_chains(self, chains: Sequence[Chain]) -> "Delta":
         """The same robot (nominal design, tool) with other chain parameters."""
-        return Delta(**self._nominal, lE=self._lE, chains=chains)
+        return Delta(**self._nominal, lE=self._lE, chains=chains, frame=self._frame)
 
     @classmethod
     def from_ini(cls, path: "str | os.PathLike[str] | Ini") -> "Delta":
@@ -356,7 +383,7 @@ class Delta:
                     values[CHAIN_KEYS[key]] = ini.number(section, key)
             chains.append(Chain(**values))
         try:
-            return cls(**geo, lE=lE, chains=chains if exact else None)
+            return cls(**geo, lE=lE, chains=chains if exact else None, frame=frame_of(kind))
         except ValueError as exc:
             raise ConfigError(ini.path, ini.line_of("KINS"), str(exc)) from None
 
@@ -368,6 +395,8 @@ class Delta:
     l2 = property(lambda self: self._nominal["l2"], doc="forearm length, mm")
     lE = property(lambda self: self._lE, doc="tool length below the platform, mm")
     chains = property(lambda self: self._chains, doc="the three Chain parameter sets")
+    frame = property(lambda self: self._frame,
+                     doc="the world frame and joint sign: 'seed' or 'rotarydelta'")
 
     @property
     def is_exact(self) -> bool:
@@ -381,7 +410,8 @@ class Delta:
 
     def __repr__(self) -> str:
         kind = "exact " if self.is_exact else ""
-        return f"<Delta {kind}{self._describe()} mm>"
+        frame = "" if self._frame == "seed" else f", {self._frame} frame"
+        return f"<Delta {kind}{self._describe()} mm{frame}>"
 
     # -- inverse and forward ---------------------------------------------------------
 

@@ -126,13 +126,15 @@ CHAIN_PINS = ("base-radius", "base-angle", "base-height", "axis-yaw", "axis-tilt
               "platform-height")
 
 
-#: the module's load line in the written configs: deltakins' own frame and joint sign,
-#: so that the machine's programs, limits and joint angles are those of deltakins run
-KINEMATICS = "deltakins conventions=seed"
+def kinematics_line(robot) -> str:
+    """[KINS]KINEMATICS of the written config: the module in the machine's own frame
+    and joint sign, so that its programs, limits and joint angles are those of
+    deltakins run."""
+    return "deltakins conventions=seed" if robot.frame == "seed" else "deltakins"
 
 
 def _joint_limits(ini, j: int):
-    """[JOINT_j]'s MIN_LIMIT, MAX_LIMIT and HOME (conventions=seed: deltakins' own)."""
+    """[JOINT_j]'s MIN_LIMIT, MAX_LIMIT and HOME (the module in the machine's frame)."""
     return (ini.number(f"JOINT_{j}", "MIN_LIMIT"), ini.number(f"JOINT_{j}", "MAX_LIMIT"),
             ini.number(f"JOINT_{j}", "HOME", 0.0))
 
@@ -164,7 +166,7 @@ def config_texts(ini_path: "str | os.PathLike[str]", name: str) -> dict:
             "ANGULAR_UNITS = degree", f"DEFAULT_LINEAR_VELOCITY = {vmax!r}",
             f"MAX_LINEAR_VELOCITY = {vmax!r}", f"DEFAULT_LINEAR_ACCELERATION = {amax!r}",
             f"MAX_LINEAR_ACCELERATION = {amax!r}",
-            "[KINS]", f"KINEMATICS = {KINEMATICS}", f"JOINTS = {joints}"]
+            "[KINS]", f"KINEMATICS = {kinematics_line(robot)}", f"JOINTS = {joints}"]
     for letter in letters:
         if letter in box:
             lo, hi = box[letter]

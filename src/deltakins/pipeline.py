@@ -20,14 +20,15 @@ from __future__ import annotations
 
 import math
 import os
+import re
 from dataclasses import dataclass, field
-from typing import Iterable, Iterator, List, Optional, Sequence, Union
+from typing import Iterable, Iterator, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
 from . import limits as resource
 from .check import CheckConfig, Report, Violation, check_move, check_block_timing
-from .config import Ini, joint_count, point_width
+from .config import ConfigError, Ini, joint_count, point_width
 from .kinematics import Delta
 from .planner import Arc, Block, Dwell, Line, Planner, PlanError, Wait, limits_from_ini, segments
 from .planner.segments import Analog, Coolant, Output
@@ -58,7 +59,8 @@ class Machine:
         from .gcode import options_from_ini
 
         ini = config.validate() if isinstance(config, Ini) else Ini.read(config)
-        check = CheckConfig.from_ini(ini)
+        robot, io = machine_kinematics(ini)
+        check = CheckConfig.from_ini(ini, robot=robot)
         robot = check.robot
         interp = options_from_ini(ini)
         if max_lines is not None:
@@ -66,7 +68,7 @@ class Machine:
         return cls(ini, robot, limits_from_ini(ini),
                    ini.number("EMCMOT", "SERVO_PERIOD", 1_000_000) * 1e-9,
                    home_point(ini, robot), check, interp,
-                   ini.number("TRAJ", "MAX_PROGRAM_TIME", resource.MAX_PROGRAM_TIME))
+                   ini.number("TRAJ", "MAX_PROGRAM_TIME", resource.MAX_PROGRAM_TIME), io)
 
     @property
     def io(self) -> "MachineIO":
@@ -81,9 +83,16 @@ class Machine:
         """Its points' width: x y z and the extra axes (config.point_width)."""
         return len(self.home)
 
+    @property
+    def units(self) -> str:
+        """The machine's length unit, [TRAJ]LINEAR_UNITS: "mm" or "in"."""
+        return self.check.units
+
     def planner(self, limits: Optional[Limits] = None) -> Planner:
+        # the planner's grid: about 2 mm, in the machine's unit
+        spacing = 2.0 / (25.4 if self.units == "in" else 1.0)
         return Planner(self.robot, limits or self.limits, self.period,
-                       max_time=self.max_program_time, width=self.width)
+                       max_time=self.max_program_time, width=self.width, spacing=spacing)
 
 
 @dataclass(frozen=True)
@@ -104,6 +113,43 @@ def machine_io(ini: Ini) -> MachineIO:
         return MachineIO(motion.num_dio, motion.num_aio, hal.iocontrol is not None)
     finally:
         hal.close()
+
+
+_LOADS_KINS = re.compile(r"^\s*loadrt\s+(\[KINS\]KINEMATICS|rotarydeltakins|deltakins)\b",
+                         re.M | re.I)
+
+
+def machine_kinematics(ini: Ini) -> Tuple[Delta, Optional[MachineIO]]:
+    """The machine's kinematics: where its HAL files load a kinematics module
+    (``loadrt [KINS]KINEMATICS``, as LinuxCNC's configs do), the module's pins once
+    the files are run (hal.kins: a geometry there from setp or sets, [KINS]'s
+    otherwise), with the HAL's I/O found on the way; else [KINS]'s."""
+    from .hal.kins import robot_from_hal
+    from .run import halfiles, wire
+
+    try:
+        files = halfiles(ini)
+    except ConfigError:  # no HAL files (a config for the check alone): [KINS]'s
+        return Delta.from_ini(ini), None
+    if not any(_LOADS_KINS.search(_text(f)) for f in files):
+        return Delta.from_ini(ini), None
+    hal, motion = wire(ini, iter(()))
+    try:
+        try:
+            robot = robot_from_hal(hal)
+        except ValueError as exc:
+            raise ConfigError(ini.path, ini.line_of("KINS", "KINEMATICS"),
+                              f"the kinematics module's pins make no robot: {exc}") from None
+        io = MachineIO(motion.num_dio, motion.num_aio, hal.iocontrol is not None)
+    finally:
+        hal.close()
+    return (robot if robot is not None else Delta.from_ini(ini)), io
+
+
+def _text(path: str) -> str:
+    from .files import read_text
+
+    return read_text(path, resource.MAX_TEXT_FILE_BYTES)
 
 
 def _io_problem(machine: Machine, item) -> Optional[str]:
@@ -148,7 +194,8 @@ class Program:
         self.interpreter = Interpreter(self.path, **{**machine.interp, **interp})
 
     def items(self) -> Iterator:
-        return segments(self.interpreter.run(), start=self.start, width=self.width)
+        return segments(self.interpreter.run(), start=self.start, width=self.width,
+                        machine_units=self.interpreter.machine_units)
 
     @property
     def files(self) -> List[str]:

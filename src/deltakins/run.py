@@ -14,7 +14,7 @@ import numpy as np
 
 from . import limits as resource
 from . import stepdir
-from .config import ConfigError, Ini, joint_count, point_width
+from .config import ConfigError, Ini, joint_count, machine_units, point_width
 from .files import Outputs
 from .hal import Hal, HalError, Halcmd
 from .hal.motion import Motion
@@ -46,6 +46,8 @@ class RunSummary:
     pose_error: float = float("nan")  # mm: the tool through FK of the motors' angles at the
     #                                   end, against the program's last commanded point
     vcd: Optional[str] = None        # the waveform file written, where asked
+    units: str = "mm"                # the machine's length unit ([TRAJ]LINEAR_UNITS): the
+    #                                  trace's, the errors' above; "mm" or "in"
 
 
 class Refused(Exception):
@@ -57,9 +59,15 @@ class Refused(Exception):
         super().__init__(f"{n} violation{'s' if n > 1 else ''}")
 
 
+#: LinuxCNC's library of HAL files (Debian's linuxcnc-uspace): HALFILE = LIB:name.hal,
+#: and where a HALFILE not beside the INI is looked for last
+HALLIB = os.environ.get("DELTAKINS_HALLIB", "/usr/share/linuxcnc/hallib")
+
+
 def halfiles(ini: Ini) -> List[str]:
-    """The config's [HAL]HALFILE files, found as LinuxCNC finds them (beside the INI),
-    then in ../hal (the project's layout)."""
+    """The config's [HAL]HALFILE files, found as LinuxCNC finds them: beside the INI,
+    then in ../hal (the project's layout), then in LinuxCNC's hallib; ``LIB:name``
+    in the hallib only."""
     files = ini.getall("HAL", "HALFILE")
     if not files:
         raise ConfigError(ini.path, ini.line_of("HAL"), "no [HAL]HALFILE to wire the machine")
@@ -67,10 +75,16 @@ def halfiles(ini: Ini) -> List[str]:
 
 
 def _halfile(ini: Ini, name: str) -> str:
+    if name.startswith("LIB:"):
+        candidate = os.path.join(HALLIB, name[4:])
+        if os.path.isfile(candidate):
+            return candidate
+        raise ConfigError(ini.path, ini.line_of("HAL", "HALFILE"),
+                          f"[HAL]HALFILE {name} not found in LinuxCNC's hallib ({HALLIB})")
     if os.path.isabs(name):
         return name
     here = os.path.dirname(os.path.abspath(ini.path))
-    for folder in (here, os.path.join(here, "..", "hal")):
+    for folder in (here, os.path.join(here, "..", "hal"), HALLIB):
         candidate = os.path.normpath(os.path.join(folder, name))
         if os.path.isfile(candidate):
             return candidate
@@ -105,8 +119,14 @@ def wire(ini: Ini, blocks, ferror=None, options: Optional[dict] = None, sink=Non
         holder["motion"] = Motion(h, blocks, joints=point_width(ini), ferror=ferror, sink=sink,
                                   axes=point_width(ini))
     cmd = Halcmd(hal, ini=ini, out=lambda s: None, modules={"motmod": motmod})
+    launcher(ini, cmd)
     for f in halfiles(ini):
         cmd.run_file(f)
+    for key in ("POSTGUI_HALFILE", "SHUTDOWN"):
+        for name in ini.getall("HAL", key):
+            hal.notes.append(f"[HAL]{key} = {name}: not run (LinuxCNC runs it "
+                             + ("once its GUI is up: its pins are the GUI's)" if key == "POSTGUI_HALFILE"
+                                else "as it shuts down)"))
     if "motion" not in holder:
         raise ConfigError(ini.path, ini.line_of("EMCMOT", "EMCMOT"), "the HAL files load no motion module")
     joints = joint_count(ini)
@@ -117,6 +137,23 @@ def wire(ini: Ini, blocks, ferror=None, options: Optional[dict] = None, sink=Non
                           f"num_joints={holder['motion'].joints}: joints "
                           f"{holder['motion'].joints}-{joints - 1} would have no pins")
     return hal, holder["motion"]
+
+
+def launcher(ini: Ini, cmd: Halcmd) -> None:
+    """What LinuxCNC's launcher loads before the HAL files: io where [EMCIO]EMCIO = io
+    (its iocontrol component); halui ([HAL]HALUI) is LinuxCNC's GUI side, skipped with
+    a note."""
+    emcio = ini.get("EMCIO", "EMCIO")
+    if emcio is not None:
+        words = emcio.split()
+        if words[0] != "io":
+            raise ConfigError(ini.path, ini.line_of("EMCIO", "EMCIO"),
+                              f"[EMCIO]EMCIO = {emcio}: deltakins has LinuxCNC's io (EMCIO = io)")
+        cmd.run_text("loadusr -Wn iocontrol io\n", f"{ini.path}: [EMCIO]EMCIO")
+    halui = ini.get("HAL", "HALUI")
+    if halui is not None:
+        cmd.hal.notes.append(f"[HAL]HALUI = {halui}: not loaded (LinuxCNC's GUI-side "
+                             "controls: deltakins runs the program from its command line)")
 
 
 def preflight(ini: Ini) -> None:
@@ -194,11 +231,14 @@ def _run(machine: Machine, program, paths: dict, realtime: bool, viewer: bool, s
         stepdir.require_pyvcd()
     trace_file = open(paths["trace"][1], "w", newline="") if "trace" in paths else None
     try:
-        stream = TraceStream(robot, trace_file, width=point_width(ini))
+        stream = TraceStream(robot, trace_file, width=point_width(ini),
+                             mm_per_unit=25.4 if machine.units == "in" else 1.0)
         hal, motion = wire(ini, blocks, ferror_limits(ini),
                            {"rrd": rrd, "rrd_name": paths["rrd"][0] if rrd else None,
                             "viewer": viewer, "say": say or print}, sink=stream)
         live["motion"] = motion
+        for note in hal.notes:
+            (say or print)(note)
         try:
             summary = _execute(machine, hal, motion, stream, verified, realtime, paths,
                                bool(rrd or viewer))
@@ -263,7 +303,8 @@ def _execute(machine: Machine, hal: Hal, motion: Motion, stream: TraceStream, ve
     # every output switched: digital and analog outputs, the spindle, the coolant
     outputs = [(sw.time, sw.pin, sw.value) for sw in motion.switches]
     summary = RunSummary(stream.t_end, stream.samples, stream.peak_joint_speed, motion.max_ferror,
-                         stream.max_path_error, len(stream.lines), outputs, aborted=aborted, hal=hal)
+                         stream.max_path_error, len(stream.lines), outputs, aborted=aborted, hal=hal,
+                         units=machine_units(machine.ini))
     counts = {int(name.split(".")[1]): int(pin.value) for name, pin in hal.pins.items()
               if name.startswith("stepgen.") and name.endswith(".counts")}
     if counts:

@@ -24,8 +24,13 @@ class TraceStream:
     """Receives motion's trace chunks (t, cmd, fb, point, line); writes them to ``out``
     (an open text file, or None) and keeps the figures of the summary."""
 
-    def __init__(self, robot: Delta, out: Optional[TextIO] = None, width: int = 4):
+    def __init__(self, robot: Delta, out: Optional[TextIO] = None, width: int = 4,
+                 mm_per_unit: float = 1.0):
+        """``mm_per_unit``: the machine's length unit in mm (25.4 on an inch machine):
+        the trace's lengths are mm whatever the machine's (the summary's figures stay
+        in the machine's unit)."""
         self.robot, self.out = robot, out
+        self.mm_per_unit = float(mm_per_unit)
         self.width = width
         self.columns = columns(width)
         self.samples = 0
@@ -78,10 +83,16 @@ class TraceStream:
             self.peak_joint_speed = np.fmax(self.peak_joint_speed, v[:self.width])
 
     def _write(self, t, cmd, fb, fb_xyz, pts, line) -> None:
+        k = self.mm_per_unit
+        if k != 1.0:  # lengths in mm: x y z, fb_x fb_y fb_z, and U V W among the extra axes
+            pts = pts * np.array([k, k, k, 1, 1, 1, k, k, k][:pts.shape[1]])
+            fb_xyz = fb_xyz * k
         table = np.column_stack([t, pts[:, :3], cmd[:, :3], fb[:, :3], fb_xyz, pts[:, 3]])
         lines = np.asarray(line).tolist()
-        text = [",".join(f"{v:.6f}" for v in row) + f",{n}" for row, n in zip(table.tolist(), lines)]
+        # 9 decimals: a point to the nanometre, an angle to 1e-9 deg (the kinematics'
+        # agreement with LinuxCNC's is checked to that on the trace itself)
+        text = [",".join(f"{v:.9f}" for v in row) + f",{n}" for row, n in zip(table.tolist(), lines)]
         if self.width > 4:  # b c ... after the line
             extra = pts[:, 4:self.width].tolist()
-            text = [row + "," + ",".join(f"{v:.6f}" for v in more) for row, more in zip(text, extra)]
+            text = [row + "," + ",".join(f"{v:.9f}" for v in more) for row, more in zip(text, extra)]
         self.out.write("\n".join(text) + "\n")

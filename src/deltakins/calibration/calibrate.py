@@ -21,6 +21,7 @@ from ..kinematics import Delta
 from . import identify
 from . import observability as obs
 from . import params as P
+from .measurements import require_seed_frame
 from .measurements import CalibrationError, Measurements
 
 #: fewer poses than this cannot give the 24 identifiable parameters with any redundancy
@@ -136,6 +137,7 @@ def calibrate(meas: Measurements, config=None, *, robot: Optional[Delta] = None,
         ini = config if isinstance(config, Ini) else Ini.read(config)
     if robot is None:
         robot = Delta.from_ini(ini) if ini is not None else Delta()
+    require_seed_frame(robot, getattr(ini, "path", None))
     names = P.names()
     warnings: List[str] = []
     n = len(meas)

@@ -209,9 +209,15 @@ def simulate_command(args, default_config) -> int:
     from ..gcode import GCodeError
     from ..kinematics import Delta
     from . import CalibrationError, inifile, perturb, simulate, write_measurements
+    from .measurements import require_seed_frame
 
     config = args.config or str(default_config())
     controller = Delta.from_ini(config)
+    try:
+        require_seed_frame(controller, config)
+    except CalibrationError as exc:
+        _err(f"deltakins simulate-measurements: {exc}")
+        return EXIT_BAD_INPUT
     problem = _simulate_problem(args, controller)
     if problem:
         _err(f"deltakins simulate-measurements: {problem}")

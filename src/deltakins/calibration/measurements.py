@@ -46,6 +46,16 @@ class CalibrationError(ValueError):
         super().__init__(where + message)
 
 
+def require_seed_frame(robot, path=None) -> None:
+    """Calibration identifies the chains in deltakins' own frame and joint sign: a
+    machine in LinuxCNC's rotarydeltakins frame is refused (CalibrationError), never
+    fitted with its angles' signs and axes mixed up."""
+    if robot.frame != "seed":
+        raise CalibrationError("[KINS]KINEMATICS: the machine works in LinuxCNC's "
+                               "rotarydeltakins frame; calibration works in deltakins' own: "
+                               "KINEMATICS = deltakins conventions=seed", path)
+
+
 @dataclass
 class Measurements:
     joints: np.ndarray            # (N, 3) deg, commanded

@@ -136,7 +136,8 @@ def program_poses(program: "str | os.PathLike[str]", start=None, *,
     here = None if start is None else np.asarray(start, dtype=float)
     pts, lines = [], []
     try:
-        for item in segments(interpreter.run(), start=start):
+        for item in segments(interpreter.run(), start=start,
+                             machine_units=interpreter.machine_units):
             if isinstance(item, (Line, Arc)):
                 here = np.asarray(item.end, dtype=float)
             elif isinstance(item, Dwell) and here is not None:

@@ -22,7 +22,7 @@ __all__ = ["Canon", "GCodeError", "Interpreter", "interpret", "options_from_ini"
 def interpret(path: "str | os.PathLike[str]", *, search_path: Sequence[str] = (),
               block_delete: bool = False, machine_units: str = "mm",
               max_lines: Optional[int] = None, axes: Optional[str] = None,
-              wait_result=None) -> Iterator[Canon]:
+              wait_result=None, units: str = "mm") -> Iterator[Canon]:
     """The canonical commands of a program, in order, as they are interpreted.
 
     Raises :class:`GCodeError` (``FILE:LINE: message``) where LinuxCNC would stop, and
@@ -35,7 +35,7 @@ def interpret(path: "str | os.PathLike[str]", *, search_path: Sequence[str] = ()
     extra = {} if axes is None else {"axes": axes}
     return Interpreter(path, search_path=search_path, block_delete=block_delete,
                        machine_units=machine_units, max_lines=max_lines,
-                       wait_result=wait_result, **extra).run()
+                       wait_result=wait_result, units=units, **extra).run()
 
 
 def rs274_lines(commands) -> Iterator[str]:

@@ -176,12 +176,14 @@ class Interpreter:
                  block_delete: bool = False, machine_units: str = "mm",
                  preamble: bool = True, max_lines: Optional[int] = None,
                  fast: bool = True, wait_result: Optional[Callable[[tuple], float]] = None,
-                 axes: str = RS274_AXES):
+                 axes: str = RS274_AXES, units: str = "mm"):
         """``wait_result``: what an M66 wait ended with, for #5399, asked of it (with
         the wait's (index, analog, mode, timeout)) when the line after the M66 is read,
         that is once the wait is over where the interpreter runs ahead of motion no
         further than the planner asks (deltakins run: the motion module's result).
-        None: #5399 is left as it is, as LinuxCNC's standalone rs274 leaves it."""
+        None: #5399 is left as it is, as LinuxCNC's standalone rs274 leaves it.
+        ``units``: the program's length units until a G20 or G21 ("mm" as rs274's; a
+        LinuxCNC machine starts in its [TRAJ]LINEAR_UNITS, see options_from_ini)."""
         self.path = os.fspath(path)
         self.wait_result = wait_result
         # the machine's axes ([TRAJ]COORDINATES): another axis' word is "Bad character",
@@ -213,7 +215,9 @@ class Interpreter:
                                  WORD_LETTERS | (frozenset("uvw") - self.axes_off))
         self.params: Dict[int, float] = {}
         self.globals: Dict[str, float] = {}
-        self.units = "mm"
+        if units not in ("mm", "in"):
+            raise ValueError("units must be 'mm' or 'in'")
+        self.units = units
         self.pos = [0.0] * 9
         self.g5x_index = 1
         self.g5x = [0.0] * 9
@@ -260,7 +264,7 @@ class Interpreter:
         source = self._read_source(self.path)
         self.frames.append(_Frame(source, 0, 0))
         if self.preamble:
-            self.emit("USE_LENGTH_UNITS", "mm")
+            self.emit("USE_LENGTH_UNITS", self.units)
             self.emit("SET_G5X_OFFSET", 1, *self.g5x[:self.width])
             self.emit("SET_G92_OFFSET", *self.g92[:self.width])
             self.emit("SET_XY_ROTATION", 0.0)

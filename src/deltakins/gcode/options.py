@@ -31,8 +31,11 @@ def options_from_ini(ini: Ini) -> Dict[str, Any]:
     :func:`~deltakins.gcode.interpret` and :class:`~deltakins.gcode.Interpreter` from
     the INI's [RS274NGC] section (defaults where a key is absent).  A bad value is a
     :class:`~deltakins.config.ConfigError` naming the INI line."""
+    from ..config import machine_units
+
+    units = machine_units(ini)  # LinuxCNC's interpreter starts in the machine's units
     return {"search_path": _search_path(ini), "max_lines": _max_executed_lines(ini),
-            "axes": _axes(ini)}
+            "axes": _axes(ini), "machine_units": units, "units": units}
 
 
 def _axes(ini: Ini) -> str:

@@ -12,7 +12,7 @@ import math
 from typing import Callable, Dict, NamedTuple, Union
 
 from .._hal import ffi, lib
-from . import parport, sampler, stepdriver, stepgen
+from . import kins, parport, sampler, stepdriver, stepgen
 from .core import BIT, FLOAT, IN, OUT, RW, S32, U32, Component, Hal, HalError, show_number
 
 
@@ -265,6 +265,8 @@ OPTION_MODULES: Dict[str, Callable[[Hal, Dict[str, str]], object]] = {
     "hal_parport": lambda hal, options: parport.load(hal, options),
     "stepdriver": stepdriver.load,
     "sampler": sampler.load,
+    "rotarydeltakins": kins.load_rotarydeltakins,
+    "deltakins": kins.load_deltakins,
 }
 
 

@@ -557,6 +557,12 @@ class Hal:
         self.module_options: Optional[dict] = None
         self.motion = None
         self.iocontrol = None
+        # the machine's INI (config.Ini) where halcmd runs with one: the kinematics
+        # modules' pins start at its [KINS] geometry (hal.kins)
+        self.config_ini = None
+        # what the HAL files asked that deltakins does not do, a line each (a loadusr of
+        # a GUI program skipped): a run says them
+        self.notes: List[str] = []
 
     def close(self) -> None:
         """Stop the user components (their sleep raises KeyboardInterrupt); what goes

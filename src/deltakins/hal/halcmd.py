@@ -50,6 +50,8 @@ class Halcmd:
                  modules: Optional[dict] = None):
         self.hal = hal or Hal()
         self.ini = ini
+        if ini is not None:  # (the kinematics modules' pins start at its [KINS] geometry)
+            self.hal.config_ini = ini
         self.out = out
         self.modules = modules or {}  # loadrt modules the runner provides (motmod)
         self.depth = 0

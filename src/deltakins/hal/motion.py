@@ -316,6 +316,9 @@ class Motion:
         self._chunks: list = []
         self._function = c.export_c("motion-controller", "dk_motion_funct", m,
                                     explain=self._why, retry=self._retry)
+        # LinuxCNC's motmod has it too (its configs addf it before motion-controller):
+        # there it takes task's commands; here the planner feeds motion-controller
+        c.export_c("motion-command-handler", "dk_hal_nothing_funct", m)
         c.ready()
         self.pins = c.pins
         self._blocks = blocks

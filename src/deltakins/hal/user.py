@@ -394,9 +394,49 @@ def _io(hal: Hal, argv: List[str]):
     return iocontrol.loadusr(hal, argv)
 
 
+def _pins_only(name: str, pins):
+    """A LinuxCNC user program deltakins has as its component and pins only: a GUI's
+    (its window is not deltakins' business), which a HAL file wires."""
+    def make(hal: Hal, argv: List[str]):
+        from .core import Component
+
+        comp = Component(hal, name)
+        for pin, kind, direction in pins:
+            comp.newpin(pin, kind, direction)
+        comp.ready()
+        return comp
+    return make
+
+
+def _skipped(program: str, why: str):
+    def make(hal: Hal, argv: List[str]):
+        hal.notes.append(f"loadusr {program}: skipped ({why})")
+    return make
+
+
+_VISMACH = ("5axisgui", "hbmgui", "hexagui", "lineardelta", "maho600gui", "max5gui",
+            "melfagui", "millturngui", "puma560gui", "pumagui", "scaragui",
+            "xyzab-tdr-gui", "xyzac-trt-gui", "xyzbc-trt-gui")
+
 # LinuxCNC's user programs that deltakins has as components in this process (no script
-# of their own: nothing they do needs a loop): program -> (component name, maker(hal, argv))
-NATIVE = {"io": ("iocontrol", _io)}
+# of their own: nothing they do needs a loop): program -> (component name, maker(hal, argv));
+# a component name of None: the program makes none here (it is skipped, with a note)
+NATIVE = {
+    "io": ("iocontrol", _io),
+    # LinuxCNC's vismach model of a rotary delta (sim_rdelta.hal): its pins, the
+    # joints and the geometry it is drawn with
+    "rotarydelta": ("rotarydelta", _pins_only("rotarydelta", [
+        (p, "float", "in") for p in ("joint0", "joint1", "joint2", "pfr", "tl", "sl", "fr")])),
+    # AXIS' manual tool change dialog (axis_manualtoolchange.hal): its pins; deltakins
+    # has no tool change (M6 is refused), so they stay as they are
+    "hal_manualtoolchange": ("hal_manualtoolchange", _pins_only("hal_manualtoolchange", [
+        ("number", "s32", "in"), ("change", "bit", "in"), ("change_button", "bit", "in"),
+        ("changed", "bit", "out")])),
+    "halui": (None, _skipped("halui", "LinuxCNC's GUI-side controls: deltakins runs the "
+                             "program from its command line")),
+    **{model: (None, _skipped(model, "a vismach model of another machine than a rotary delta"))
+       for model in _VISMACH},
+}
 
 
 def _load_native(hal: Hal, words: List[str], name: Optional[str], wait_end: bool) -> None:
@@ -404,7 +444,7 @@ def _load_native(hal: Hal, words: List[str], name: Optional[str], wait_end: bool
     if wait_end:
         raise HalError(f"loadusr -w {words[0]}: {words[0]} runs until the HAL closes, it "
                        "would never end")
-    if name is not None and name != component:
+    if name is not None and component is not None and name != component:
         raise HalError(f"loadusr -Wn {name} {words[0]}: {words[0]} makes the component "
                        f"'{component}', not '{name}'")
     maker(hal, words[1:])

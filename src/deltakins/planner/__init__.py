@@ -23,5 +23,6 @@ def plan_program(program: "str | os.PathLike[str]", robot, limits: Limits,
     """Interpret, segment and plan a G-code program: its trajectory in sample blocks."""
     from ..gcode import interpret
 
-    items = segments(interpret(program, **interp), start=start)
+    items = segments(interpret(program, **interp), start=start,
+                     machine_units=interp.get("machine_units", "mm"))
     return Planner(robot, limits, period).run(items)

@@ -12,6 +12,9 @@ from .segments import Arc, Line
 from .topp import Limits, duration, path_constraints, topp
 
 STEP = 0.01  # mm: central-difference step for the joint path's derivatives
+# (the step is this fraction of the planner's grid spacing, so that an inch machine,
+# whose grid is 2 mm in inches, differentiates over the same 0.01 mm)
+STEP_PER_SPACING = STEP / 2.0
 
 
 @dataclass
@@ -28,19 +31,20 @@ class Profile:
         return float(self.t[-1])
 
 
-def joint_path(robot: Delta, seg, s: np.ndarray):
+def joint_path(robot: Delta, seg, s: np.ndarray, step: float = STEP):
     """Points, joint angles and d theta / ds, d2 theta / ds2 (deg/mm, deg/mm^2) along
     the segment (anything with ``length`` and ``at(s)``: a Line, an Arc, a chain of
-    them), and the tool path's curvature (1/mm)."""
-    return joint_paths(robot, [(seg, s)])[0]
+    them), the tool path's curvature (1/mm), and the point's own derivatives (for the
+    axes' limits)."""
+    return joint_paths(robot, [(seg, s)], step)[0]
 
 
-def joint_paths(robot: Delta, pieces):
+def joint_paths(robot: Delta, pieces, step: float = STEP):
     """:func:`joint_path` of each (segment, s) in ``pieces``, the inverse kinematics of
     all of them in one call (a chain of many short moves is not a call a move)."""
     steps, triples = [], []
     for seg, s in pieces:
-        h = STEP if seg.length > 10 * STEP else seg.length / 10
+        h = step if seg.length > 10 * step else seg.length / 10
         steps.append(np.full(len(s), h))
         triples.append((seg.at(s - h), seg.at(s), seg.at(s + h)))
     if not triples:
@@ -51,10 +55,12 @@ def joint_paths(robot: Delta, pieces):
     dtheta = (tp - tm) / (2 * h)
     ddtheta = (tp - 2 * t0 + tm) / (h * h)
     curvature = np.linalg.norm((pp - 2 * p0 + pm)[:, :3], axis=1) / (h[:, 0] * h[:, 0])
+    dpoint, ddpoint = (pp - pm) / (2 * h), (pp - 2 * p0 + pm) / (h * h)
     out, k = [], 0
     for seg, s in pieces:
         rows = slice(k, k + len(s))
-        out.append((p0[rows], t0[rows], dtheta[rows], ddtheta[rows], curvature[rows]))
+        out.append((p0[rows], t0[rows], dtheta[rows], ddtheta[rows], curvature[rows],
+                    dpoint[rows], ddpoint[rows]))
         k += len(s)
     return out
 
@@ -67,7 +73,8 @@ def plan_segment(robot: Delta, seg: Union[Line, Arc], limits: Limits, traverse: 
     workspace, ValueError where no profile meets the limits."""
     n = max(16, int(math.ceil(seg.length / spacing)) + 1)
     s = np.linspace(0.0, seg.length, n)
-    points, joints, dtheta, ddtheta, curvature = joint_path(robot, seg, s)
+    points, joints, dtheta, ddtheta, curvature, dpoint, ddpoint = joint_path(
+        robot, seg, s, spacing * STEP_PER_SPACING)
     if np.isnan(joints).any():
         from ..kinematics import WorkspaceError
         bad = points[np.isnan(joints).any(axis=1)][0]
@@ -76,7 +83,7 @@ def plan_segment(robot: Delta, seg: Union[Line, Arc], limits: Limits, traverse: 
     rotary_only = float(np.linalg.norm((seg.end - seg.start)[:3])) == 0.0 and isinstance(seg, Line)
     speed = traverse if getattr(seg, "rapid", False) else seg.feed
     lim = limits if not rotary_only else Limits(limits.joint_velocity, limits.joint_acceleration)
-    cons = path_constraints(dtheta, ddtheta, curvature, lim, speed)
+    cons = path_constraints(dtheta, ddtheta, curvature, lim, speed, dpoint, ddpoint)
     x = topp(s, cons, x_start, x_end)
     return Profile(seg, s, x, duration(s, x), points, joints)
 
@@ -94,5 +101,13 @@ def limits_from_ini(ini) -> Limits:
     width = point_width(ini)
     v = [ini.number(f"JOINT_{j}", "MAX_VELOCITY") if j < joints else math.inf for j in range(width)]
     a = [ini.number(f"JOINT_{j}", "MAX_ACCELERATION") if j < joints else math.inf for j in range(width)]
-    return Limits(v, a, ini.number("TRAJ", "MAX_LINEAR_VELOCITY"),
-                  ini.number("TRAJ", "MAX_LINEAR_ACCELERATION"))
+    # [AXIS_L]: each axis' own speed and acceleration, where the INI gives one (LinuxCNC
+    # takes 1 for a missing one; deltakins' own machines give none: no axis limit)
+    letters = "XYZABCUVW"[:width]
+    axis_v = [ini.number(f"AXIS_{c}", "MAX_VELOCITY", math.inf) for c in letters]
+    axis_a = [ini.number(f"AXIS_{c}", "MAX_ACCELERATION", math.inf) for c in letters]
+    axes = any(ini.has_section(f"AXIS_{c}") for c in letters)
+    # [TRAJ]: LinuxCNC's default is none (1e99, "let the axis values apply")
+    return Limits(v, a, ini.number("TRAJ", "MAX_LINEAR_VELOCITY", math.inf),
+                  ini.number("TRAJ", "MAX_LINEAR_ACCELERATION", math.inf),
+                  axis_v if axes else None, axis_a if axes else None)

@@ -193,7 +193,7 @@ Item = Union[Line, Arc, Dwell, Output, Analog, Spindle, Coolant, Wait, Stop, Bar
 
 @dataclass
 class _State:
-    mm_per_unit: float = 1.0
+    per_unit: float = 1.0   # machine units per program unit (G20/G21 on the machine's)
     g5x: np.ndarray = field(default_factory=lambda: np.zeros(WIDTH))
     g92: np.ndarray = field(default_factory=lambda: np.zeros(WIDTH))
     rotation: float = 0.0   # deg
@@ -273,11 +273,16 @@ _BARRIERS = frozenset(("SET_G5X_OFFSET", "SET_G92_OFFSET", "SET_XY_ROTATION",
 class SegmentReader:
     """Turns canonical commands into :data:`Item` s, one pass, constant memory."""
 
-    def __init__(self, start: Optional[Iterable[float]] = None, width: Optional[int] = None):
+    def __init__(self, start: Optional[Iterable[float]] = None, width: Optional[int] = None,
+                 machine_units: str = "mm"):
         """``start``: the machine point (x y z, then the extra axes) the first move
         starts from (None: where the first move ends).  ``width``: the width W of every
         point (None: the start's, or 4, x y z a); a start of another width is cut or
-        padded with zeros to it."""
+        padded with zeros to it.  ``machine_units``: "mm" or "in", [TRAJ]LINEAR_UNITS:
+        the items' lengths are in them, as LinuxCNC's motion's are."""
+        if machine_units not in ("mm", "in"):
+            raise ValueError(f"machine_units must be 'mm' or 'in', not {machine_units!r}")
+        self.machine_units = machine_units
         start_point = None if start is None else np.asarray(start, dtype=float).ravel()
         if width is None:
             width = WIDTH if start_point is None else max(WIDTH, len(start_point))
@@ -301,7 +306,7 @@ class SegmentReader:
         """A canonical command's positions (x y z a b c [u v w], program units) as a
         point of the width W, lengths in mm (axes the command does not have are 0)."""
         q = self._padded(np.asarray(values, dtype=float))
-        q[_LINEAR[:self.width]] *= self.state.mm_per_unit
+        q[_LINEAR[:self.width]] *= self.state.per_unit
         return q
 
     # program point (x y z a ..., program units) -> machine (mm, deg)
@@ -348,7 +353,7 @@ class SegmentReader:
         return self.state.mode == "blend" and self.state.naivecam > 0.0
 
     def _feed_of(self, cmd: Canon) -> float:
-        return float(cmd.args[0]) * self.state.mm_per_unit / 60.0
+        return float(cmd.args[0]) * self.state.per_unit / 60.0
 
     def _mode_item(self) -> List[Item]:
         if self._mode_pending is None:
@@ -362,7 +367,8 @@ class SegmentReader:
         st, name, a = self.state, cmd.name, cmd.args
         src = Source(cmd.file, cmd.line)
         if name == "USE_LENGTH_UNITS":
-            st.mm_per_unit = 1.0 if a[0] == "mm" else MM_PER_INCH
+            st.per_unit = (1.0 if a[0] == self.machine_units
+                           else MM_PER_INCH if a[0] == "in" else 1.0 / MM_PER_INCH)
         elif name in _BARRIERS:
             self._setting(name, a)
             return Barrier(name, src)
@@ -399,7 +405,7 @@ class SegmentReader:
         elif name == "SET_MOTION_CONTROL_MODE":
             return self._path_mode(a, src)
         elif name == "SET_NAIVECAM_TOLERANCE":
-            st.naivecam = float(a[0]) * st.mm_per_unit
+            st.naivecam = float(a[0]) * st.per_unit
             self._mode_pending = src if self._mode_pending is None else self._mode_pending
         return None
 
@@ -417,7 +423,7 @@ class SegmentReader:
         SET_NAIVECAM_TOLERANCE, as LinuxCNC's interpreter sends them) is known."""
         st = self.state
         st.mode = {"EXACT_PATH": "exact_path", "EXACT_STOP": "exact_stop"}.get(a[0], "blend")
-        st.tolerance = float(a[1]) * st.mm_per_unit if st.mode == "blend" else 0.0
+        st.tolerance = float(a[1]) * st.per_unit if st.mode == "blend" else 0.0
         if st.mode == "blend":
             self._mode_pending = src
             return None
@@ -508,7 +514,7 @@ class SegmentReader:
             q = q.copy()
             q[0], q[1] = q[0] * c + q[1] * s, -q[0] * s + q[1] * c
         q = q - st.g92
-        q[_LINEAR[:self.width]] /= st.mm_per_unit
+        q[_LINEAR[:self.width]] /= st.per_unit
         return q
 
 
@@ -519,9 +525,9 @@ _COOLANT = {"MIST_ON": ("mist", True), "MIST_OFF": ("mist", False),
 
 
 def segments(commands: Iterable[Canon], start: Optional[Iterable[float]] = None,
-             width: Optional[int] = None) -> Iterator[Item]:
+             width: Optional[int] = None, machine_units: str = "mm") -> Iterator[Item]:
     """The motion items of a command stream (see the module doc), streaming."""
-    return SegmentReader(start, width).read(commands)
+    return SegmentReader(start, width, machine_units).read(commands)
 
 
 def move_length(d: np.ndarray) -> float:

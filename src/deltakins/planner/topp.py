@@ -38,6 +38,10 @@ class Limits:
     joint_acceleration: Sequence[float]
     linear_velocity: float = math.inf
     linear_acceleration: float = math.inf
+    # per coordinate of the points (x y z a b c u v w): [AXIS_L]MAX_VELOCITY and
+    # MAX_ACCELERATION, each axis' own rate (None: none)
+    axis_velocity: Optional[Sequence[float]] = None
+    axis_acceleration: Optional[Sequence[float]] = None
 
 
 @dataclass
@@ -51,10 +55,21 @@ class Constraints:
 
 
 def path_constraints(dtheta: np.ndarray, ddtheta: np.ndarray, curvature: np.ndarray,
-                     limits: Limits, speed: float) -> Constraints:
+                     limits: Limits, speed: float, dpoint: Optional[np.ndarray] = None,
+                     ddpoint: Optional[np.ndarray] = None) -> Constraints:
     """Constraints at N grid points from the joint path derivatives (N, J) in deg/mm and
     deg/mm^2, the tool path's curvature (N,) in 1/mm, and the speed cap in mm/s (the
-    feed, or the traverse limit)."""
+    feed, or the traverse limit).  ``dpoint``, ``ddpoint`` (N, W): the point's own
+    derivatives, for the axes' limits (limits.axis_velocity): each axis is limited as
+    a joint is."""
+    if limits.axis_velocity is not None and dpoint is not None:
+        w = min(dpoint.shape[1], len(limits.axis_velocity))
+        dtheta = np.concatenate([dtheta, dpoint[:, :w]], axis=1)
+        ddtheta = np.concatenate([ddtheta, ddpoint[:, :w]], axis=1)
+        limits = Limits([*limits.joint_velocity[:dtheta.shape[1] - w], *limits.axis_velocity[:w]],
+                        [*limits.joint_acceleration[:dtheta.shape[1] - w],
+                         *limits.axis_acceleration[:w]],
+                        limits.linear_velocity, limits.linear_acceleration)
     n, joints = dtheta.shape
     v = np.asarray(limits.joint_velocity, float)[:joints]
     acc = np.asarray(limits.joint_acceleration, float)[:joints]

@@ -44,7 +44,7 @@ import numpy as np
 
 from ..kinematics import Delta
 from .blend import Blend, corner
-from .plan import joint_paths
+from .plan import STEP_PER_SPACING, joint_paths
 from .segments import (Analog, Arc, Barrier, Coolant, Dwell, Line, Output, PathMode, Source,
                        Spindle, Stop, Wait)
 from .topp import Constraints, Limits, duration, path_constraints, position_at, topp
@@ -173,12 +173,12 @@ class Planner:
         if self.carry == 0.0:
             grids[0] = _refined_at(grids[0], 0, self._ramp(pieces[0]))
         grids[-1] = _refined_at(grids[-1], -1, self._ramp(pieces[-1]))
-        paths = joint_paths(self.robot, list(zip(pieces, grids)))
+        paths = joint_paths(self.robot, list(zip(pieces, grids)), self.spacing * STEP_PER_SPACING)
         parts = [(local + offset, path) for local, offset, path in zip(grids, starts, paths)]
         first_row = np.cumsum([0] + [len(p[0]) for p in parts[:-1]])
         s = np.concatenate([p[0] for p in parts])
-        points, joints, dtheta, ddtheta, curvature = (
-            np.concatenate([p[1][k] for p in parts]) for k in range(5))
+        points, joints, dtheta, ddtheta, curvature, dpoint, ddpoint = (
+            np.concatenate([p[1][k] for p in parts]) for k in range(7))
         if not np.isfinite(joints).all():
             k = int(np.argmax(~np.isfinite(joints).all(axis=1)))
             src = pieces[int(chain.locate(s[k:k + 1])[0])].source
@@ -188,7 +188,7 @@ class Planner:
         rotary = np.linalg.norm(np.diff(points[:, :3], axis=0)).sum() == 0.0
         lim = self.limits if not rotary else Limits(self.limits.joint_velocity,
                                                     self.limits.joint_acceleration)
-        cons = path_constraints(dtheta, ddtheta, curvature, lim, math.inf)
+        cons = path_constraints(dtheta, ddtheta, curvature, lim, math.inf, dpoint, ddpoint)
         # (a feed beyond any machine's, F1e300, is capped before it is squared)
         cons.x_max = np.minimum(cons.x_max, np.minimum(self._speeds(chain, s), 1e100) ** 2)
         # where a joint's rate d theta/ds jumps (the A axis between a turning and a
@@ -254,6 +254,9 @@ class Planner:
         cap = self.traverse if getattr(piece, "rapid", False) else piece.feed
         cap = min(cap, self.limits.linear_velocity, 1e100)
         acc = self.limits.linear_acceleration
+        axes = self.limits.axis_acceleration
+        if not math.isfinite(acc) and axes is not None:  # [AXIS_X..Z]: the slowest's
+            acc = float(np.min(np.asarray(axes[:3], float)))
         if not math.isfinite(acc) or float(np.linalg.norm((piece.end - piece.start)[:3])) == 0.0:
             acc = float(np.max(np.asarray(self.limits.joint_acceleration, float)))
         if not (math.isfinite(acc) and acc > 0 and math.isfinite(cap)):

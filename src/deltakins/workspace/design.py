@@ -307,8 +307,8 @@ class Assessment:
                 "slacks_percent": dict(self.slacks), "misses": list(self.misses)}
 
 
-def _robot(geo: Mapping[str, float], lE: float) -> Delta:
-    return Delta(geo["R"], geo["r"], geo["l1"], geo["l2"], lE)
+def _robot(geo: Mapping[str, float], lE: float, frame: str = "seed") -> Delta:
+    return Delta(geo["R"], geo["r"], geo["l1"], geo["l2"], lE, frame=frame)
 
 
 def _symmetric(limits: Limits) -> bool:
@@ -1344,6 +1344,8 @@ def design_command(args, default_config) -> int:
     limits = Limits.from_ini(ini)
     try:
         limits = _override(limits, args)
+        if robot0.frame != "seed":  # the search builds the seed's robots: its joint sign
+            limits, robot0 = limits.with_joints_negated(), robot0.with_frame("seed")
         req = Requirement(args.diameter, args.height, args.z_top, args.min_gci, args.min_speed, args.max_arms)
         start = {"R": robot0.R, "r": robot0.r, "l1": robot0.l1, "l2": robot0.l2}
         bounds = parse_bounds(args.bounds, robot0.r, start)

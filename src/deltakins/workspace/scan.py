@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Callable, Dict, List, NamedTuple, Optional, Sequence, Tuple
 
 import numpy as np
@@ -96,6 +96,12 @@ class Limits:
                               "[KINS]ELBOW_MIN is above ELBOW_MAX")
         return cls(jmin, jmax, **lim, max_velocity=per_joint("MAX_VELOCITY"),
                    max_torque=per_joint("MAX_TORQUE"))
+
+    def with_joints_negated(self) -> "Limits":
+        """The same limits for angles of the other sign (LinuxCNC's rotarydeltakins
+        joint against the seed's): each joint's range mirrored."""
+        return replace(self, joint_min=tuple(-v for v in self.joint_max),
+                                   joint_max=tuple(-v for v in self.joint_min))
 
     @property
     def speed_unit(self) -> str:
