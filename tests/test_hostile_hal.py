@@ -87,7 +87,6 @@ def blocks_of(n, joint0=None, start=0):
 # motion's feedback through two scales and a sum2, all set to finite values: 1 deg
 # * 1e308 * 1e308 = inf, inf - inf = NaN (a NaN no setp can put there)
 NAN_LOOP = """loadrt motmod
-loadrt threads name1=servo-thread period1=1000000
 loadrt scale count=2
 loadrt sum2
 addf scale.0 servo-thread
@@ -183,7 +182,7 @@ def test_a_user_component_writing_nan_into_the_feedback(tmp_path):
     def motmod(hal):
         holder["motion"] = Motion(hal, iter([blocks_of(100, np.arange(100) * 0.1)]))
     path = tmp_path / "liar.hal"
-    path.write_text("loadrt motmod\nloadrt threads name1=servo-thread period1=1000000\n"
+    path.write_text("loadrt motmod\n"
                     "addf motion-controller servo-thread\nloadusr -W liar.py\n"
                     "net cmd joint.0.motor-pos-cmd => liar.in\nnet fb liar.out => joint.0.motor-pos-fb\n"
                     "start\nloadusr -w sleep 0.05\n")

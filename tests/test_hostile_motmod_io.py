@@ -14,7 +14,7 @@ GOOD = "G21 G90\nG0 X0 Y0 Z-900\nG1 X10 F3000\nM2\n"
     ("num_dio=nan", "motmod: `nan' invalid for parameter `num_dio=nan'"),
     ("num_joints=0", "motmod: MOTION: num_joints is 0, must be between 1 and 16"),
     ("num_extrajoints=2", "deltakins' motion has no extra joints"),
-    ("servo_period_nsec=1000000", "duplicate thread name"),
+    ("base_period_nsec=2000000", "base_period_nsec=2000000 is longer than the servo period"),
     ("colour=red", "motmod: Unknown parameter `colour=red'"),
 ])
 def test_bad_motmod_arguments_are_the_hal_files_line(tmp_path, args, words):
@@ -24,8 +24,9 @@ def test_bad_motmod_arguments_are_the_hal_files_line(tmp_path, args, words):
     p = program(tmp_path, GOOD)
     for command in ("check", "run") if args == "num_dio=65" else ("check",):
         r = deltakins(command, p, "--config", ini, timeout=120)
-        # the loadrt line (3); motmod's own servo-thread: sim.hal's loadrt threads (4)
-        line = 4 if args.startswith("servo_period") else 3
+        # at sim.hal's loadrt [EMCMOT]EMCMOT line
+        lines = (tmp_path / "sim.hal").read_text().splitlines()
+        line = 1 + next(k for k, text in enumerate(lines) if text.startswith("loadrt [EMCMOT]EMCMOT"))
         expect(r, 2, f"{tmp_path / 'sim.hal'}:{line}: ", words)
 
 

@@ -47,8 +47,7 @@ PROGRAM = ROOT / "gcode" / "pick_and_place.ngc"
 PERIOD = 1_000_000  # ns, sim.ini's servo period
 SIM_HAL = (ROOT / "hal" / "sim.hal").read_text()
 # motion alone in a servo thread: nothing feeds the joints back (motor-pos-fb stays 0)
-BARE_HAL = """loadrt [EMCMOT]EMCMOT
-loadrt threads name1=servo-thread period1=[EMCMOT]SERVO_PERIOD
+BARE_HAL = """loadrt [EMCMOT]EMCMOT servo_period_nsec=[EMCMOT]SERVO_PERIOD
 addf motion-controller servo-thread
 """
 BAD = -lib.DK_BAD_ARGUMENT
@@ -87,6 +86,12 @@ class ReferenceMotion:
             c.newpin(f"spindle.0.{name}", kind, d)
         c.pins["spindle.0.brake"].value = c.pins["spindle.0.at-speed"].value = True
         c.export("motion-controller", self.tick)
+        c.export("motion-command-handler", lambda period: None)
+        # loaded as motmod: its servo thread, as LinuxCNC's (and the C module) make it
+        options = getattr(hal, "module_options", None) or {}
+        if int(options.get("base_period_nsec", 0)):
+            hal.newthread("base-thread", int(options["base_period_nsec"]))
+        hal.newthread("servo-thread", int(options.get("servo_period_nsec", 1_000_000)))
         c.ready()
         self.pins = c.pins
         self._blocks = blocks
@@ -306,7 +311,12 @@ def machine(reference, blocks, hal_text=SIM_HAL, ferror=None, setup=None, ini=SI
     def motmod(h):
         holder["motion"] = (ReferenceMotion(h, iter(blocks), ferror=ferror) if reference
                             else Motion(h, iter(blocks), ferror=ferror, **options))
-    Halcmd(hal, ini=Ini.read(ini), out=lambda s: None, modules={"motmod": motmod}).run_text(hal_text)
+    from deltakins.run import launcher
+
+    cmd = Halcmd(hal, ini=Ini.read(ini), out=lambda s: None, modules={"motmod": motmod})
+    if "iocontrol" in hal_text:  # io, as the INI's [EMCIO]EMCIO has a run load it first
+        launcher(cmd.ini, cmd)
+    cmd.run_text(hal_text)
     if setup is not None:
         setup(hal)
     motion = holder["motion"]

@@ -51,7 +51,6 @@ def ev(time, kind, *detail, line=12):
 
 
 BARE = """loadrt motmod {args}
-loadrt threads name1=servo-thread period1=1000000
 addf motion-controller servo-thread
 {extra}
 """
@@ -109,8 +108,8 @@ FAMILIES = ("motion.digital-", "motion.analog-", "motion.misc-error-", "spindle.
     ("num_joints=4 num_dio=64 num_aio=64", 64)])
 def test_motmods_pins_are_linuxcncs(tmp_path, args, inputs):
     """Every pin motion makes has LinuxCNC's name, type and direction, and LinuxCNC's
-    digital, analog, misc-error and spindle pins are all there (their values too, but
-    the brake: on, as LinuxCNC's motion has it once the machine is on)."""
+    digital, analog, misc-error and spindle pins are all there, with their values (the
+    brake off as motmod is loaded: on from the first tick, once the machine is on)."""
     path = tmp_path / "motmod.hal"
     path.write_text(f"loadrt trivkins\nloadrt homemod\nloadrt tpmod\nloadrt motmod {args}\n"
                     "show pin\n")
@@ -122,9 +121,7 @@ def test_motmods_pins_are_linuxcncs(tmp_path, args, inputs):
         assert name in theirs and theirs[name][:2] == (kind, direction), name
     family = lambda t: {n: v for n, v in t.items() if n.startswith(FAMILIES)}  # noqa: E731
     assert set(family(ours)) == set(family(theirs))
-    differ = {n for n in family(ours) if family(ours)[n] != family(theirs)[n]}
-    assert differ == {n for n in family(ours) if n.endswith(".brake")}
-    assert all(ours[n][2] == "TRUE" and theirs[n][2] == "FALSE" for n in differ)
+    assert family(ours) == family(theirs)
     assert len([n for n in ours if n.startswith("motion.digital-in-")]) == inputs
 
 
@@ -142,6 +139,13 @@ def test_motmods_threads_and_refusals_are_linuxcncs(tmp_path):
     assert periods == [50000, 500000], proc.stdout
     _, h = our_table("loadrt motmod servo_period_nsec=500000 base_period_nsec=50000\n")
     assert {n: t.period for n, t in h.threads.items()} == {"servo-thread": 500000, "base-thread": 50000}
+    # no period at all: LinuxCNC's motmod still makes servo-thread, at 1 ms
+    path.write_text("loadrt trivkins\nloadrt homemod\nloadrt tpmod\nloadrt motmod\nshow thread\n")
+    proc = halrun(path)
+    made = [line.split()[0] for line in proc.stdout.splitlines() if "-thread (" in line]
+    assert made == ["1000000"], proc.stdout
+    _, h = our_table("loadrt motmod\n")
+    assert {n: t.period for n, t in h.threads.items()} == {"servo-thread": 1000000}
     for bad, words in (("num_dio=65", "num_dio is 65, must be between 1 and 64"),
                        ("num_dio=-1", "num_dio is -1, must be between 1 and 64"),
                        ("num_aio=65", "num_aio is 65, must be between 1 and 64"),

@@ -56,6 +56,8 @@ def test_run_command_line(tmp_path):
 
 
 def test_a_program_that_fails_its_check_never_reaches_the_hal(tmp_path, monkeypatch):
+    """The HAL a run executes is never made (the machine's wiring is read before the
+    check, for its kinematics module's pins, in a HAL that never starts)."""
     from deltakins import run as run_module
     from deltakins.run import Refused
 

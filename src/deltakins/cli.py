@@ -42,7 +42,9 @@ def _number(text: str) -> float:
 
 
 def _robot(args) -> Delta:
-    return Delta.from_ini(args.config) if args.config else Delta()
+    from .pipeline import machine_robot
+
+    return machine_robot(args.config) if args.config else Delta()
 
 
 def _fmt(values) -> str:
@@ -156,12 +158,22 @@ def cmd_hal(args) -> int:
     from .config import Ini
     from .hal import Hal, HalError, Halcmd, HalFileError
 
+    from .config import point_width
+    from .hal.motion import Motion
+
     ini = Ini.read(args.ini) if args.ini else None
     hal = Hal()
     hal.max_time = args.max_time
     hal.user_timeout = args.user_timeout
-    cmd = Halcmd(hal, ini=ini)
+    width = point_width(ini) if ini is not None else 4
+
+    def motmod(h):  # LinuxCNC's motion module, with no program to run (halrun's)
+        Motion(h, iter(()), joints=width, axes=width)
+    cmd = Halcmd(hal, ini=ini, modules={"motmod": motmod})
     try:
+        if ini is not None:  # what LinuxCNC's launcher loads first: io ([EMCIO]EMCIO)
+            from .run import launcher
+            launcher(ini, cmd)
         cmd.run_file(args.file)
         for note in hal.notes:
             print(f"{args.file}: {note}", file=sys.stderr)
@@ -492,7 +504,7 @@ def build_parser() -> argparse.ArgumentParser:
                          description="Run FILE.hal in a simulated HAL (halcmd syntax; "
                          "loadusr -w sleep N advances N seconds of simulated time).")
     hal.add_argument("file", metavar="FILE.hal")
-    hal.add_argument("--ini", metavar="INI", help="for [SECTION]KEY substitution")
+    hal.add_argument("--ini", metavar="INI", help="the machine's INI: [SECTION]KEY substitution, and what LinuxCNC's launcher loads first (io, where [EMCIO]EMCIO = io)")
     hal.add_argument("--max-time", type=_positive, default=limits.MAX_HAL_TIME, metavar="S",
                      help="stop with an error past this much simulated time (default "
                           f"{limits.MAX_HAL_TIME:g} s)")

@@ -133,7 +133,9 @@ def machine_kinematics(ini: Ini) -> Tuple[Delta, Optional[MachineIO]]:
         return Delta.from_ini(ini), None
     if not any(_LOADS_KINS.search(_text(f)) for f in files):
         return Delta.from_ini(ini), None
-    hal, motion = wire(ini, iter(()))
+    # the machine's wiring, read: a HAL never started, no motion through it
+    from .hal.core import Hal
+    hal, motion = wire(ini, iter(()), hal=Hal())
     try:
         try:
             robot = robot_from_hal(hal)
@@ -144,6 +146,13 @@ def machine_kinematics(ini: Ini) -> Tuple[Delta, Optional[MachineIO]]:
     finally:
         hal.close()
     return (robot if robot is not None else Delta.from_ini(ini)), io
+
+
+def machine_robot(config: "str | os.PathLike[str] | Ini") -> Delta:
+    """The machine's kinematics as every command takes them (machine_kinematics): the
+    kinematics module's HAL pins where its HAL files load one, else [KINS]."""
+    ini = config if isinstance(config, Ini) else Ini.read(config)
+    return machine_kinematics(ini)[0]
 
 
 def _text(path: str) -> str:

@@ -104,12 +104,14 @@ def ferror_limits(ini: Ini) -> Optional[List[tuple]]:
     return limits + [limits[0]] * (4 - joints)
 
 
-def wire(ini: Ini, blocks, ferror=None, options: Optional[dict] = None, sink=None):
+def wire(ini: Ini, blocks, ferror=None, options: Optional[dict] = None, sink=None,
+         hal: Optional[Hal] = None):
     """(hal, motion): the machine of the config's [HAL]HALFILE files, its motion module
     fed ``blocks``; ``options``: what the run asks of its user components (the virtual
     robot's rrd, viewer), as ``hal.run_options`` before the files are run; ``sink``:
-    where motion's trace goes as it is made (motion.Motion)."""
-    hal = Hal()
+    where motion's trace goes as it is made (motion.Motion); ``hal``: the HAL to wire
+    (a new one by default)."""
+    hal = hal if hal is not None else Hal()
     hal.run_options.update(options or {})
     hal.run_options.setdefault("ini", ini.path)
     hal.user_timeout = ini.number("HAL", "USER_TIMEOUT", resource.USER_TIMEOUT)
@@ -149,7 +151,7 @@ def launcher(ini: Ini, cmd: Halcmd) -> None:
         if words[0] != "io":
             raise ConfigError(ini.path, ini.line_of("EMCIO", "EMCIO"),
                               f"[EMCIO]EMCIO = {emcio}: deltakins has LinuxCNC's io (EMCIO = io)")
-        cmd.run_text("loadusr -Wn iocontrol io\n", f"{ini.path}: [EMCIO]EMCIO")
+        cmd.run_text(f"loadusr -Wn iocontrol io -ini {ini.path}\n", f"{ini.path}: [EMCIO]EMCIO")
     halui = ini.get("HAL", "HALUI")
     if halui is not None:
         cmd.hal.notes.append(f"[HAL]HALUI = {halui}: not loaded (LinuxCNC's GUI-side "
@@ -235,7 +237,7 @@ def _run(machine: Machine, program, paths: dict, realtime: bool, viewer: bool, s
                              mm_per_unit=25.4 if machine.units == "in" else 1.0)
         hal, motion = wire(ini, blocks, ferror_limits(ini),
                            {"rrd": rrd, "rrd_name": paths["rrd"][0] if rrd else None,
-                            "viewer": viewer, "say": say or print}, sink=stream)
+                            "viewer": viewer, "say": say or print, "robot": robot}, sink=stream)
         live["motion"] = motion
         for note in hal.notes:
             (say or print)(note)

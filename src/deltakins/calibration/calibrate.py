@@ -136,7 +136,9 @@ def calibrate(meas: Measurements, config=None, *, robot: Optional[Delta] = None,
     if config is not None:
         ini = config if isinstance(config, Ini) else Ini.read(config)
     if robot is None:
-        robot = Delta.from_ini(ini) if ini is not None else Delta()
+        from ..pipeline import machine_robot
+
+        robot = machine_robot(ini) if ini is not None else Delta()
     require_seed_frame(robot, getattr(ini, "path", None))
     names = P.names()
     warnings: List[str] = []

@@ -207,12 +207,13 @@ def _targets(args, config, controller, rng, outputs):
 def simulate_command(args, default_config) -> int:
     from ..files import InputFileError, OutputError, Outputs
     from ..gcode import GCodeError
-    from ..kinematics import Delta
     from . import CalibrationError, inifile, perturb, simulate, write_measurements
     from .measurements import require_seed_frame
 
     config = args.config or str(default_config())
-    controller = Delta.from_ini(config)
+    from ..pipeline import machine_robot
+
+    controller = machine_robot(config)
     try:
         require_seed_frame(controller, config)
     except CalibrationError as exc:

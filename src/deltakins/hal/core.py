@@ -563,6 +563,8 @@ class Hal:
         # what the HAL files asked that deltakins does not do, a line each (a loadusr of
         # a GUI program skipped): a run says them
         self.notes: List[str] = []
+        # called as the threads start (motion: the machine is on, the brake on)
+        self.start_hooks: List[Callable[[], None]] = []
 
     def close(self) -> None:
         """Stop the user components (their sleep raises KeyboardInterrupt); what goes
@@ -814,6 +816,8 @@ class Hal:
 
     def start(self) -> None:
         self.running = True
+        for hook in self.start_hooks:
+            hook()
 
     def stop(self) -> None:
         self.running = False

@@ -10,8 +10,9 @@ with its pins (float in unless said):
   lower case with dashes), ``deltakins.status`` (s32 out), ``deltakins.fail-count``
   (u32 out).
 
-The pins start at the machine's [KINS] geometry where its INI has one (R r l1 l2 lE
-and its [CHAIN_n]), else at the module's defaults (10, 10, 14, 6, as LinuxCNC's); a
+The pins start at the machine's [KINS] geometry where its INI has one (R r l1 l2 lE;
+the chain pins at its [CHAIN_n], deltakins.exact TRUE then), else at the module's
+defaults (10, 10, 14, 6 and the nominal chains of those, as LinuxCNC's); a
 HAL file's ``setp`` or ``sets`` then sets them.  Their values once the HAL files are
 run are the machine's kinematics (:func:`robot_from_hal`): one geometry for the check,
 the planner and motion.  Lengths are in the machine's units ([TRAJ]LINEAR_UNITS).
@@ -96,14 +97,15 @@ def _is_exact(hal: Hal) -> bool:
 
 
 def _start_chains(hal: Hal, start: Dict[str, float]):
-    """The chains the pins start at: the INI's exact model, else the nominal chains of
-    the starting lengths."""
+    """The chains the pins start at: the INI's exact model ([CHAIN_n]), else, as
+    LinuxCNC's module has them, the nominal chains of its default lengths."""
     from ..kinematics import Chain, Delta
 
     if _is_exact(hal):
         return Delta.from_ini(hal.config_ini).chains
-    return [Chain.nominal(i, start["platformradius"], start["footradius"],
-                          start["thighlength"], start["shinlength"]) for i in range(3)]
+    d = DEFAULTS
+    return [Chain.nominal(i, d["platformradius"], d["footradius"], d["thighlength"],
+                          d["shinlength"]) for i in range(3)]
 
 
 def loaded(hal: Hal) -> Optional[Component]:

@@ -15,8 +15,9 @@ each period, LinuxCNC 2.9's names, types and directions:
   num_dio / num_aio; ``motion.misc-error-NN`` (in: TRUE aborts the program, as it
   turns LinuxCNC's machine off), NN below num_misc_error;
 * ``spindle.M.*`` (M below num_spindles; M3/M4/M5 and S drive spindle 0):
-  ``on``, ``forward``, ``reverse``, ``brake`` (TRUE from the start, as LinuxCNC's
-  once the machine is on, and after M5; an S word or M3/M4 releases it),
+  ``on``, ``forward``, ``reverse``, ``brake`` (FALSE as motmod is loaded, TRUE once the
+  threads start, as LinuxCNC's once the machine is on, and after M5; an S word or
+  M3/M4 releases it),
   ``speed-out`` (rpm, negative for M4),
   ``speed-out-abs``, ``speed-out-rps``, ``speed-out-rps-abs``, ``speed-cmd-rps``
   (rev/s); ``amp-fault-in`` (in: TRUE aborts the program).  LinuxCNC's other
@@ -30,10 +31,9 @@ Module arguments, as motmod's (``loadrt motmod num_dio=8 ...``; C integers, 0x h
 too; LinuxCNC's bounds and words): ``num_joints=`` 1-16 (default: the run's 4),
 ``num_dio=`` and ``num_aio=`` 1-64 (default 4; 0 is the default, as LinuxCNC takes
 it), ``num_spindles=`` 0-8 (default 1; 0: no spindle pins, and M3/M4/M5 abort),
-``num_misc_error=`` 0-64, ``servo_period_nsec=`` and ``base_period_nsec=``: given
-either, motmod makes LinuxCNC's threads, ``servo-thread`` (default 1 ms) and, for a
-base period > 0, ``base-thread`` (given neither, it makes none: deltakins' HAL files
-make theirs with ``loadrt threads``); ``traj_period_nsec=``, ``base_thread_fp=`` and
+``num_misc_error=`` 0-64, ``servo_period_nsec=`` and ``base_period_nsec=``: motmod
+makes LinuxCNC's threads, ``servo-thread`` (default 1 ms, as LinuxCNC 2.9's motmod makes
+it when given no period) and, for a base period > 0, ``base-thread``; ``traj_period_nsec=``, ``base_thread_fp=`` and
 ``key=`` are taken and mean nothing here; ``unlock_joints_mask=`` and
 ``num_extrajoints=`` only as 0.  Any other argument is refused.
 
@@ -251,6 +251,9 @@ class Motion:
         points (x y z a, then b c u v w: 4 to 9), joint n >= 3 taking coordinate n.  ``options``: motmod's module
         arguments (text, as ``loadrt`` gives them); None: those of the ``loadrt``
         line that is loading it (Hal.module_options), or none."""
+        # loaded by a HAL file's loadrt line: LinuxCNC's motmod, which always makes its
+        # servo thread; made from Python (options given, or no loadrt): the caller's threads
+        loadrt = options is None and getattr(hal, "module_options", None) is not None
         if options is None:
             options = getattr(hal, "module_options", None) or {}
         args = parse_args(options)
@@ -288,7 +291,7 @@ class Motion:
         m.n_joints, m.joints = joints, self._cjoints
         self.axes = m.n_axes = int(axes)
         m.time_limit_ns = INT64_MAX
-        self._make_threads(args)
+        self._make_threads(args, always=loadrt)
         for n in range(joints):
             j = self._cjoints + n
             for name, kind, d in _JOINT_PINS:
@@ -335,12 +338,21 @@ class Motion:
         # are nonzero, as LinuxCNC's motion sets spindle.0.on (M3 S0: not on)
         self._spindle = {"on": False, "command": 0, "direction": 0, "speed": 0.0, "brake": True}
         hal.add_fault_source(self._faults)
+        hal.start_hooks.append(self._machine_on)
         hal.motion = self
 
-    def _make_threads(self, args: MotmodArgs) -> None:
-        """LinuxCNC's motmod makes servo-thread (and base-thread for a base period):
-        here where its periods are given."""
-        if args.servo_period_nsec is None and args.base_period_nsec is None:
+    def _machine_on(self) -> None:
+        """The threads start: the machine is on, LinuxCNC's brake on (it is off as
+        motmod is loaded)."""
+        if not self._started:
+            for s in range(self.num_spindles):
+                self.comp.pins[f"spindle.{s}.brake"].value = self._spindle["brake"]
+
+    def _make_threads(self, args: MotmodArgs, always: bool) -> None:
+        """LinuxCNC's motmod makes servo-thread (1 ms where no period is given) and
+        base-thread for a base period; ``always`` False (made from Python): only where
+        a period is given, the caller making its threads."""
+        if not always and args.servo_period_nsec is None and args.base_period_nsec is None:
             return
         base = args.base_period_nsec or 0
         servo = args.servo_period_nsec if args.servo_period_nsec is not None else 1_000_000
@@ -378,9 +390,8 @@ class Motion:
             for name, kind, d in SPINDLE_OTHERS:
                 slot = self._misc + self.num_misc_error + s if name == "amp-fault-in" else None
                 c.newpin(f"spindle.{s}.{name}", kind, d, slot)
-            # the machine is on from the start of a run: LinuxCNC's motion then has the
-            # brake on and at-speed reads TRUE until something drives it
-            c.pins[f"spindle.{s}.brake"].value = True
+            # at-speed reads TRUE until something drives it; the brake is off until
+            # the machine is on (the threads start), as LinuxCNC's motmod has them
             c.pins[f"spindle.{s}.at-speed"].value = True
 
     # -- the C state -----------------------------------------------------------------

@@ -78,13 +78,16 @@ class Recorder:
     """One run's recording: to ``rrd`` (a file) and/or a spawned viewer."""
 
     def __init__(self, ini_path: str, rrd: Optional[str] = None, viewer: bool = False,
-                 say: Callable[[str], None] = print, rrd_name: Optional[str] = None):
+                 say: Callable[[str], None] = print, rrd_name: Optional[str] = None,
+                 robot: Optional[Delta] = None):
         """``rrd``: the file the recording goes to; ``rrd_name``: its name to the user
-        (the run records to a temporary file renamed to it when complete)."""
+        (the run records to a temporary file renamed to it when complete); ``robot``:
+        the machine's kinematics as the run has them (the kinematics module's pins),
+        else [KINS]'s."""
         import rerun as rr
         self.rr = rr
         ini = Ini.read(ini_path)
-        self.robot = Delta.from_ini(ini)
+        self.robot = robot if robot is not None else Delta.from_ini(ini)
         self.width = parallelogram_width(ini)
         self.swing_limit = ini.number("KINS", "SWING_LIMIT", 90.0)
         self.elbow_range = (ini.number("KINS", "ELBOW_MIN", 0.0), ini.number("KINS", "ELBOW_MAX", 180.0))

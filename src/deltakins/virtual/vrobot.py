@@ -43,7 +43,7 @@ def main(argv=None) -> None:
         return  # nothing to show or record: a component that only exists
     from .recorder import Recorder
     recorder = Recorder(options["ini"], rrd=rrd, viewer=viewer, say=options.get("say", print),
-                        rrd_name=options.get("rrd_name"))
+                        rrd_name=options.get("rrd_name"), robot=options.get("robot"))
     options["recorder"] = recorder  # the run adds what only it knows (an abort) at the end
     if not recorder.active:
         return

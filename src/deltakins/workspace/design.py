@@ -1339,8 +1339,10 @@ def design_command(args, default_config) -> int:
     t0 = time.perf_counter()
     config = args.config or str(default_config())
     name = args.config or "configs/sim.ini (embedded)"
+    from ..pipeline import machine_robot
+
     ini = Ini.read(config)
-    robot0 = Delta.from_ini(ini)
+    robot0 = machine_robot(ini)
     limits = Limits.from_ini(ini)
     try:
         limits = _override(limits, args)

@@ -147,7 +147,9 @@ def analyse(robot_or_config, limits: Optional[Limits] = None, resolution_mm: flo
         robot = robot_or_config
     else:
         ini = robot_or_config if isinstance(robot_or_config, Ini) else Ini.read(robot_or_config)
-        robot = Delta.from_ini(ini)
+        from ..pipeline import machine_robot
+
+        robot = machine_robot(ini)
         limits = limits or Limits.from_ini(ini)
         config_name = config_name or ini.path
     ws = scan(robot, limits, resolution_mm, bounds)
