@@ -142,3 +142,41 @@ def test_a_move_beyond_the_samples_axis_limits_is_refused(tmp_path):
     p = deltakins("run", program(tmp_path, "G20 G90\nG0 X0 Y0 Z-12\nG1 X4.5 F30\nM2\n"),
                   "--config", ini, timeout=120)
     expect(p, 1, "p.ngc:3", "[AXIS_X]MAX_LIMIT = 4")
+
+
+@needs_sample
+def test_the_samples_vismach_model_is_the_virtual_robot(tmp_path):
+    """loadusr -W rotarydelta (LinuxCNC's vismach model): --rrd records the run with
+    deltakins' virtual robot, drawn in the machine's frame and units: the platform's
+    track is the trace's points (inches in the recording, mm in the trace)."""
+    pytest.importorskip("rerun")
+    from test_virtual import column, entities
+
+    ini = sample(tmp_path)
+    rrd, out = tmp_path / "run.rrd", tmp_path / "trace.csv"
+    p = deltakins("run", program(tmp_path, PROGRAM), "--config", ini, "--rrd", rrd, "--trace", out,
+                  timeout=180)
+    expect(p, 0, "recording:")
+    rows = np.genfromtxt(out, delimiter=",", names=True)
+    times, positions = column(entities(rrd)["/robot/platform"], "Points3D:positions")
+    assert len(times) > 100  # every [DISPLAY]SAMPLE_PERIOD (20 ms) of a run of seconds
+    track = np.array([pos[0] for pos in positions]) * MM
+    at = np.searchsorted(rows["t"], np.array(times) - 1e-9)
+    trace = np.column_stack([rows["x"], rows["y"], rows["z"]])[at]
+    np.testing.assert_allclose(track, trace, rtol=0, atol=1e-4)  # (float32 in the recording)
+
+
+@needs_sample
+def test_the_geometry_changed_mid_run_aborts_it(tmp_path):
+    """A user component that sets the shin length's signal half a second into the run:
+    the run aborts there (exit 1, the pin and both values named), where LinuxCNC's
+    kinematics would change under the moving robot."""
+    ini = sample(tmp_path)
+    (tmp_path / "changer.py").write_text(
+        "import hal, time\nh = hal.component('changer')\nh.ready()\ntime.sleep(0.5)\n"
+        "hal.set_s('sl', '19')\nwhile True:\n    time.sleep(10)\n")
+    hal = (HALLIB / "sim_rdelta.hal").read_text() + "loadusr -W python3 changer.py\n"
+    (tmp_path / "sim_rdelta.hal").write_text(hal)  # (the config's folder before the hallib)
+    p = deltakins("run", program(tmp_path, PROGRAM), "--config", ini, timeout=120)
+    expect(p, 1, "aborted: rotarydeltakins.shinlength changed from 18.0 to 19.0 during the run")
+    assert "0.500 s of motion" in p.stdout

@@ -89,3 +89,25 @@ def test_an_unknown_length_unit_is_refused(tmp_path, value):
     ini = config(tmp_path, {"TRAJ": {"LINEAR_UNITS": value}})
     p = deltakins("check", program(tmp_path, "G0 X0 Y0 Z-900\nM2\n"), "--config", ini, timeout=60)
     expect(p, 2, "LINEAR_UNITS", "metric or inch")
+
+
+@pytest.mark.parametrize("command", [["workspace"], ["design", "--diameter", "500", "--height", "100"],
+                                     ["simulate-measurements", "-o", "m.csv"]])
+def test_the_analyses_in_mm_refuse_an_inch_machine(tmp_path, command):
+    """Their figures are mm (and m^3): an inch machine is refused, not labelled wrong."""
+    p = deltakins(*command, "--config", inch_machine(tmp_path), timeout=60, cwd=tmp_path)
+    expect(p, 2, "[TRAJ]LINEAR_UNITS is inch")
+    assert not (tmp_path / "m.csv").exists()
+
+
+def test_the_linuxcnc_configuration_of_an_inch_machine_is_in_inches(tmp_path):
+    """deltakins linuxcnc config: LINEAR_UNITS = inch, and the module's pins set to the
+    machine's geometry in inches."""
+    from deltakins.config import Ini
+
+    ini = inch_machine(tmp_path)
+    expect(deltakins("linuxcnc", "config", "--config", ini, "-o", tmp_path / "out", timeout=60), 0)
+    written = Ini.read(tmp_path / "out" / "inch.ini")
+    assert written.get("TRAJ", "LINEAR_UNITS") == "inch"
+    hal = (tmp_path / "out" / "inch.hal").read_text()
+    assert f"setp deltakins.shinlength {1244.0 / MM!r}" in hal

@@ -262,16 +262,31 @@ def _short(value: float, fmt: str) -> str:
     return format(value, fmt) if math.isfinite(value) else ("not finite" if value == value else "nan")
 
 
+def _metric_only(args, command: str) -> Optional[int]:
+    """The analyses whose reports are in mm (workspace, design, calibration) refuse a
+    machine in inches (exit 2) rather than label inches as mm."""
+    if not getattr(args, "config", None):
+        return None
+    from .config import Ini, machine_units
+
+    if machine_units(Ini.read(args.config)) != "mm":
+        print(f"{args.config}: deltakins {command}: [TRAJ]LINEAR_UNITS is inch; its figures "
+              "are in mm: give it the machine in mm (its lengths times 25.4)", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    return None
+
+
 def cmd_calibrate(args) -> int:
     from .calibration.commands import calibrate_command
 
-    return calibrate_command(args, _default_config)
+    return _metric_only(args, "calibrate") or calibrate_command(args, _default_config)
 
 
 def cmd_simulate_measurements(args) -> int:
     from .calibration.commands import simulate_command
 
-    return simulate_command(args, _default_config)
+    return (_metric_only(args, "simulate-measurements")
+            or simulate_command(args, _default_config))
 
 
 def _positive(text: str) -> float:
@@ -284,13 +299,13 @@ def _positive(text: str) -> float:
 def cmd_workspace(args) -> int:
     from .workspace.command import workspace_command
 
-    return workspace_command(args, _default_config)
+    return _metric_only(args, "workspace") or workspace_command(args, _default_config)
 
 
 def cmd_design(args) -> int:
     from .workspace.design import design_command
 
-    return design_command(args, _default_config)
+    return _metric_only(args, "design") or design_command(args, _default_config)
 
 
 # LinuxCNC's Integrator Manual (latency-test): max jitter under ~20 us is very good,

@@ -142,11 +142,11 @@ def _joint_limits(ini, j: int):
 def config_texts(ini_path: "str | os.PathLike[str]", name: str) -> dict:
     """The files of a LinuxCNC 2.9 configuration for the machine of ``ini_path`` (a
     deltakins INI, a calibrated one included): {file name: text}."""
-    from .config import Ini, joint_count
-    from .kinematics import Delta
+    from .config import Ini, joint_count, machine_units
+    from .pipeline import machine_robot
 
     ini = Ini.read(ini_path)
-    robot = Delta.from_ini(ini)
+    robot = machine_robot(ini)
     joints = joint_count(ini)
     coordinates = ini.get("TRAJ", "COORDINATES") or "XYZA"[:max(3, joints)]
     letters = [c for c in coordinates.upper() if not c.isspace()]
@@ -162,7 +162,8 @@ def config_texts(ini_path: "str | os.PathLike[str]", name: str) -> dict:
             f"SERVO_PERIOD = {int(ini.number('EMCMOT', 'SERVO_PERIOD', 1_000_000))}",
             "[EMCIO]", "EMCIO = io", "CYCLE_TIME = 0.100", f"TOOL_TABLE = {name}.tbl",
             "[HAL]", f"HALFILE = {name}.hal",
-            "[TRAJ]", f"COORDINATES = {' '.join(letters)}", "LINEAR_UNITS = mm",
+            "[TRAJ]", f"COORDINATES = {' '.join(letters)}",
+            f"LINEAR_UNITS = {'inch' if machine_units(ini) == 'in' else 'mm'}",
             "ANGULAR_UNITS = degree", f"DEFAULT_LINEAR_VELOCITY = {vmax!r}",
             f"MAX_LINEAR_VELOCITY = {vmax!r}", f"DEFAULT_LINEAR_ACCELERATION = {amax!r}",
             f"MAX_LINEAR_ACCELERATION = {amax!r}",

@@ -36,8 +36,10 @@ def _draw(machine: Machine, program, verified, start, out_png) -> dict:
     from matplotlib.collections import LineCollection
 
     violations = verified.violations
+    u = machine.units  # the machine's length unit: the drawing's
+    every = 2.0 / (25.4 if u == "in" else 1.0)  # 2 mm
     # the programmed path, sampled: drawn even where it cannot be planned
-    geometry = [it.at(np.linspace(0.0, it.length, max(2, min(int(it.length / 2), MAX_DRAWN) + 1)))
+    geometry = [it.at(np.linspace(0.0, it.length, max(2, min(int(it.length / every), MAX_DRAWN) + 1)))
                 for it in Program(machine, program, start).items() if isinstance(it, (Line, Arc))]
     pts = np.empty((0, 4))
     t = np.empty(0)
@@ -69,7 +71,7 @@ def _draw(machine: Machine, program, verified, start, out_png) -> dict:
         ax3.add_collection3d(Line3DCollection(segs, array=speed, cmap="viridis", norm=norm, lw=1.5))
         lc = LineCollection(list(segs[:, :, [0, h]]), array=speed, cmap="viridis", norm=norm, lw=1.5)
         top.add_collection(lc)
-        fig.colorbar(lc, ax=top, label="tool speed, mm/s")
+        fig.colorbar(lc, ax=top, label=f"tool speed, {u}/s")
     lo, hi = allg[:, :3].min(axis=0), allg[:, :3].max(axis=0)
     pad = 0.05 * max(float((hi - lo).max()), 1.0)
     ax3.set_xlim(lo[0] - pad, hi[0] + pad)
@@ -84,11 +86,11 @@ def _draw(machine: Machine, program, verified, start, out_png) -> dict:
         for v in violations[:12]:
             top.annotate(f"{v.line}", (v.point[0], v.point[h]), color="red", fontsize=8)
         top.legend(loc="upper right")
-    ax3.set_xlabel("x, mm")
-    ax3.set_ylabel("y, mm")
-    ax3.set_zlabel("z, mm")
-    top.set_xlabel("x, mm")
-    top.set_ylabel("y, mm" if h == 1 else "z, mm")
+    ax3.set_xlabel(f"x, {u}")
+    ax3.set_ylabel(f"y, {u}")
+    ax3.set_zlabel(f"z, {u}")
+    top.set_xlabel(f"x, {u}")
+    top.set_ylabel(f"y, {u}" if h == 1 else f"z, {u}")
     top.set_aspect("equal")
     top.set_title("from above" if h == 1 else "from the front")
     duration = float(t[-1]) if len(t) else float("nan")

@@ -255,13 +255,58 @@ def _run(machine: Machine, program, paths: dict, realtime: bool, viewer: bool, s
     return summary
 
 
+class TraceRecorder:
+    """The virtual robot of a LinuxCNC vismach model (loadusr rotarydelta): a rerun
+    recording (deltakins.virtual.recorder) fed from motion's trace, every
+    [DISPLAY]SAMPLE_PERIOD (20 ms where none), as the sampler feeds vrobot."""
+
+    def __init__(self, machine: Machine, hal: Hal):
+        from .virtual.recorder import Recorder, Seen
+
+        options = hal.run_options
+        self.recorder = Recorder(machine.ini.path, rrd=options.get("rrd"),
+                                 viewer=bool(options.get("viewer")), say=options.get("say", print),
+                                 rrd_name=options.get("rrd_name"), robot=machine.robot)
+        options["recorder"] = self.recorder  # closed by the run, with what only it knows
+        sample = machine.ini.number("DISPLAY", "SAMPLE_PERIOD", 20_000_000) * 1e-9
+        self.every = max(1, int(round(sample / machine.period)))
+        self.count = 0
+        self.last = None  # (t, point) of the last row seen: the tool speed across chunks
+        self.hal = hal
+        self.seen = Seen()
+
+    def __call__(self, t, cmd, fb, pts, line) -> None:
+        from .virtual.recorder import forward_events
+
+        k = np.arange(self.count, self.count + len(t))
+        self.count += len(t)
+        pick = (k % self.every) == self.every - 1
+        prev_t = np.concatenate([[self.last[0] if self.last else t[0] - 1.0], t[:-1]])
+        prev_p = np.concatenate([[self.last[1] if self.last else pts[0, :3]], pts[:-1, :3]])
+        self.last = (float(t[-1]), np.array(pts[-1, :3]))
+        speed = np.linalg.norm(pts[:, :3] - prev_p, axis=1) / np.maximum(t - prev_t, 1e-12)
+        vacuum = self.hal.signals.get("vacuum")
+        on = np.full(len(t), bool(vacuum.value) if vacuum is not None else False)
+        if pick.any():
+            joints = np.column_stack([fb[:, :3], pts[:, 3] if pts.shape[1] > 3 else np.zeros(len(t))])
+            ferr = cmd[:, :4] - fb[:, :4] if cmd.shape[1] >= 4 else np.zeros((len(t), 4))
+            self.recorder.add(t[pick], joints=joints[pick], commanded=pts[pick, :3],
+                              speed=speed[pick], ferror=ferr[pick], vacuum=on[pick])
+        forward_events(self.recorder, self.hal.motion, self.seen)
+
+
 def _execute(machine: Machine, hal: Hal, motion: Motion, stream: TraceStream, verified,
              realtime: bool, paths: dict, recording: bool) -> RunSummary:
     ini, robot, period = machine.ini, machine.robot, machine.period
     if recording and "vrobot" not in hal.components:
-        raise ConfigError(ini.path, ini.line_of("HAL", "HALFILE"),
-                          "--rrd/--viewer: the HAL files load no virtual robot (loadusr ... "
-                          "deltakins.virtual.vrobot, as hal/sim.hal does)")
+        if "rotarydelta" not in hal.components:
+            raise ConfigError(ini.path, ini.line_of("HAL", "HALFILE"),
+                              "--rrd/--viewer: the HAL files load no virtual robot (loadusr ... "
+                              "deltakins.virtual.vrobot, as hal/sim.hal does, or LinuxCNC's "
+                              "vismach model, loadusr rotarydelta)")
+        # LinuxCNC's vismach model of a rotary delta: deltakins' virtual robot draws it,
+        # from motion's trace as it streams
+        stream.taps.append(TraceRecorder(machine, hal))
     stepdir.check_step_rates(ini, hal)  # before any step: a config the stepgens cannot follow
     if "vcd" in paths and not getattr(hal, "parports", None):
         raise ConfigError(ini.path, ini.line_of("HAL", "HALFILE"),

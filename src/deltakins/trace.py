@@ -31,6 +31,9 @@ class TraceStream:
         in the machine's unit)."""
         self.robot, self.out = robot, out
         self.mm_per_unit = float(mm_per_unit)
+        # more receivers of the chunks as they come (t, cmd, fb, pts, line): the virtual
+        # robot of a vismach model (run.TraceRecorder)
+        self.taps: list = []
         self.width = width
         self.columns = columns(width)
         self.samples = 0
@@ -47,6 +50,8 @@ class TraceStream:
     def __call__(self, t, cmd, fb, pts, line) -> None:
         if not len(t) or self.fault is not None:
             return
+        for tap in self.taps:
+            tap(t, cmd, fb, pts, line)
         fb_xyz = self.robot.forward(fb[:, :3])
         finite = (np.isfinite(cmd[:, :3]).all(axis=1) & np.isfinite(fb[:, :3]).all(axis=1)
                   & np.isfinite(pts[:, :self.width]).all(axis=1) & np.isfinite(fb_xyz).all(axis=1))

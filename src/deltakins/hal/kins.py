@@ -63,6 +63,7 @@ def load_rotarydeltakins(hal: Hal, options: Dict[str, str]) -> None:
     for pin in LENGTHS:
         comp.newpin(pin, FLOAT, IN).value = start[pin]
     comp.ready()
+    _watch(hal, comp)
 
 
 def load_deltakins(hal: Hal, options: Dict[str, str]) -> None:
@@ -89,6 +90,34 @@ def load_deltakins(hal: Hal, options: Dict[str, str]) -> None:
     comp.newpin("status", S32, OUT).value = 0
     comp.newpin("fail-count", U32, OUT).value = 0
     comp.ready()
+    _watch(hal, comp)
+
+
+_OUTPUTS = ("status", "fail-count")
+
+
+def _watch(hal: Hal, comp: Component) -> None:
+    """A run plans the whole program with the geometry the pins have as its threads
+    start: a pin that changes after that (a user component's setp) is a fault, the run
+    aborts, where LinuxCNC's kinematics would change under the moving robot."""
+    state: Dict[str, object] = {}
+
+    def snapshot() -> None:
+        state["start"] = {n: p.value for n, p in comp.pins.items() if not n.endswith(_OUTPUTS)}
+
+    def changed():
+        if "start" not in state or "fault" in state:
+            return [state["fault"]] if "fault" in state else []
+        for name, value in state["start"].items():
+            now = comp.pins[name].value
+            if now != value:
+                state["fault"] = (hal.time_ns, f"{comp.prefix}.{name} changed from {value} to "
+                                  f"{now} during the run: deltakins plans the program with the "
+                                  "geometry the HAL files set, it cannot change under a move")
+                return [state["fault"]]
+        return []
+    hal.start_hooks.append(snapshot)
+    hal.add_fault_source(changed)
 
 
 def _is_exact(hal: Hal) -> bool:

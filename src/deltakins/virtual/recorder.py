@@ -271,3 +271,44 @@ class Recorder:
         self.rec.flush()
         self.rec.disconnect()
         self.active = False
+
+
+# -- motion's events in the recording (the vrobot component's, a vismach model's) --------
+
+class Seen:
+    """How many of motion's switches and waits the recording has."""
+    switches = 0
+    waits = 0
+
+
+def forward_events(recorder, motion, seen: Seen) -> None:
+    """Motion's new switches (M3/M5, M7-M9, M62-M68) and the waits over (M66), as
+    events of the recording, at the times they took effect."""
+    if motion is None:
+        return
+    for s in motion.switches[seen.switches:]:
+        recorder.event(s.time, switch_text(s))
+    seen.switches = len(motion.switches)
+    done = [w for w in motion.wait_log if w.duration is not None]
+    for w in done[seen.waits:]:
+        recorder.event(w.start + w.duration, wait_text(w))
+    seen.waits = len(done)
+
+
+def _where(event) -> str:
+    source = getattr(event, "source", None)
+    return f" ({source.file}:{source.line})" if source is not None else ""
+
+
+def switch_text(s) -> str:
+    """An output switched, for the event log: ``spindle.0.on TRUE (prog.ngc:12)``."""
+    value = ("TRUE" if s.value else "FALSE") if isinstance(s.value, bool) else f"{s.value:g}"
+    return f"{s.pin} {value}{_where(s.event)}"
+
+
+def wait_text(w) -> str:
+    """A wait over: ``M66 P0 L3 waited 1.250 s: #5399 = 1 (prog.ngc:20)``."""
+    index, analog, mode = tuple(w.event.detail)[:3]
+    how = "timed out" if w.timed_out else "ended"
+    return (f"M66 {'E' if analog else 'P'}{index} L{mode} {how} after {w.duration:.3f} s: "
+            f"#5399 = {w.result:g}{_where(w.event)}")

@@ -27,6 +27,8 @@ import time
 
 import hal
 
+from .recorder import Seen, forward_events
+
 PINS = 13  # the sampler's columns after the sample number
 
 
@@ -49,7 +51,7 @@ def main(argv=None) -> None:
         return
     fifo = hal.runtime.samplers[args.sampler]
     every = args.every if args.every is not None else (0.25 if recorder.live else 10.0)
-    seen = _Seen()
+    seen = Seen()
     try:
         while True:
             time.sleep(every)
@@ -59,14 +61,8 @@ def main(argv=None) -> None:
         raise SystemExit from None
 
 
-class _Seen:
-    """How many of motion's switches and waits the recording has."""
-    switches = 0
-    waits = 0
-
-
-def _forward(fifo, recorder, seen: _Seen) -> None:
-    _forward_events(recorder, seen)
+def _forward(fifo, recorder, seen) -> None:
+    forward_events(recorder, getattr(hal.runtime, "motion", None), seen)
     times_ns, rows = fifo.read(times=True)
     if len(rows) == 0:
         return
@@ -77,40 +73,6 @@ def _forward(fifo, recorder, seen: _Seen) -> None:
     recorder.add(times_ns * 1e-9, joints=values[:, 0:4], commanded=values[:, 4:7], speed=values[:, 7],
                  ferror=values[:, 8:12], vacuum=values[:, 12] != 0)
 
-
-
-def _forward_events(recorder, seen: _Seen) -> None:
-    """Motion's new switches (M3/M5, M7-M9, M62-M68) and the waits over (M66), as
-    events of the recording, at the times they took effect."""
-    motion = getattr(hal.runtime, "motion", None)
-    if motion is None:
-        return
-    for s in motion.switches[seen.switches:]:
-        recorder.event(s.time, switch_text(s))
-    seen.switches = len(motion.switches)
-    done = [w for w in motion.wait_log if w.duration is not None]
-    for w in done[seen.waits:]:
-        recorder.event(w.start + w.duration, wait_text(w))
-    seen.waits = len(done)
-
-
-def _where(event) -> str:
-    source = getattr(event, "source", None)
-    return f" ({source.file}:{source.line})" if source is not None else ""
-
-
-def switch_text(s) -> str:
-    """An output switched, for the event log: ``spindle.0.on TRUE (prog.ngc:12)``."""
-    value = ("TRUE" if s.value else "FALSE") if isinstance(s.value, bool) else f"{s.value:g}"
-    return f"{s.pin} {value}{_where(s.event)}"
-
-
-def wait_text(w) -> str:
-    """A wait over: ``M66 P0 L3 waited 1.250 s: #5399 = 1 (prog.ngc:20)``."""
-    index, analog, mode = tuple(w.event.detail)[:3]
-    how = "timed out" if w.timed_out else "ended"
-    return (f"M66 {'E' if analog else 'P'}{index} L{mode} {how} after {w.duration:.3f} s: "
-            f"#5399 = {w.result:g}{_where(w.event)}")
 
 
 if __name__ == "__main__":
