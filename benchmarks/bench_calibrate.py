@@ -52,7 +52,10 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--poses", type=int, nargs="+", default=[30, 60, 120, 240])
     ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--quick", action="store_true", help="small sizes, as the test suite runs it (it completes and its checks hold; no figure to keep)")
     args = ap.parse_args()
+    if args.quick:
+        args.poses, args.repeats = [30, 60], 1
     controller = dk.Delta.from_ini(SIM)
     true = cal.perturb(controller, 0.5, 0.3, np.random.default_rng(1))
     n_max = max(args.poses)

@@ -53,7 +53,9 @@ def best(fn, repeats=3) -> float:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--lines", type=int, default=100_000)
-    n = ap.parse_args().lines
+    ap.add_argument("--quick", action="store_true", help="small sizes, as the test suite runs it (it completes and its checks hold; no figure to keep)")
+    args = ap.parse_args()
+    n = 2000 if args.quick else args.lines
     folder = tempfile.mkdtemp()
     path = os.path.join(folder, "bench.ngc")
     with open(path, "w") as fh:

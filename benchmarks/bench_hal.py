@@ -52,7 +52,10 @@ def sim_hal(ini: Ini, blocks):
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--seconds", type=float, default=3.0, help="latency-test length")
+    ap.add_argument("--quick", action="store_true", help="small sizes, as the test suite runs it (it completes and its checks hold; no figure to keep)")
     args = ap.parse_args()
+    if args.quick:
+        args.seconds = 0.1
     ini = Ini.read(SIM)
     servo_ns = int(ini.number("EMCMOT", "SERVO_PERIOD"))
     base_ns = int(ini.number("EMCMOT", "BASE_PERIOD"))

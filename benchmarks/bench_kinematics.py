@@ -292,7 +292,9 @@ def cpu_model():
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--n", type=int, default=1_000_000, help="points per batch (default 1e6)")
-    n = ap.parse_args().n
+    ap.add_argument("--quick", action="store_true", help="small sizes, as the test suite runs it (it completes and its checks hold; no figure to keep)")
+    args = ap.parse_args()
+    n = 20_000 if args.quick else args.n
 
     robot = deltakins.Delta(R, r, L1, L2)
     rng = np.random.default_rng(1)

@@ -39,10 +39,9 @@ def random_program(n: int) -> str:
     return "\n".join(lines) + "\n"
 
 
-def throughput(robot, limits):
+def throughput(robot, limits, n: int = 2000):
     folder = tempfile.mkdtemp()
     path = os.path.join(folder, "random.ngc")
-    n = 2000
     with open(path, "w") as fh:
         fh.write(random_program(n))
     t = time.perf_counter()
@@ -85,9 +84,14 @@ def standard_cycle(robot, machine):
 
 
 def main():
+    import argparse
+
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--quick", action="store_true", help="small sizes, as the test suite runs it (it completes and its checks hold; no figure to keep)")
+    args = ap.parse_args()
     robot = dk.Delta.from_ini(SIM)
     limits = limits_from_ini(SIM)
-    n, wall, traj, samples = throughput(robot, limits)
+    n, wall, traj, samples = throughput(robot, limits, 200 if args.quick else 2000)
     print(f"throughput: {n:,} moves planned in {wall:.2f} s: {n / wall:,.0f} moves/s, "
           f"{traj / wall:.1f} s of trajectory per wall second ({samples:,} samples of 1 ms)")
     cycle, joint_only, bound = standard_cycle(robot, limits)

@@ -49,7 +49,10 @@ def hal_alone(ini: Ini, program: Path, batch: bool) -> tuple:
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--program", default=str(ROOT / "gcode" / "pick_and_place.ngc"))
+    ap.add_argument("--quick", action="store_true", help="small sizes, as the test suite runs it (it completes and its checks hold; no figure to keep)")
     args = ap.parse_args()
+    if args.quick:
+        args.program = str(ROOT / "gcode" / "standard_cycle.ngc")
     program = Path(args.program)
     ini = Ini.read(PARPORT)
     base = int(ini.number("EMCMOT", "BASE_PERIOD"))

@@ -38,7 +38,10 @@ def best(f, n=3):
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--program", default=str(ROOT / "gcode" / "pick_and_place.ngc"))
+    ap.add_argument("--quick", action="store_true", help="small sizes, as the test suite runs it (it completes and its checks hold; no figure to keep)")
     args = ap.parse_args()
+    if args.quick:
+        args.program = str(ROOT / "gcode" / "standard_cycle.ngc")
     program = Path(args.program)
     period = Ini.read(SIM).number("DISPLAY", "SAMPLE_PERIOD") * 1e-9
     with tempfile.TemporaryDirectory() as tmp:

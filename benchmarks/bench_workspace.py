@@ -117,7 +117,10 @@ def main() -> None:
     ap.add_argument("--resolution", type=float, default=5.0, help="voxel size, mm (default 5)")
     ap.add_argument("--numpy-points", type=int, default=1_000_000,
                     help="grid nodes timed through numpy (default 1e6)")
+    ap.add_argument("--quick", action="store_true", help="small sizes, as the test suite runs it (it completes and its checks hold; no figure to keep)")
     args = ap.parse_args()
+    if args.quick:
+        args.resolution, args.numpy_points = 25.0, 20_000
 
     robot = dk.Delta.from_ini(SIM)
     lim = Limits.from_ini(SIM)

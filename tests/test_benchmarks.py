@@ -1,0 +1,84 @@
+"""Benchmarks that cannot rot: every script in benchmarks/ runs in its quick mode
+(``--quick``: small sizes) and its correctness checks hold.  No timing is asserted
+here: the figures are the scripts' own, for the README."""
+from __future__ import annotations
+
+import re
+import shutil
+import subprocess
+import sys
+
+import pytest
+
+from hostile import ROOT
+
+BENCHMARKS = sorted(p.stem for p in (ROOT / "benchmarks").glob("bench_*.py"))
+
+
+def quick(name: str) -> str:
+    p = subprocess.run([sys.executable, str(ROOT / "benchmarks" / f"{name}.py"), "--quick"],
+                       capture_output=True, text=True, timeout=300, cwd=ROOT)
+    assert p.returncode == 0, p.stdout[-2000:] + p.stderr[-3000:]
+    assert "Traceback" not in p.stderr
+    return p.stdout
+
+
+def number(pattern: str, text: str) -> float:
+    m = re.search(pattern, text)
+    assert m, (pattern, text[-2000:])
+    return float(m.group(1))
+
+
+def test_every_benchmark_has_a_quick_mode_tested_here():
+    assert set(BENCHMARKS) == {n.__name__[len("test_"):] for n in
+                               (test_bench_calibrate, test_bench_gcode, test_bench_hal,
+                                test_bench_kinematics, test_bench_planner, test_bench_stepdir,
+                                test_bench_virtual, test_bench_workspace)}
+
+
+def test_bench_calibrate():
+    out = quick("bench_calibrate")
+    rms = [float(v) for v in re.findall(r"\|\s+([0-9.]+) mm \|", out)]
+    assert len(rms) == 2 and max(rms) < 0.05  # the calibrated model predicts held-out poses
+
+
+def test_bench_gcode():
+    out = quick("bench_gcode")
+    if shutil.which("rs274"):
+        assert "outputs of rs274 and deltakins canon: identical" in out
+
+
+def test_bench_hal():
+    out = quick("bench_hal")
+    assert number(r"run_program end to end \(check\+plan\+HAL\)\s+([0-9.]+) x", out) > 1.0
+    assert "servo-thread" in out
+
+
+def test_bench_kinematics():
+    out = quick("bench_kinematics")
+    assert number(r"numpy vs C:\s+IK ([0-9.e+-]+) deg", out) < 1e-9
+    assert number(r"numpy vs C:\s+IK [0-9.e+-]+ deg, FK ([0-9.e+-]+) mm", out) < 1e-8
+    assert number(r"round trip inverse\(forward\(theta\)\) - theta: ([0-9.e+-]+) deg", out) < 1e-9
+
+
+def test_bench_planner():
+    out = quick("bench_planner")
+    assert number(r"planned cycle time\s+([0-9.]+) ms", out) > 0
+    if "planner vs bound" in out:  # (toppra installed)
+        assert abs(number(r"planner vs bound: ([+-][0-9.]+) %", out)) < 5.0
+
+
+def test_bench_stepdir():
+    out = quick("bench_stepdir")
+    assert number(r"([0-9]+) register writes that change a line", out) > 1000
+
+
+def test_bench_virtual():
+    pytest.importorskip("rerun")
+    out = quick("bench_virtual")
+    assert number(r"the recording: ([0-9.]+) MB", out) > 0
+
+
+def test_bench_workspace():
+    out = quick("bench_workspace")
+    assert number(r"flags identical at ([0-9.]+) %", out) >= 99.99
