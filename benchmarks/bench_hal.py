@@ -83,13 +83,18 @@ def main() -> None:
 
     print(f"(a) simulated s per wall s, {PROGRAM.name} ({s.duration:.3f} s of motion, "
           f"{ticks} servo periods of {servo_ns} ns)")
-    rows = [("run_program end to end (check+plan+HAL)", s.duration / w_run, w_run),
-            ("HAL of sim.hal, Hal.advance, pre-planned", ticks * period / w_hal, w_hal),
-            ("reference: plain loop of motion.tick", ticks * period / w_loop, w_loop),
-            ("reference: real time (--realtime)", 1.0, ticks * period)]
-    for name, factor, wall in rows:
+    # --realtime, measured: the short standard cycle paced to the wall clock
+    short = ROOT / "gcode" / "standard_cycle.ngc"
+    t0 = time.perf_counter()
+    s_rt = run_program(short, SIM, realtime=True)
+    w_rt = time.perf_counter() - t0
+    rows = [("run_program end to end (check+plan+HAL)", s.duration / w_run, w_run, ticks),
+            ("HAL of sim.hal, Hal.advance, pre-planned", ticks * period / w_hal, w_hal, ticks),
+            ("reference: plain loop of motion.tick", ticks * period / w_loop, w_loop, ticks),
+            (f"run_program --realtime, {short.name}", s_rt.duration / w_rt, w_rt, s_rt.samples)]
+    for name, factor, wall, n in rows:
         print(f"    {name:<42} {factor:8.1f} x real time   ({wall:.3f} s wall, "
-              f"{wall / ticks * 1e6:6.1f} us per servo period)")
+              f"{wall / n * 1e6:6.1f} us per servo period)")
 
     # the stepper machine: 50 base periods (stepgen, parport) a servo period as well
     pp_ini = Ini.read(PARPORT)

@@ -10,7 +10,8 @@ axis stepping), end to end as ``deltakins run`` does it:
 * without the waveform, and with ``--vcd`` (the VCD and its GTKWave save file);
 * the HAL alone (pre-planned), and the same HAL run tick by tick (every base tick its
   own C call from Python: what the batching of a thread of C functions saves);
-* the reference: real time, as LinuxCNC runs the same chain (1.0x by definition).
+* the reference: real time, as LinuxCNC runs the same chain: the short standard cycle
+  with --realtime, measured.
 Targets: >= 50x without the waveform, >= 10x with it.
 """
 from __future__ import annotations
@@ -46,6 +47,13 @@ def hal_alone(ini: Ini, program: Path, batch: bool) -> tuple:
     return hal.threads["servo-thread"].ticks * period, wall
 
 
+def _realtime():
+    """(simulated s, wall s) of the short standard cycle paced to the wall clock."""
+    t0 = time.perf_counter()
+    s = run_program(ROOT / "gcode" / "standard_cycle.ngc", PARPORT, realtime=True)
+    return s.duration, time.perf_counter() - t0
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--program", default=str(ROOT / "gcode" / "pick_and_place.ngc"))
@@ -79,7 +87,7 @@ def main() -> None:
             ("deltakins run --vcd, end to end", sv.duration, w_vcd, 10),
             ("the HAL alone, pre-planned", sim_on, w_on, None),
             ("the HAL alone, every base tick on its own", sim_off, w_off, None),
-            ("reference: real time (LinuxCNC, --realtime)", 1.0, 1.0, None)]
+            ("deltakins run --realtime, standard_cycle.ngc", *_realtime(), None)]
     for name, sim, wall, target in rows:
         goal = f"   target >= {target}x: {'met' if sim / wall >= target else 'NOT met'}" if target else ""
         print(f"    {name:<46} {sim / wall:8.1f} x real time  ({wall:.3f} s wall){goal}")
