@@ -64,3 +64,24 @@ def geometry(request):
 @pytest.fixture
 def rng():
     return np.random.default_rng(20261213)
+
+
+@pytest.fixture(scope="session")
+def modules():
+    """deltakins.so, built by the command a user runs (deltakins linuxcnc install
+    --dest), in a folder LinuxCNC's unprivileged rtapi_app may read (pytest's tmp_path
+    is root's alone): laid over LinuxCNC's module folder by halrun.py and
+    lcnc_session.py."""
+    import os
+    import shutil
+    import tempfile
+
+    from hostile import deltakins, expect
+
+    folder = tempfile.mkdtemp(prefix="deltakins-modules-", dir="/tmp")
+    os.chmod(folder, 0o755)
+    try:
+        expect(deltakins("linuxcnc", "install", "--dest", folder, timeout=120), 0, "deltakins.so")
+        yield folder
+    finally:
+        shutil.rmtree(folder, ignore_errors=True)

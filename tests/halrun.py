@@ -6,7 +6,14 @@ import shutil
 import subprocess
 import tempfile
 
+import pytest
+
 HALRUN = shutil.which("halrun")
+#: LinuxCNC's headers (linuxcnc-uspace-dev): deltakins' module can be built
+HEADERS = os.path.isfile("/usr/include/linuxcnc/kinematics.h")
+#: a test that builds deltakins' module and loads it in LinuxCNC's halrun
+needs_module = pytest.mark.skipif(HALRUN is None or not HEADERS,
+                                  reason="LinuxCNC's halrun or headers (-dev) are not installed")
 
 
 MODULE_DIR = "/usr/lib/linuxcnc/modules"

@@ -16,14 +16,12 @@ from pathlib import Path
 
 import pytest
 
-from halrun import HALRUN, functions, halrun, table
+from halrun import functions, halrun, needs_module, table
 from hostile import PARPORT, ROOT, SIM, deltakins, expect
 
 HALLIB = Path("/usr/share/linuxcnc/hallib")
 SAMPLES = Path("/usr/share/doc/linuxcnc/examples/sample-configs/sim/axis")
-_HEADERS = os.path.isfile("/usr/include/linuxcnc/kinematics.h")
-needs_halrun = pytest.mark.skipif(HALRUN is None or not _HEADERS,
-                                  reason="LinuxCNC's halrun or headers (-dev) are not installed")
+needs_halrun = needs_module
 
 # what one of the two cannot run here: deltakins' own simulated parts (the part sensor,
 # the stepper drivers, the virtual robot), the parallel port (none on this machine),
@@ -68,17 +66,6 @@ def signals(text: str) -> dict:
 
 def threads(text: str) -> dict:
     return {m.group(2): int(m.group(1)) for m in _THREAD.finditer(text.split("Realtime Threads:")[-1])}
-
-
-@pytest.fixture(scope="module")
-def modules():
-    folder = tempfile.mkdtemp(prefix="deltakins-modules-", dir="/tmp")
-    os.chmod(folder, 0o755)
-    try:
-        expect(deltakins("linuxcnc", "install", "--dest", folder, timeout=120), 0)
-        yield folder
-    finally:
-        shutil.rmtree(folder, ignore_errors=True)
 
 
 def _compare(tmp_path, modules, hal: Path, ini: Path):

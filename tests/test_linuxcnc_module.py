@@ -6,21 +6,18 @@ exact model's joints those of deltakins' own Delta.inverse.  The modules are lai
 LinuxCNC's module folder in private namespaces (tests/halrun.py, lcnc_session.py)."""
 from __future__ import annotations
 
-import os
 import re
 
 import numpy as np
 import pytest
 
 import lcnc_session
-from halrun import HALRUN, halrun, table
+from halrun import HEADERS, halrun, needs_module, table
 from hostile import deltakins, expect
 import deltakins as dk
 
-_HEADERS = os.path.isfile("/usr/include/linuxcnc/kinematics.h")
-needs_halrun = pytest.mark.skipif(HALRUN is None or not _HEADERS,
-                                  reason="LinuxCNC's halrun or headers (-dev) are not installed")
-needs_linuxcnc = pytest.mark.skipif(not lcnc_session.available() or not _HEADERS,
+needs_halrun = needs_module
+needs_linuxcnc = pytest.mark.skipif(not lcnc_session.available() or not HEADERS,
                                     reason="LinuxCNC 2.9 (linuxcnc-uspace, -dev) not installed")
 
 KEYS = ("base-radius", "base-angle", "base-height", "axis-yaw", "axis-tilt", "theta-offset",
@@ -28,23 +25,6 @@ KEYS = ("base-radius", "base-angle", "base-height", "axis-yaw", "axis-tilt", "th
 GEOMETRY = {"platformradius": 163.7, "thighlength": 524.0, "shinlength": 1244.0,
             "footradius": 43.9}  # configs/sim.ini's R, l1, l2, r
 BIG = 2.0 ** 40  # halsampler prints %f: values are sampled times 2^40, divided back
-
-
-@pytest.fixture(scope="module")
-def modules():
-    """deltakins.so, built by the command a user runs, in a folder LinuxCNC's
-    unprivileged rtapi_app may read (pytest's tmp_path is root's alone)."""
-    import shutil
-    import tempfile
-
-    folder = tempfile.mkdtemp(prefix="deltakins-modules-", dir="/tmp")
-    os.chmod(folder, 0o755)
-    try:
-        p = deltakins("linuxcnc", "install", "--dest", folder, timeout=120)
-        expect(p, 0, "deltakins.so")
-        yield folder
-    finally:
-        shutil.rmtree(folder, ignore_errors=True)
 
 
 @needs_halrun

@@ -23,13 +23,12 @@ from typing import Dict, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
-from .config import ConfigError, Ini, joint_count, machine_units, point_width
+from .config import ConfigError, Ini, joint_count, machine_units, mm_per_unit, point_width
 from ._kins import lib
 from .kinematics import Delta
 from .planner import Arc, Line
 
 AXES = "XYZABCUVW"  # a point's coordinates, in order
-MM_PER_INCH = 25.4
 
 STEP = 1.0  # mm between checked points along a move
 CHUNK = 100_000  # points checked at once at most
@@ -164,7 +163,7 @@ class CheckConfig:
     @property
     def step(self) -> float:
         """Machine units between checked points along a move (STEP mm)."""
-        return STEP / (MM_PER_INCH if self.units == "in" else 1.0)
+        return STEP / mm_per_unit(self.units)
 
     @classmethod
     def from_ini(cls, path, robot: Optional[Delta] = None) -> "CheckConfig":

@@ -205,6 +205,14 @@ LINUXCNC_DEFAULTS = {
 }
 
 
+MM_PER_INCH = 25.4
+
+
+def mm_per_unit(units: str) -> float:
+    """mm in one of the machine's length units ("mm" or "in", as machine_units)."""
+    return MM_PER_INCH if units == "in" else 1.0
+
+
 def machine_units(ini: Ini) -> str:
     """[TRAJ]LINEAR_UNITS as "mm" or "in" (mm where it is not given)."""
     from .config_schema import linear_unit

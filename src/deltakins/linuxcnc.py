@@ -21,6 +21,7 @@ from pathlib import Path
 from typing import List, Optional
 
 from . import _csources
+from .hal.kins import CHAIN_PINS
 
 MODULE_NAME = "deltakins"
 #: where LinuxCNC 2.9's rtapi_app loads modules from (Debian's linuxcnc-uspace)
@@ -119,12 +120,6 @@ def install(dest: Optional["str | os.PathLike[str]"] = None) -> Path:
 
 
 # -- a LinuxCNC configuration for a deltakins machine ------------------------------------
-
-#: the chain pins' keys, in order (deltakins.chain.N.KEY), and the Chain fields they are
-CHAIN_PINS = ("base-radius", "base-angle", "base-height", "axis-yaw", "axis-tilt",
-              "theta-offset", "l1", "l2", "platform-radius", "platform-angle",
-              "platform-height")
-
 
 def kinematics_line(robot) -> str:
     """[KINS]KINEMATICS of the written config: the module in the machine's own frame

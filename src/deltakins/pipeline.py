@@ -28,7 +28,7 @@ import numpy as np
 
 from . import limits as resource
 from .check import CheckConfig, Report, Violation, check_move, check_block_timing
-from .config import ConfigError, Ini, joint_count, point_width
+from .config import ConfigError, Ini, joint_count, mm_per_unit, point_width
 from .kinematics import Delta
 from .planner import Arc, Block, Dwell, Line, Planner, PlanError, Wait, limits_from_ini, segments
 from .planner.segments import Analog, Coolant, Output
@@ -90,7 +90,7 @@ class Machine:
 
     def planner(self, limits: Optional[Limits] = None) -> Planner:
         # the planner's grid: about 2 mm, in the machine's unit
-        spacing = 2.0 / (25.4 if self.units == "in" else 1.0)
+        spacing = 2.0 / mm_per_unit(self.units)
         return Planner(self.robot, limits or self.limits, self.period,
                        max_time=self.max_program_time, width=self.width, spacing=spacing)
 

@@ -8,6 +8,7 @@ import math
 
 import numpy as np
 
+from .config import mm_per_unit
 from .files import Outputs
 from .pipeline import HOME, Machine, Program, plan, verify
 
@@ -37,7 +38,7 @@ def _draw(machine: Machine, program, verified, start, out_png) -> dict:
 
     violations = verified.violations
     u = machine.units  # the machine's length unit: the drawing's
-    every = 2.0 / (25.4 if u == "in" else 1.0)  # 2 mm
+    every = 2.0 / mm_per_unit(u)  # 2 mm
     # the programmed path, sampled: drawn even where it cannot be planned
     geometry = [it.at(np.linspace(0.0, it.length, max(2, min(int(it.length / every), MAX_DRAWN) + 1)))
                 for it in Program(machine, program, start).items() if isinstance(it, (Line, Arc))]

@@ -14,7 +14,7 @@ import numpy as np
 
 from . import limits as resource
 from . import stepdir
-from .config import ConfigError, Ini, joint_count, machine_units, point_width
+from .config import ConfigError, Ini, joint_count, machine_units, mm_per_unit, point_width
 from .files import Outputs
 from .hal import Hal, HalError, Halcmd
 from .hal.motion import Motion
@@ -234,7 +234,7 @@ def _run(machine: Machine, program, paths: dict, realtime: bool, viewer: bool, s
     trace_file = open(paths["trace"][1], "w", newline="") if "trace" in paths else None
     try:
         stream = TraceStream(robot, trace_file, width=point_width(ini),
-                             mm_per_unit=25.4 if machine.units == "in" else 1.0)
+                             mm_per_unit=mm_per_unit(machine.units))
         hal, motion = wire(ini, blocks, ferror_limits(ini),
                            {"rrd": rrd, "rrd_name": paths["rrd"][0] if rrd else None,
                             "viewer": viewer, "say": say or print, "robot": robot}, sink=stream)
