@@ -31,8 +31,9 @@ def number(pattern: str, text: str) -> float:
 
 def test_every_benchmark_has_a_quick_mode_tested_here():
     assert set(BENCHMARKS) == {n.__name__[len("test_"):] for n in
-                               (test_bench_calibrate, test_bench_gcode, test_bench_hal,
-                                test_bench_kinematics, test_bench_planner, test_bench_stepdir,
+                               (test_bench_calibrate, test_bench_calibration_accuracy,
+                                test_bench_gcode, test_bench_hal, test_bench_kinematics,
+                                test_bench_planner, test_bench_stepdir,
                                 test_bench_virtual, test_bench_workspace)}
 
 
@@ -40,6 +41,23 @@ def test_bench_calibrate():
     out = quick("bench_calibrate")
     rms = [float(v) for v in re.findall(r"\|\s+([0-9.]+) mm \|", out)]
     assert len(rms) == 2 and max(rms) < 0.05  # the calibrated model predicts held-out poses
+
+
+def test_bench_calibration_accuracy():
+    out = quick("bench_calibration_accuracy")
+
+    def row(label):  # the cells of the table row, as lists of numbers
+        line = next(ln for ln in out.splitlines() if ln.startswith(f"| {label}"))
+        return [[float(v) for v in re.findall(r"[0-9.]+(?= |$)", c)]
+                for c in line.strip("|").split("|")[1:]]
+
+    nominal, random, planned = row("held-out prediction error, RMS")
+    assert nominal[0] > 1.0 and max(random + planned) < 0.03  # calibrated: ~1000x better
+    nominal, random, planned = row("compensation: real tool vs target, RMS")
+    assert nominal[0] > 1.0 and max(random + planned) < 0.03
+    _, random, planned = row("condition number")
+    assert planned[1] < random[0]           # the plan's poses are better conditioned
+    assert "warnings: random 0, planned 0" in out and "cannot reach: 0" in out
 
 
 def test_bench_gcode():
