@@ -27,6 +27,7 @@ from .config import ConfigError, Ini, joint_count, machine_units, mm_per_unit, p
 from ._kins import lib
 from .kinematics import Delta
 from .planner import Arc, Line
+from .planner.segments import path_key
 
 AXES = "XYZABCUVW"  # a point's coordinates, in order
 
@@ -339,6 +340,32 @@ def check_move(cfg: CheckConfig, item: Union[Line, Arc], report: Report) -> None
         check_points(cfg, pts, file, line, report)
         if report.has(file, line, "workspace"):
             break
+
+
+class MoveChecks:
+    """check_move of the moves seen last, by their geometry: a move the program
+    repeats (a cycle in a loop) is checked once and its findings given again at its
+    own line.  At most MAX_MOVES kept, the oldest going first."""
+
+    MAX_MOVES = 4096
+
+    def __init__(self, cfg: CheckConfig):
+        self.cfg = cfg
+        self._found: Dict[tuple, list] = {}
+
+    def check(self, item: Union[Line, Arc], report: Report) -> None:
+        key = path_key(item)
+        found = self._found.get(key)
+        if found is None:
+            own = Report()
+            check_move(self.cfg, item, own)
+            found = [(kind, badness, v.message, v.point) for (_, _, kind), (badness, v)
+                     in own.worst.items()]
+            if len(self._found) >= self.MAX_MOVES:
+                self._found.pop(next(iter(self._found)))
+            self._found[key] = found
+        for kind, badness, message, point in found:
+            report.add(item.source.file, item.source.line, kind, badness, message, point)
 
 
 def check_block_timing(cfg: CheckConfig, limits, b, previous, report: Report) -> None:

@@ -27,10 +27,11 @@ from typing import Iterable, Iterator, List, Optional, Sequence, Tuple, Union
 import numpy as np
 
 from . import limits as resource
-from .check import CheckConfig, Report, Violation, check_move, check_block_timing
+from .check import CheckConfig, MoveChecks, Report, Violation, check_block_timing
 from .config import ConfigError, Ini, joint_count, mm_per_unit, point_width
 from .kinematics import Delta
 from .planner import Arc, Block, Dwell, Line, Planner, PlanError, Wait, limits_from_ini, segments
+from .planner.trajectory import Profiles
 from .planner.segments import Analog, Coolant, Output
 from .planner.topp import Limits
 
@@ -50,6 +51,8 @@ class Machine:
     interp: dict = field(default_factory=dict)  # the interpreter's keyword arguments
     max_program_time: float = resource.MAX_PROGRAM_TIME
     _io: Optional["MachineIO"] = None
+    _profiles: Optional[tuple] = None  # (what they were planned for, planner.Profiles)
+    _move_checks: Optional[MoveChecks] = None
 
     @classmethod
     def from_config(cls, config: "str | os.PathLike[str] | Ini", *,
@@ -79,6 +82,13 @@ class Machine:
         return self._io
 
     @property
+    def move_checks(self) -> MoveChecks:
+        """The geometric check of a move (check_move), each path checked once."""
+        if self._move_checks is None or self._move_checks.cfg is not self.check:
+            self._move_checks = MoveChecks(self.check)
+        return self._move_checks
+
+    @property
     def width(self) -> int:
         """Its points' width: x y z and the extra axes (config.point_width)."""
         return len(self.home)
@@ -91,8 +101,14 @@ class Machine:
     def planner(self, limits: Optional[Limits] = None) -> Planner:
         # the planner's grid: about 2 mm, in the machine's unit
         spacing = 2.0 / mm_per_unit(self.units)
+        # the chains' profiles are shared by the machine's planners (the check's and
+        # the run's plan the same chains), not with one planning under other limits
+        key = (id(self.robot), id(self.limits), self.period, self.max_program_time)
+        if self._profiles is None or self._profiles[0] != key:
+            self._profiles = (key, Profiles())
         return Planner(self.robot, limits or self.limits, self.period,
-                       max_time=self.max_program_time, width=self.width, spacing=spacing)
+                       max_time=self.max_program_time, width=self.width, spacing=spacing,
+                       profiles=self._profiles[1] if limits is None else None)
 
 
 @dataclass(frozen=True)
@@ -325,7 +341,7 @@ def _verified_items(machine: Machine, items: Iterable, report: Report,
                        "([TRAJ]MAX_PROGRAM_TIME)", machine.home)
             raise _Hopeless
         if isinstance(item, (Line, Arc)):  # after the time: a move of years is not sampled
-            check_move(machine.check, item, report)
+            machine.move_checks.check(item, report)
         yield item
 
 

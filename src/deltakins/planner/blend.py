@@ -28,7 +28,7 @@ from typing import Optional, Tuple, Union
 
 import numpy as np
 
-from .segments import Arc, Line, Source
+from .segments import Arc, Line, Source, path_key
 
 TANGENT = 1e-3                    # rad: junctions turning less than this need no blend
 REVERSAL = math.radians(178.0)    # rad: a sharper turn cannot be blended (LinuxCNC's 2 deg)
@@ -176,10 +176,13 @@ def trim(move: Move, keep_start: bool, cut: float) -> Move:
 Corner = Tuple[Move, Optional[Blend], Move]
 
 
-def corner(prev: Move, item: Move, tolerance: float) -> Optional[Corner]:
+def corner(prev: Move, item: Move, tolerance: float,
+           cuts: Optional[dict] = None) -> Optional[Corner]:
     """How ``prev`` (its end as it stands) joins ``item``: (prev trimmed, the blend,
     item trimmed); (prev, None, item) where no blend is needed; None where the machine
-    must stop between them.  ``tolerance``: G64 P (mm, 0 for none)."""
+    must stop between them.  ``tolerance``: G64 P (mm, 0 for none).  ``cuts``: the
+    blends' sizes found so far, by the corner's paths (a corner the program repeats
+    is searched once; see _shrunk)."""
     if xyz_length(prev) == 0.0 or xyz_length(item) == 0.0:
         return None
     v1, v2 = velocity(prev, prev.length), velocity(item, 0.0)
@@ -189,8 +192,8 @@ def corner(prev: Move, item: Move, tolerance: float) -> Optional[Corner]:
     if turn < TANGENT and np.all(np.abs(v1[3:] - v2[3:]) <= A_RATE_MATCH):
         return prev, None, item
     if isinstance(prev, Line) and isinstance(item, Line) and turn >= TANGENT:
-        return _circular(prev, item, turn, tolerance)
-    return _cubic(prev, item, tolerance)
+        return _circular(prev, item, turn, tolerance, cuts)
+    return _cubic(prev, item, tolerance, cuts)
 
 
 def _feed(prev: Move, item: Move) -> float:
@@ -199,7 +202,8 @@ def _feed(prev: Move, item: Move) -> float:
     return min(math.inf if prev.rapid else prev.feed, math.inf if item.rapid else item.feed)
 
 
-def _circular(l1: Line, l2: Line, turn: float, tolerance: float) -> Optional[Corner]:
+def _circular(l1: Line, l2: Line, turn: float, tolerance: float,
+              cuts: Optional[dict] = None) -> Optional[Corner]:
     """LinuxCNC's blend arc between two lines: its distance from the corner,
     radius (1/cos(turn/2) - 1), at most P."""
     half = math.tan(turn / 2)
@@ -207,7 +211,8 @@ def _circular(l1: Line, l2: Line, turn: float, tolerance: float) -> Optional[Cor
     if tolerance > 0:
         cut = min(cut, half * tolerance / (1.0 / math.cos(turn / 2) - 1.0))
     # (the arc's distance from the corner is exact: only the extra axes are measured)
-    return _shrunk(l1, l2, cut, tolerance, lambda d: _circle_of(l1, l2, turn, d), xyz=False)
+    return _shrunk(l1, l2, cut, tolerance, lambda d: _circle_of(l1, l2, turn, d), xyz=False,
+                   cuts=cuts)
 
 
 def _circle_of(l1: Line, l2: Line, turn: float, cut: float) -> Blend:
@@ -227,21 +232,45 @@ def _reach(move: Move) -> float:
     return 0.5 * move.length
 
 
-def _cubic(prev: Move, item: Move, tolerance: float) -> Optional[Corner]:
+def _cubic(prev: Move, item: Move, tolerance: float,
+           cuts: Optional[dict] = None) -> Optional[Corner]:
     return _shrunk(prev, item, min(_reach(prev), _reach(item)), tolerance,
-                   lambda d: _cubic_of(prev, item, d))
+                   lambda d: _cubic_of(prev, item, d), cuts=cuts)
+
+
+#: corners whose blend size is kept (``cuts``) at most
+MAX_CUTS = 4096
 
 
 def _shrunk(prev: Move, item: Move, d: float, tolerance: float, shape,
-            xyz: bool = True) -> Optional[Corner]:
+            xyz: bool = True, cuts: Optional[dict] = None) -> Optional[Corner]:
     """The blend ``shape(d)`` taking d mm of each piece, shrunk from the given d until
-    it keeps within the tolerance (its gap roughly scales with d: a few steps)."""
+    it keeps within the tolerance (its gap roughly scales with d: a few steps).
+    ``cuts``: the d found for each corner searched before (by both paths exactly, the
+    tolerance, the d to start from): the search is the same, so is its answer."""
+    key = None
+    if cuts is not None:
+        key = (path_key(prev), path_key(item), d, tolerance, xyz)
+        if key in cuts:
+            found = cuts[key]
+            return None if found is None else (trim(prev, True, found), shape(found),
+                                               trim(item, False, found))
+    joined = _search(prev, item, d, tolerance, shape, xyz)
+    if key is not None:
+        if len(cuts) >= MAX_CUTS:
+            cuts.pop(next(iter(cuts)))
+        cuts[key] = None if joined is None else joined[3]
+    return None if joined is None else joined[:3]
+
+
+def _search(prev: Move, item: Move, d: float, tolerance: float, shape, xyz: bool):
+    """(prev trimmed, blend, item trimmed, d) of _shrunk's search, or None."""
     for _ in range(60):
         blend = shape(d) if d > 0 else None
         if blend is not None:
             gap = _gap(prev, item, blend, d, xyz) if tolerance > 0 else 0.0
             if gap <= SAFETY * tolerance or tolerance <= 0:
-                return trim(prev, True, d), blend, trim(item, False, d)
+                return trim(prev, True, d), blend, trim(item, False, d), d
             d *= min(0.9, max(0.1, SAFETY * tolerance / gap))
         else:
             d *= 0.5

@@ -119,6 +119,21 @@ class Arc:
         return np.concatenate([xyz, extra], axis=-1)
 
 
+def bits(values) -> tuple:
+    """An array's numbers exactly, as a key: equal keys, equal numbers."""
+    a = np.asarray(values)
+    return a.dtype.str, a.shape, a.tobytes()
+
+
+def path_key(move: Union[Line, Arc]) -> tuple:
+    """A move's path exactly (its numbers' bits), without its feed or source: what a
+    check of the path depends on."""
+    if isinstance(move, Line):
+        return ("line", bits(move.start), bits(move.end))
+    return ("arc", bits(move.start), bits(move.end), bits(move.center), bits(move.normal),
+            move.sweep, move.r0, move.r1, move.axial)
+
+
 @dataclass(frozen=True)
 class Dwell:
     seconds: float

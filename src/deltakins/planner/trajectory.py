@@ -43,10 +43,10 @@ from typing import Iterable, Iterator, List, Optional, Tuple, Union
 import numpy as np
 
 from ..kinematics import Delta
-from .blend import Blend, corner
+from .blend import Blend, Cubic, corner
 from .plan import STEP_PER_SPACING, joint_paths
 from .segments import (Analog, Arc, Barrier, Coolant, Dwell, Line, Output, PathMode, Source,
-                       Spindle, Stop, Wait)
+                       Spindle, Stop, Wait, bits, path_key)
 from .topp import Constraints, Limits, duration, path_constraints, position_at, topp
 
 MAX_CHAIN = 64          # moves planned together at most (the look-ahead window)
@@ -125,10 +125,13 @@ class Planner:
 
     def __init__(self, robot: Delta, limits: Limits, period: float = 0.001,
                  traverse: Optional[float] = None, spacing: float = 2.0,
-                 max_time: float = math.inf, width: int = 4):
+                 max_time: float = math.inf, width: int = 4,
+                 profiles: Optional["Profiles"] = None):
         """``max_time``: the program's motion may last this many seconds at most (dwells
         included): a move or dwell that would end later is a PlanError at its line.
-        ``width``: the points' (x y z and the extra axes), before the first move."""
+        ``width``: the points' (x y z and the extra axes), before the first move.
+        ``profiles``: the chains' profiles planned so far, shared by planners of the
+        same machine and limits (a program checked, then run, is planned once)."""
         if not (period > 0 and math.isfinite(period)):
             raise ValueError(f"the servo period must be a positive number of seconds, not {period!r}")
         self.robot, self.limits, self.period = robot, limits, period
@@ -144,6 +147,7 @@ class Planner:
         self.position: Optional[np.ndarray] = None
         self.task_latency = TASK_LATENCY
         self._timed: List[Event] = []  # events timed, not yet put in a block
+        self.profiles = profiles if profiles is not None else Profiles()
 
     # -- chains -----------------------------------------------------------------
 
@@ -163,6 +167,54 @@ class Planner:
         if not pieces:
             return
         chain = Chain(pieces)
+        # the profile depends on the pieces' geometry and feeds and on the speed carried
+        # in, not on their source lines: a chain the program repeats (a pick-and-place
+        # cycle in a loop) is planned once and its profile sampled again where it recurs
+        key = (self.carry, tuple(_piece_key(p) for p in pieces))
+        profile = self.profiles.get(key)
+        if profile is None:
+            profile = self._profile(chain, pieces)
+            self.profiles.put(key, profile)
+        s, x, lengths = profile
+        first_row = np.cumsum([0] + lengths[:-1])
+        end = len(s)
+        if commit is not None and commit < len(pieces):
+            end = sum(lengths[:commit])
+        s, x = s[:end], x[:end]
+        try:
+            t = duration(s, x)
+        except ValueError as exc:
+            raise PlanError(pieces[0].source, f"the move cannot be timed: {exc}") from None
+        self._within_time(chain, pieces, s, t)
+        rests = commit is None or commit >= len(pieces)
+        start_time, last_sample = self.time, None
+        self.carry = float(x[-1])
+        # (an event at the plan's very start: at its first sample, the first commanding it)
+        first_sample = (math.floor(start_time / self.period + 1e-9) + 1) * self.period
+        for k, event in marks:
+            row = first_row[k] if k < len(first_row) else len(t) - 1  # (k past the end: at it)
+            event.time = max(start_time + float(t[min(row, len(t) - 1)]), first_sample)
+            self._timed.append(event)
+        self._timed.sort(key=lambda e: e.time)
+        piece_lines = np.array([p.source.line for p in pieces], dtype=np.int64)
+        piece_files = np.array([p.source.file for p in pieces], dtype=object)
+        for times, pos, first, last in self._grid(s, x, t, rests, start_time):
+            pts = chain.at(pos)
+            th = self.robot.inverse(pts)
+            owners = chain.locate(pos)
+            lines = piece_lines[owners]
+            files = piece_files[owners].tolist()
+            last_sample = float(times[-1])
+            yield Block(times, pts, th, lines, files, self._due(last_sample),
+                        continued=not first, continues=not last)
+        # at rest the machine holds its end point to the servo sample after it; a
+        # window handed on mid-motion keeps its exact end time for the next one
+        self.time = last_sample if rests and last_sample is not None else start_time + float(t[-1])
+        self.position = chain.at(np.array([s[-1]]))[0]
+
+    def _profile(self, chain: Chain, pieces: List[Piece]) -> Tuple[np.ndarray, np.ndarray, List[int]]:
+        """(s, x, grid points of each piece): the chain's grid and its time-optimal
+        profile x = (ds/dt)^2 from the carried speed to rest."""
         # each piece on its own grid, its derivatives from its own geometry: at a
         # junction the grid has the point twice, once with each side's curvature, so
         # that a jump in curvature (a line into a blend) is seen from both sides
@@ -175,7 +227,6 @@ class Planner:
         grids[-1] = _refined_at(grids[-1], -1, self._ramp(pieces[-1]))
         paths = joint_paths(self.robot, list(zip(pieces, grids)), self.spacing * STEP_PER_SPACING)
         parts = [(local + offset, path) for local, offset, path in zip(grids, starts, paths)]
-        first_row = np.cumsum([0] + [len(p[0]) for p in parts[:-1]])
         s = np.concatenate([p[0] for p in parts])
         points, joints, dtheta, ddtheta, curvature, dpoint, ddpoint = (
             np.concatenate([p[1][k] for p in parts]) for k in range(7))
@@ -214,38 +265,7 @@ class Planner:
         if x[0] < self.carry * (1 - 1e-9) - 1e-9:  # never a jump in speed, not silently
             raise PlanError(pieces[0].source, "the look-ahead window could not keep the speed "
                                               "it carried")
-        end = len(s)
-        if commit is not None and commit < len(pieces):
-            end = sum(len(p[0]) for p in parts[:commit])
-        s, x = s[:end], x[:end]
-        try:
-            t = duration(s, x)
-        except ValueError as exc:
-            raise PlanError(pieces[0].source, f"the move cannot be timed: {exc}") from None
-        self._within_time(chain, pieces, s, t)
-        rests = commit is None or commit >= len(pieces)
-        start_time, last_sample = self.time, None
-        self.carry = float(x[-1])
-        # (an event at the plan's very start: at its first sample, the first commanding it)
-        first_sample = (math.floor(start_time / self.period + 1e-9) + 1) * self.period
-        for k, event in marks:
-            row = first_row[k] if k < len(first_row) else len(t) - 1  # (k past the end: at it)
-            event.time = max(start_time + float(t[min(row, len(t) - 1)]), first_sample)
-            self._timed.append(event)
-        self._timed.sort(key=lambda e: e.time)
-        for times, pos, first, last in self._grid(s, x, t, rests, start_time):
-            pts = chain.at(pos)
-            th = self.robot.inverse(pts)
-            owners = chain.locate(pos)
-            lines = np.array([pieces[k].source.line for k in owners], dtype=np.int64)
-            files = [pieces[k].source.file for k in owners]
-            last_sample = float(times[-1])
-            yield Block(times, pts, th, lines, files, self._due(last_sample),
-                        continued=not first, continues=not last)
-        # at rest the machine holds its end point to the servo sample after it; a
-        # window handed on mid-motion keeps its exact end time for the next one
-        self.time = last_sample if rests and last_sample is not None else start_time + float(t[-1])
-        self.position = chain.at(np.array([s[-1]]))[0]
+        return s, x, [len(p[0]) for p in parts]
 
     def _ramp(self, piece: Piece) -> float:
         """About the shortest distance (mm, deg) in which the piece's speed cap can be
@@ -391,7 +411,7 @@ class Planner:
             return False  # G61 / G61.1: stop at every junction
         if getattr(pending[-1], "rapid", False) != getattr(item, "rapid", False):
             return False  # as LinuxCNC's tp: no blend between a rapid and a feed move
-        joined = corner(pending[-1], item, self.tolerance)
+        joined = corner(pending[-1], item, self.tolerance, self.profiles.cuts)
         if joined is None:
             return False
         first, blend, second = joined
@@ -445,6 +465,45 @@ class Planner:
             events = []
             self.time = float(block.t[-1])
             yield block
+
+
+class Profiles:
+    """The profiles of the chains planned last, by what they depend on (_piece_key and
+    the speed carried in), kept to at most MAX_POINTS grid points in all (the oldest
+    go first): memory stays bounded whatever the program.  And the blends' sizes of
+    the corners met (``cuts``, blend.corner)."""
+
+    MAX_POINTS = 2_000_000
+
+    def __init__(self):
+        self._kept: dict = {}
+        self._points = 0
+        self.cuts: dict = {}  # the corners' blend sizes (blend.corner's cuts)
+
+    def get(self, key):
+        return self._kept.get(key)
+
+    def put(self, key, profile) -> None:
+        size = len(profile[0])
+        if size > self.MAX_POINTS:
+            return
+        while self._kept and self._points + size > self.MAX_POINTS:
+            self._points -= len(self._kept.pop(next(iter(self._kept)))[0])
+        self._kept[key] = profile
+        self._points += size
+
+
+def _piece_key(piece: Piece) -> tuple:
+    """Everything a piece's grid and profile depend on, exactly (its numbers' bits):
+    its kind, geometry and feed, not its source line."""
+    if isinstance(piece, (Line, Arc)):
+        return (path_key(piece), piece.rapid, piece.feed)
+    curve = piece.curve
+    shape = (("cubic", bits(curve.c)) if isinstance(curve, Cubic) else
+             ("circle", bits(curve.centre), bits(curve.u), bits(curve.v), curve.radius,
+              curve.angle))
+    return ("blend", shape, tuple(bits(a) for a in piece._a), piece.turn, piece.feed,
+            piece.rapid, piece.varying)
 
 
 #: grid steps at a chain's end at rest: halved down to this share of the ramp distance
