@@ -152,22 +152,63 @@ def require_pyvcd() -> None:
 def write_vcd(path: str, writes, base: int, pins: Sequence[int], end_ns: int) -> int:
     """The port's output pins as an IEEE 1364 VCD (timescale 1 ns, scope parport.0, a
     1-bit wire pin_NN_out each, time 0 = the run's t = 0); returns the changes written."""
-    from vcd import VCDWriter
-
     times, levels = line_levels(writes, base, pins)
-    # only the rows where a pin changes, and in each only the pins that did
-    before = np.vstack([np.zeros((1, len(pins)), dtype=bool), levels[:-1]])
-    rows, cols = np.nonzero(levels != before)
     with open(path, "w") as fh:
+        wave = Waveform(fh, pins)
+        wave.add(times, levels)
+        wave.close(max(int(end_ns), int(times[-1]) if len(times) else 0))
+    return wave.changes
+
+
+class Waveform:
+    """The VCD of the port's pins: pyvcd writes the header (the scope, a wire per pin,
+    their levels at 0 in $dumpvars), then the value changes go in bulk in the same
+    format, ``#time`` and ``0id`` / ``1id`` lines (a run has hundreds of thousands:
+    pyvcd's change() a call each was most of a --vcd run's time)."""
+
+    def __init__(self, fh, pins: Sequence[int]):
+        from vcd import VCDWriter
+
+        self.fh = fh
         # scope_sep other than ".": the scope is the one named parport.0, as the HAL names it
-        vcd = VCDWriter(fh, timescale="1 ns", date="", version="deltakins", scope_sep="/",
-                        comment="parallel port output pins on the connector")
-        wires = [vcd.register_var("parport.0", f"pin_{p:02d}_out", "wire", size=1, init=False)
+        self.vcd = VCDWriter(fh, timescale="1 ns", date="", version="deltakins", scope_sep="/",
+                             comment="parallel port output pins on the connector")
+        wires = [self.vcd.register_var("parport.0", f"pin_{p:02d}_out", "wire", size=1, init=False)
                  for p in pins]
-        for r, c in zip(rows.tolist(), cols.tolist()):
-            vcd.change(wires[c], int(times[r]), bool(levels[r, c]))
-        vcd.close(max(int(end_ns), int(times[-1]) if len(times) else 0))
-    return len(rows)
+        self.vcd.flush()  # the header, and #0 with every wire low
+        self.ids = np.array([w.ident for w in wires], dtype=object)
+        self.levels = np.zeros(len(pins), dtype=bool)
+        self.last_ns = 0   # the last #time written
+        self.changes = 0
+
+    def add(self, times: np.ndarray, levels: np.ndarray) -> None:
+        """Rows of pin levels (one per write, ``times`` ns in order): their changes."""
+        if not len(times):
+            return
+        times = np.asarray(times, dtype=np.int64)
+        if times[0] < self.last_ns or (np.diff(times) < 0).any():
+            raise ValueError("the port's writes are not in time order")
+        previous = np.vstack([self.levels[None, :], levels[:-1]])
+        rows, cols = np.nonzero(levels != previous)
+        self.levels = levels[-1].copy()
+        if not len(rows):
+            return
+        at = times[rows]
+        stamp = np.empty(len(at), dtype=bool)
+        stamp[0] = at[0] != self.last_ns
+        stamp[1:] = at[1:] != at[:-1]
+        values = np.where(levels[rows, cols], "1", "0").astype(object) + self.ids[cols]
+        self.fh.write("".join([f"#{t}\n{v}\n" if new else f"{v}\n" for t, v, new in
+                               zip(at.tolist(), values.tolist(), stamp.tolist())]))
+        self.last_ns = int(at[-1])
+        self.changes += len(rows)
+
+    def close(self, end_ns: int) -> None:
+        """The end time (the run's last instant), and pyvcd's own close."""
+        if end_ns > self.last_ns:
+            self.fh.write(f"#{int(end_ns)}\n")
+            self.last_ns = int(end_ns)
+        self.vcd.close()
 
 
 class VcdStream:
@@ -176,21 +217,20 @@ class VcdStream:
     since the last one, ``close(end_ns)`` ends the file."""
 
     def __init__(self, path: str, hal: Hal):
-        from vcd import VCDWriter
-
         self.port = hal.parports[0]
         self.base = self.port.regs.base
         self.pins = used_pins(hal)
         self.registers = (0, 0)   # data and control before the writes still to come
-        self.levels = np.zeros(len(self.pins), dtype=bool)
-        self.last_ns = 0
-        self.changes = 0
         self.fh = open(path, "w")
-        # scope_sep other than ".": the scope is the one named parport.0, as the HAL names it
-        self.vcd = VCDWriter(self.fh, timescale="1 ns", date="", version="deltakins", scope_sep="/",
-                             comment="parallel port output pins on the connector")
-        self.wires = [self.vcd.register_var("parport.0", f"pin_{p:02d}_out", "wire", size=1,
-                                            init=False) for p in self.pins]
+        try:
+            self.wave = Waveform(self.fh, self.pins)
+        except BaseException:
+            self.fh.close()
+            raise
+
+    @property
+    def changes(self) -> int:
+        return self.wave.changes
 
     def feed(self) -> None:
         w = np.asarray(self.port.regs.drain(), dtype=np.int64).reshape(-1, 3)
@@ -199,18 +239,12 @@ class VcdStream:
         times, levels = line_levels(w, self.base, self.pins, self.registers)
         self.registers = (int(_held(w, self.base, self.registers[0])[-1]),
                           int(_held(w, self.base + 2, self.registers[1])[-1]))
-        previous = np.vstack([self.levels[None, :], levels[:-1]])
-        rows, cols = np.nonzero(levels != previous)
-        for r, c in zip(rows.tolist(), cols.tolist()):
-            self.vcd.change(self.wires[c], int(times[r]), bool(levels[r, c]))
-        self.changes += len(rows)
-        self.levels = levels[-1].copy()
-        self.last_ns = int(times[-1])
+        self.wave.add(times, levels)
 
     def close(self, end_ns: int) -> None:
         try:
             self.feed()
-            self.vcd.close(max(int(end_ns), self.last_ns))
+            self.wave.close(int(end_ns))
         finally:
             self.fh.close()
 
