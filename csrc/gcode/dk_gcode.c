@@ -19,6 +19,21 @@
 
 double dk_hypot(double a, double b) { return hypot(a, b); }
 
+/* long double arithmetic, as LinuxCNC's: (x * pi) / 180 and (r * 180) / pi, rounded
+   to double once, at the end */
+#define PI_L 3.14159265358979323846264338327950288L
+
+double dk_sin_deg(double x) { return (double)sinl((long double)x * PI_L / 180.0L); }
+double dk_cos_deg(double x) { return (double)cosl((long double)x * PI_L / 180.0L); }
+double dk_tan_deg(double x) { return (double)tanl((long double)x * PI_L / 180.0L); }
+double dk_asin_deg(double x) { return (double)(asinl((long double)x) * 180.0L / PI_L); }
+double dk_acos_deg(double x) { return (double)(acosl((long double)x) * 180.0L / PI_L); }
+
+double dk_atan2_deg(double y, double x)
+{
+    return (double)(atan2l((long double)y, (long double)x) * 180.0L / PI_L);
+}
+
 int dk_arc_center_r(int code, double s1, double s2, double e1, double e2, double radius,
                     double tolerance, double *c1, double *c2)
 {

@@ -58,6 +58,16 @@ int dk_arc_center_r(int code, double s1, double s2, double e1, double e2, double
 /* libm's hypot, as LinuxCNC uses it (Python's math.hypot rounds differently). */
 double dk_hypot(double a, double b);
 
+/* LinuxCNC's trigonometry in degrees: in long double with M_PIl (SIN[180] is -5e-20
+   there, not 1.2e-16), the result rounded to double.  The argument checks (ASIN and
+   ACOS of a value beyond [-1, 1]) are the interpreter's, before the call. */
+double dk_sin_deg(double x);
+double dk_cos_deg(double x);
+double dk_tan_deg(double x);
+double dk_asin_deg(double x);
+double dk_acos_deg(double x);
+double dk_atan2_deg(double y, double x);
+
 /* cdef-end */
 
 #endif /* DK_GCODE_H */

@@ -11,11 +11,12 @@ import math
 import os
 import re
 import sys
-from typing import List, Optional
+from typing import TYPE_CHECKING, List, Optional
 
 from . import __version__, limits
-from .config import ConfigError
-from .kinematics import Delta, SingularPoseError, WorkspaceError
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .kinematics import Delta
 
 EXIT_OK, EXIT_REFUSED, EXIT_BAD_INPUT = 0, 1, 2
 
@@ -42,6 +43,7 @@ def _number(text: str) -> float:
 
 
 def _robot(args) -> Delta:
+    from .kinematics import Delta
     from .pipeline import machine_robot
 
     return machine_robot(args.config) if args.config else Delta()
@@ -189,6 +191,7 @@ def cmd_hal(args) -> int:
 
 
 def cmd_run(args) -> int:
+    from .config import ConfigError
     from .files import InputFileError, OutputError
     from .gcode import GCodeError
     from .hal import HalError, HalFileError
@@ -349,6 +352,7 @@ def cmd_linuxcnc_config(args) -> int:
         print(f"deltakins linuxcnc config: --name {name!r}: a file name, without a folder",
               file=sys.stderr)
         return EXIT_BAD_INPUT
+    from .config import ConfigError
     from .files import OutputError
 
     try:
@@ -427,6 +431,8 @@ def _latency_problem(base: int, servo: int, seconds: float) -> Optional[str]:
 
 def _default_config():
     from pathlib import Path
+
+    from .config import ConfigError
 
     here = Path(__file__).resolve().parent
     for candidate in (here / "data" / "sim.ini", here.parents[1] / "configs" / "sim.ini"):
@@ -742,10 +748,10 @@ def main(argv: Optional[List[str]] = None) -> int:
         signal.signal(signal.SIGTERM, _on_sigterm)
     try:
         return args.func(args)
-    except ConfigError as exc:  # FILE:LINE: message, as a program's errors
+    except _loaded("config", "ConfigError") as exc:  # FILE:LINE: message, as a program's errors
         print(str(exc), file=sys.stderr)
         return EXIT_BAD_INPUT
-    except (WorkspaceError, SingularPoseError) as exc:
+    except _loaded("kinematics", "WorkspaceError", "SingularPoseError") as exc:
         print(f"deltakins {args.command}: {exc}", file=sys.stderr)
         return EXIT_REFUSED
     except OSError as exc:  # an output file that cannot be written (a missing folder, say)
@@ -760,6 +766,14 @@ def main(argv: Optional[List[str]] = None) -> int:
     except Interrupted:
         print(f"deltakins {args.command}: terminated (SIGTERM): {_kept(args)}", file=sys.stderr)
         return Interrupted.status
+
+
+def _loaded(module: str, *names: str) -> tuple:
+    """The exception classes ``names`` of ``deltakins.<module>`` if it was imported, else
+    none: an exception of a module never imported cannot have been raised (and a command
+    that does not need the module, ``deltakins canon``, does not import it, nor numpy)."""
+    found = sys.modules.get(f"{__package__}.{module}")
+    return tuple(getattr(found, n) for n in names) if found is not None else ()
 
 
 def _broken_pipe() -> int:

@@ -14,9 +14,19 @@ from typing import Iterator, Optional, Sequence
 from .canon import Canon
 from .errors import GCodeError
 from .interp import Interpreter
-from .options import options_from_ini
 
 __all__ = ["Canon", "GCodeError", "Interpreter", "interpret", "options_from_ini", "rs274_lines"]
+
+
+def __getattr__(name: str):
+    # options_from_ini reads a machine's INI (deltakins.config): imported when first
+    # used, so that the interpreter alone (deltakins canon) starts without it
+    if name == "options_from_ini":
+        from .options import options_from_ini
+
+        globals()[name] = options_from_ini
+        return options_from_ini
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def interpret(path: "str | os.PathLike[str]", *, search_path: Sequence[str] = (),

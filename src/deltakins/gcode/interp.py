@@ -15,11 +15,10 @@ from __future__ import annotations
 import math
 import os
 import re
+import struct
 from array import array
 from bisect import bisect_left
 from typing import Any, Callable, Dict, Iterator, List, Optional, Sequence, Tuple
-
-import numpy as np
 
 from .. import files, limits
 from .._gcode import ffi, lib
@@ -73,10 +72,10 @@ UNSUPPORTED_M = {6: "M6 (tool change)", 61: "M61 (tool change)",
                  50: "M50 (feed override control)", 51: "M51 (spindle override control)",
                  52: "M52 (adaptive feed control)", 53: "M53 (feed stop control)"}
 ARC_TOLERANCE = {"mm": 0.005, "in": 0.0005}  # LinuxCNC's radius mismatch tolerance
-# dk_gcmd as numpy sees it (checked against the C layout at import)
-_GCMD = np.dtype([("kind", "i4"), ("line", "i4"), ("n", "i4"), ("rotation", "i4"),
-                  ("v", "f8", (9,))])
-assert _GCMD.itemsize == ffi.sizeof("dk_gcmd")
+# dk_gcmd as struct reads it: kind, line, n, rotation, v[9] (checked against the C
+# layout at import)
+_GCMD = struct.Struct("=4i9d")
+assert _GCMD.size == ffi.sizeof("dk_gcmd")
 
 
 # the first bytes of lines that are never plain motion lines (O-words, comments,
@@ -353,25 +352,24 @@ class Interpreter:
             return 0
         first = frame.index
         count = ncmds[0]
-        # read the records through numpy: one conversion instead of a cffi access a field
-        rec = np.frombuffer(ffi.buffer(cmds, count * ffi.sizeof("dk_gcmd")), dtype=_GCMD)
-        kinds, lines, ns, rots = (rec[f].tolist() for f in ("kind", "line", "n", "rotation"))
-        values = rec["v"]
-        if not np.isfinite(values).all():  # the C code hands such lines over: never here
-            bad = int(np.flatnonzero(~np.isfinite(values).all(axis=1))[0])
-            self.file, self.line = frame.path, first + lines[bad] + 1
-            self._fail("internal: the fast path computed a value that is not finite")
-        values = values.tolist()
+        # read the records with struct: one conversion instead of a cffi access a field
+        records = _GCMD.iter_unpack(ffi.buffer(cmds, count * _GCMD.size))
         out, names, path = self.out, self._FAST_KINDS, frame.path
         uvw = tuple(self.pos[6:self.width])
         args: Tuple[float, ...]
-        for kind, line, n, rot, v in zip(kinds, lines, ns, rots, values):
+        for kind, line, n, rot, v0, v1, v2, v3, v4, v5, v6, v7, v8 in records:
+            total = v0 + v1 + v2 + v3 + v4 + v5 + v6 + v7 + v8
+            if total - total != 0.0 and not all(map(math.isfinite, (v0, v1, v2, v3, v4, v5,
+                                                                     v6, v7, v8))):
+                # the C code hands such lines over: never here
+                self.file, self.line = path, first + line + 1
+                self._fail("internal: the fast path computed a value that is not finite")
             if kind == 4:
-                args = (v[0], v[1], v[2], v[3], rot, v[4], v[5], v[6], v[7]) + uvw
+                args = (v0, v1, v2, v3, rot, v4, v5, v6, v7) + uvw
             elif kind == 1:
-                args = (v[0],)
+                args = (v0,)
             else:
-                args = tuple(v[:6]) + uvw
+                args = (v0, v1, v2, v3, v4, v5) + uvw
             out.append(Canon(names[kind], args, path, first + line + 1, None if n < 0 else n))
         self.pos[:6] = list(st.pos)
         self.feed = st.feed
@@ -411,7 +409,10 @@ class Interpreter:
                 self.ended = True
                 return
             raise ProgramError("Bad character '%' used")
-        block = self.reader.read(raw)
+        self._block(self.reader.read(raw), frame)
+
+    def _block(self, block: Block, frame: _Frame) -> None:
+        """A line, read (by the reader, or by its compiled code: .compiled)."""
         if block.delete and self.block_delete:
             return
         if self.axes_off:

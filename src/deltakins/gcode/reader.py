@@ -20,33 +20,21 @@ import math
 import re
 from typing import Callable, List, Optional, Tuple, Union
 
-import numpy as np
-
+from .._gcode import lib
 from .errors import ProgramError
 
 _DIGITS = frozenset("0123456789")  # ASCII only: '²'.isdigit() is True
 _LETTERS = frozenset("abcdefghijklmnopqrstuvwxyz")
 
 # LinuxCNC does its trigonometry in long double with M_PIl (sin 180 is -5e-20, not
-# +1.2e-16), which shows in the fourth decimal of a scaled result: so do we.
-_LD = np.longdouble
-_PI_L = _LD("3.14159265358979323846264338327950288")
-
-
-def _sind(x: float) -> float:
-    return float(np.sin(_LD(x) * _PI_L / 180))
-
-
-def _cosd(x: float) -> float:
-    return float(np.cos(_LD(x) * _PI_L / 180))
-
-
-def _tand(x: float) -> float:
-    return float(np.tan(_LD(x) * _PI_L / 180))
-
-
-def _deg(radians_ld) -> float:
-    return float(radians_ld * 180 / _PI_L)
+# +1.2e-16), which shows in the fourth decimal of a scaled result: so do we, in C
+# (csrc/gcode/dk_gcode.c: sinl, atan2l..., rounded to double once).
+_sind = lib.dk_sin_deg
+_cosd = lib.dk_cos_deg
+_tand = lib.dk_tan_deg
+_asind = lib.dk_asin_deg
+_acosd = lib.dk_acos_deg
+_atan2d = lib.dk_atan2_deg
 
 ParamKey = Union[int, str]
 Getter = Callable[[ParamKey], float]
@@ -257,13 +245,7 @@ class LineReader:
         """After a '#': a named parameter's name, or a parameter number."""
         if self.peek() == "<":
             return self.bracketed_name()
-        value = self.real_value()
-        near = math.floor(value + 0.5)
-        if abs(value - near) > 0.0001:
-            raise ProgramError("Parameter number must be an integer")
-        if near < 1 or near > MAX_PARAMETER:
-            raise ProgramError("Parameter number out of range")
-        return int(near)
+        return parameter_number(self.real_value())
 
     def function(self) -> float:
         s = self.s
@@ -294,7 +276,7 @@ class LineReader:
             if self.peek() != "[":
                 raise ProgramError("Left bracket missing after slash with ATAN")
             other = self.expression()
-            return finite(_deg(np.arctan2(_LD(arg), _LD(other))))
+            return finite(_atan2d(arg, other))
         return unary(name, arg)
 
     def expression(self) -> float:
@@ -365,6 +347,16 @@ class LineReader:
         return value
 
 
+def parameter_number(value: float) -> int:
+    """The parameter a value names (``#[value]``), with LinuxCNC's checks on it."""
+    near = math.floor(value + 0.5)
+    if abs(value - near) > 0.0001:
+        raise ProgramError("Parameter number must be an integer")
+    if near < 1 or near > MAX_PARAMETER:
+        raise ProgramError("Parameter number out of range")
+    return int(near)
+
+
 def store_word(block: Block, letter: str, value: float) -> None:
     """Put a word's value into the block, with LinuxCNC's checks on it."""
     if value - value != 0.0:  # inf or NaN (cannot come from a literal or an expression)
@@ -418,11 +410,11 @@ def _unary(name: str, x: float) -> float:
     if name == "acos":
         if x < -1.0 or x > 1.0:
             raise ProgramError("Argument to acos out of range")
-        return _deg(np.arccos(_LD(x)))
+        return _acosd(x)
     if name == "asin":
         if x < -1.0 or x > 1.0:
             raise ProgramError("Argument to asin out of range")
-        return _deg(np.arcsin(_LD(x)))
+        return _asind(x)
     if name == "cos":
         return _cosd(x)
     if name == "exp":
