@@ -33,7 +33,7 @@ def test_every_benchmark_has_a_quick_mode_tested_here():
     assert set(BENCHMARKS) == {n.__name__[len("test_"):] for n in
                                (test_bench_calibrate, test_bench_calibration_accuracy,
                                 test_bench_gcode, test_bench_hal, test_bench_kinematics,
-                                test_bench_planner, test_bench_stepdir,
+                                test_bench_planner, test_bench_run, test_bench_stepdir,
                                 test_bench_virtual, test_bench_workspace)}
 
 
@@ -62,8 +62,9 @@ def test_bench_calibration_accuracy():
 
 def test_bench_gcode():
     out = quick("bench_gcode")
-    if shutil.which("rs274"):
-        assert "outputs of rs274 and deltakins canon: identical" in out
+    if shutil.which("rs274"):  # plain motion and expression-heavy: the same calls, the same text
+        assert out.count("outputs of rs274 and deltakins canon: identical") == 2, out
+        assert out.count(", same text)") == 2, out
 
 
 def test_bench_hal():
@@ -84,6 +85,17 @@ def test_bench_planner():
     assert number(r"planned cycle time\s+([0-9.]+) ms", out) > 0
     if "planner vs bound" in out:  # (toppra installed)
         assert abs(number(r"planner vs bound: ([+-][0-9.]+) %", out)) < 5.0
+
+
+def test_bench_run():
+    out = quick("bench_run")
+    # the run's own duration of the adept program: 30 cycles of 12 moves and 2 dwells
+    row = re.search(r"\| adept30.ngc \| ([0-9.]+) s \| (.*) \|", out)
+    assert row, out
+    assert 20.0 < float(row.group(1)) < 120.0
+    cells = re.findall(r"([0-9]+)x \(([0-9]+)x\)", row.group(2))
+    assert len(cells) == 3  # sim.ini, parport.ini, parport.ini --vcd
+    assert all(int(past) >= int(whole) > 0 for whole, past in cells)
 
 
 def test_bench_stepdir():

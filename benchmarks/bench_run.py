@@ -1,0 +1,138 @@
+"""``deltakins run`` end to end, as a user runs it: a fresh process per program.
+
+    python benchmarks/bench_run.py [--repeats 3] [--quick]
+
+For every shipped program (gcode/*.ngc that passes the check) and a 30-cycle Adept
+program with dwells (25 mm up, 305 mm across, 25 mm down and back, G64 P1, 35 ms at
+pick and at place: the everyday delta workload), on configs/sim.ini (the virtual
+robot) and configs/parport.ini (stepgen, the emulated port and the drivers in a
+20 us base thread), and on parport.ini with ``--vcd``: the simulated seconds of
+motion per wall second of the whole command (Python's start-up, imports, the config,
+the check, the plan, the HAL, the summary), best of REPEATS.
+
+The processes run with Python's bytecode cache on (PYTHONDONTWRITEBYTECODE unset), as
+an installed package has it (pip compiles it at install); one untimed run first fills
+it.  Beside it, the reference floor measured in the same run: a fresh Python process that
+only imports numpy and deltakins' command line (what any run pays before it reads its
+program), and the factor the run would have without it.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+CONFIGS = {"sim.ini": ROOT / "configs" / "sim.ini", "parport.ini": ROOT / "configs" / "parport.ini"}
+
+#: the Adept cycle, 30 times, with a 35 ms dwell at pick and at place
+ADEPT30 = """(adept30: the Adept cycle 30 times, a 35 ms dwell at pick and at place)
+G21 G90 G17 G54 G94
+G0 X-152.5 Y0 Z-1000
+G64 P1
+F30000
+o10 repeat [30]
+  G1 Z-975
+  G1 X152.5
+  G1 Z-1000
+  G4 P0.035
+  G1 Z-975
+  G1 X-152.5
+  G1 Z-1000
+  G4 P0.035
+o10 endrepeat
+G0 X0 Y0 Z-900
+M2
+"""
+
+
+#: the processes' environment: with the bytecode cache
+ENV = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+
+
+def fresh(args, cwd=ROOT) -> tuple:
+    """(wall s, stdout) of one fresh process."""
+    t0 = time.perf_counter()
+    p = subprocess.run(args, cwd=cwd, capture_output=True, text=True, stdin=subprocess.DEVNULL,
+                       env=ENV)
+    wall = time.perf_counter() - t0
+    if p.returncode != 0:
+        raise SystemExit(f"{' '.join(map(str, args))}: exit {p.returncode}\n{p.stderr[-2000:]}")
+    return wall, p.stdout
+
+
+def motion_seconds(stdout: str) -> float:
+    """The run's own figure: its first line says 'PROGRAM: S s of motion, ...'."""
+    head = stdout.splitlines()[0]
+    return float(head.split(": ", 1)[1].split(" s of motion")[0])
+
+
+def best_run(program: Path, config: Path, repeats: int, extra=()) -> tuple:
+    """(motion s, best wall s) of ``deltakins run`` in a fresh process."""
+    walls, motion = [], None
+    for _ in range(repeats):
+        wall, out = fresh([sys.executable, "-m", "deltakins", "run", str(program),
+                           "--config", str(config), *extra])
+        walls.append(wall)
+        motion = motion_seconds(out)
+    return motion, min(walls)
+
+
+def floor(repeats: int) -> float:
+    """The least a fresh `deltakins run` costs before its program: Python, numpy and
+    deltakins' command line imported (best of ``repeats``)."""
+    return min(fresh([sys.executable, "-c", "import numpy, deltakins.cli"])[0]
+               for _ in range(max(repeats, 3)))
+
+
+def programs(tmp: Path, quick: bool) -> list:
+    adept = tmp / "adept30.ngc"
+    adept.write_text(ADEPT30)
+    shipped = [p for p in sorted((ROOT / "gcode").glob("*.ngc")) if p.name != "check_fails.ngc"]
+    return [adept] if quick else [*shipped, adept]
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--quick", action="store_true",
+                    help="one program, one repeat, as the test suite runs it (it completes "
+                    "and its figures are consistent; no figure to keep)")
+    args = ap.parse_args()
+    repeats = 1 if args.quick else args.repeats
+    with tempfile.TemporaryDirectory() as d:
+        tmp = Path(d)
+        runs = programs(tmp, args.quick)
+        best_run(runs[0], CONFIGS["sim.ini"], 1)  # (the bytecode cache filled, untimed)
+        base = floor(repeats)
+        print(f"deltakins run, a fresh process each, best of {repeats}; {platform.machine()}, "
+              f"{os.cpu_count()} cores, Python {platform.python_version()}")
+        print(f"reference: a fresh process importing numpy and deltakins.cli: {base * 1e3:.0f} ms")
+        print()
+        print("| program | motion | sim.ini | parport.ini | parport.ini --vcd |")
+        print("| --- | --- | --- | --- | --- |")
+        for program in runs:
+            cells = []
+            motion = None
+            for name, config in CONFIGS.items():
+                motion, wall = best_run(program, config, repeats)
+                cells.append((motion / wall, motion / max(wall - base, 1e-9)))
+            vcd = tmp / "run.vcd"
+            motion, wall = best_run(program, CONFIGS["parport.ini"], repeats,
+                                    ("--vcd", str(vcd)))
+            assert vcd.stat().st_size > 0, "the --vcd run wrote no waveform"
+            cells.append((motion / wall, motion / max(wall - base, 1e-9)))
+            row = " | ".join(f"{whole:.0f}x ({past:.0f}x)" for whole, past in cells)
+            print(f"| {program.name} | {motion:.1f} s | {row} |")
+        print()
+        print("each cell: simulated s of motion per wall s of the whole command, and in "
+              "brackets without the reference's start-up")
+
+
+if __name__ == "__main__":
+    main()
