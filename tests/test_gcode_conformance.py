@@ -3,7 +3,7 @@
 Good programs (tests/gcode/good/*.ngc and the examples gcode/*.ngc) must give the same
 sequence of COMPARED canonical calls, arguments compared as printed.  Bad programs
 (tests/gcode/bad/*.ngc) must fail with exit status 2 and ``FILE:LINE: message`` on stderr,
-LINE being where rs274 reports the error.  Both interpreters run in :func:`program_cwd`
+LINE being where rs274 reports the error and MESSAGE rs274's message, word for word.  Both interpreters run in :func:`program_cwd`
 (``subs/`` beside the good programs holds their subroutine files) on the absolute path.
 rs274 without an INI looks for subroutine files in its current folder; deltakins never
 does (the program's folder and its search path only), so it is given that folder as its
@@ -107,8 +107,8 @@ def test_bad_program(path):
     assert "Traceback (most recent call last)" not in ours.stdout + ours.stderr, ours.stderr
     assert ours.returncode == 2, (f"exit {ours.returncode}, expected 2 "
                                   f"(rs274: line {ref.error_line}: {ref.error})\n{ours.stderr}")
-    prefix = f"{path}:{ref.error_line}: "
-    located = ours.stderr.startswith(prefix) and bool(ours.stderr[len(prefix):].strip())
-    assert located, (
-        f"stderr should start with {prefix!r} and a message "
-        f"(rs274: {ref.error})\ngot: {ours.stderr[:500]!r}")
+    expected = f"{path}:{ref.error_line}: {ref.error}"
+    got = ours.stderr.splitlines()[0] if ours.stderr.strip() else ""
+    # rs274's message to the letter: parse_error strips its line of the blanks around it
+    assert got.strip() == expected, f"expected {expected!r}\ngot      {ours.stderr[:500]!r}"
+    assert ours.stderr == got + "\n", f"one line on stderr:\n{ours.stderr[:1000]}"

@@ -703,8 +703,7 @@ def test_the_current_folder_is_not_searched(tmp_path, monkeypatch):
     path = write(here, "G21\no<x> call\nM2\n")
     monkeypatch.chdir(tmp_path)
     commands, error = run(path)
-    assert str(error) == (f"{path}:2: no subroutine o<x>: not in this file, and no x.ngc in "
-                          f"{here}")
+    assert str(error) == f"{path}:2: EOF in file:{path} seeking o-word: o<x> from line: 2"
     commands, error = run(path, search_path=[str(tmp_path)])
     assert error is None and [c.args[0] for c in commands if c.name == "STRAIGHT_TRAVERSE"] == [99.0]
 
@@ -791,9 +790,9 @@ CONTROLS = [
     (b"G1 X1 \x9b31m", "Bad character '\\x9b' used"),
     (b"G1 X1 \x7f", "Bad character '\\x7f' used"),
     (b"G1 X#<a\x07b>", "Named parameter #<a\\x07b> not defined"),
-    (b"o<e\x1b]2pwned\x07> call", "no subroutine o<e\\x1b]2pwned\\x07>: not in this file, and "
-                                  "no e\\x1b]2pwned\\x07.ngc in {folder}"),
-    (b"o<q\x01> endwhile", "endwhile o<q\\x01> without while"),
+    (b"o<e\x1b]2pwned\x07> call", "EOF in file:{folder}/p.ngc seeking o-word: "
+                                  "o<e\\x1b]2pwned\\x07> from line: 2"),
+    (b"o<q\x01> endwhile", "2: undefined O-word label: 'o<q\\x01> endwhile'"),
 ]
 
 
@@ -811,7 +810,8 @@ def test_control_characters_in_a_file_name_are_escaped(tmp_path):
     path = write(tmp_path, "G21\nG0 Q1\nM2\n", "a\x1b[2Jb.ngc")
     commands, error = run(path)
     assert error.file == str(path)  # the path itself, for programs
-    assert str(error) == f"{tmp_path}/a\\x1b[2Jb.ngc:2: Q word with no G code that uses it"
+    assert str(error) == (f"{tmp_path}/a\\x1b[2Jb.ngc:2: Q word with no G5, G10, G64, G73, G76, "
+                          "G83, M19, M66, M67, M68 or user M code that uses it")
 
 
 # -- 8. random hostile programs ------------------------------------------------------------

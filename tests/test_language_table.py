@@ -749,7 +749,9 @@ def test_every_code_the_interpreter_knows_is_in_the_table(tmp_path):
     interpreter knows (it runs the line, or refuses it for a reason other than an
     unknown or unsupported code) must be the table's supported codes, no more and no
     fewer: the table cannot drift from the code."""
-    unknown = ("Unknown g code used", "Unknown m code used", "is not supported")
+    # (G5.3 alone gets LinuxCNC's own refusal: deltakins refuses the G5.2 it needs)
+    unknown = ("Unknown g code used", "Unknown m code used", "is not supported",
+               "Cannot use G5.3 without G5.2 first")
     path = tmp_path / "probe.ngc"
     known = []
     codes = ([f"G{n}" for n in range(100)] + [f"G{n}.{d}" for n in range(100) for d in range(1, 10)]

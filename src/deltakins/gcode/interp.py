@@ -33,7 +33,7 @@ MM_PER_INCH = 25.4
 
 # G codes (in tenths) by modal group, as LinuxCNC groups them
 G_GROUPS = {
-    0: (40, 100, 280, 281, 300, 301, 530, 920, 921, 922, 923),
+    0: (40, 53, 100, 280, 281, 300, 301, 530, 920),
     1: (0, 10, 20, 30, 800),
     2: (170, 180, 190),
     3: (900, 910),
@@ -45,6 +45,9 @@ G_GROUPS = {
     10: (980, 990),
     12: (540, 550, 560, 570, 580, 590, 591, 592, 593),
     13: (610, 611, 640),
+    # LinuxCNC 2.9 takes G92.1/G92.2/G92.3 beside another code of group 0 (G4, G92...),
+    # after it and before the motion
+    11: (921, 922, 923),
 }
 GROUP_OF_G = {code: group for group, codes in G_GROUPS.items() for code in codes}
 M_GROUPS = {
@@ -62,15 +65,20 @@ UNSUPPORTED_G = {
     431: "G43.1", 432: "G43.2", 50: "G5 (spline)", 51: "G5.1", 52: "G5.2", 70: "G7",
     80: "G8", 730: "G73 (canned cycle)", 760: "G76", 810: "G81 (canned cycle)",
     820: "G82", 830: "G83", 840: "G84", 850: "G85", 860: "G86", 870: "G87", 880: "G88",
-    890: "G89", 950: "G95 (feed per revolution)", 960: "G96", 970: "G97", 71: "G7.1",
-    53: "G5.3 (spline)",
-    150: "G15", 160: "G16", 171: "G17.1", 181: "G18.1", 191: "G19.1", 521: "G52",
+    890: "G89", 950: "G95 (feed per revolution)", 960: "G96", 970: "G97",
+    171: "G17.1", 181: "G18.1", 191: "G19.1", 520: "G52 (local offsets)",
+    700: "G70 (lathe cycle)", 710: "G71 (lathe cycle)", 711: "G71.1", 712: "G71.2",
+    720: "G72 (lathe cycle)", 721: "G72.1", 722: "G72.2", 740: "G74 (canned cycle)",
 }
 # M codes LinuxCNC has that deltakins refuses, by name (it has no overrides to switch)
 UNSUPPORTED_M = {6: "M6 (tool change)", 61: "M61 (tool change)",
                  48: "M48 (feed and spindle overrides on)", 49: "M49 (overrides off)",
                  50: "M50 (feed override control)", 51: "M51 (spindle override control)",
-                 52: "M52 (adaptive feed control)", 53: "M53 (feed stop control)"}
+                 52: "M52 (adaptive feed control)", 53: "M53 (feed stop control)",
+                 19: "M19 (spindle orientation)", 70: "M70 (save modal state)",
+                 71: "M71 (invalidate modal state)", 72: "M72 (restore modal state)",
+                 73: "M73 (save and autorestore modal state)",
+                 98: "M98 (Fanuc-style subroutine call)"}
 ARC_TOLERANCE = {"mm": 0.005, "in": 0.0005}  # LinuxCNC's radius mismatch tolerance
 # dk_gcmd as struct reads it: kind, line, n, rotation, v[9] (checked against the C
 # layout at import)
@@ -516,14 +524,17 @@ class Interpreter:
 
     def set_param(self, key: ParamKey, value: float) -> None:
         if isinstance(key, int):
+            if 5400 <= key <= 5413 or 5420 <= key <= 5428:
+                raise ProgramError("Parameter is readonly")  # as LinuxCNC says it
             if 5161 <= key <= 5390 or 5400 <= key <= 5601:
-                # the interpreter's own: coordinate systems and positions are read-only
-                if 5420 <= key <= 5428 or key in (5220, 5399, 5400) or not (5161 <= key <= 5390):
+                # the interpreter's own, which LinuxCNC lets a program write: deltakins
+                # keeps the coordinate system number and #5391-#5601 read-only
+                if key == 5220 or not (5161 <= key <= 5390):
                     raise ProgramError(f"Cannot set read-only parameter #{key}")
             self.params[key] = value
             return
-        if self._named_special(key) is not None:
-            raise ProgramError(f"Cannot set read-only parameter #<{key}>")
+        if self._named_special(key) is not None or key in ("_value", "_value_returned"):
+            raise ProgramError(f"Cannot assign to read-only parameter #<{key}>")
         scope = self.globals if key.startswith("_") else self.frames[-1].locals
         scope[key] = value
 
@@ -540,21 +551,21 @@ class Interpreter:
                 if code in UNSUPPORTED_G:
                     raise ProgramError(f"{UNSUPPORTED_G[code]} is not supported")
                 raise ProgramError("Unknown g code used")
-            if group in groups:
-                raise ProgramError("Two G codes used from same modal group")
+            if group in groups:  # (the reader has refused the others)
+                raise ProgramError("Two g codes used from same modal group")
             groups[group] = code
+        if len(block.m) > 4:  # (LinuxCNC checks it later, before any code runs)
+            raise ProgramError("Too many m codes on line")
         mgroups: Dict[int, int] = {}
         for code in block.m:
             group = GROUP_OF_M.get(code)
             if group is None:
                 if code in UNSUPPORTED_M:
                     raise ProgramError(f"{UNSUPPORTED_M[code]} is not supported")
-                raise ProgramError("Unknown m code used")
+                raise ProgramError(f"Unknown m code used: M{code}")
             if group in mgroups:
                 raise ProgramError("Two m codes used from same modal group")
             mgroups[group] = code
-        if len(block.m) > 5:
-            raise ProgramError("Too many m codes on line")
         return groups
 
     # -- execution -----------------------------------------------------------------
@@ -564,19 +575,55 @@ class Interpreter:
         words = block.words
         axes = [a for a in AXES if a in words]
         g0 = groups.get(0)
-        motion = groups.get(1, self.motion)
         uses_axes_0 = g0 in (100, 280, 300, 920)
-        if axes:
-            if 1 in groups and uses_axes_0:
-                raise ProgramError("Cannot use two G codes that both use axis values")
-            if not uses_axes_0:
-                if motion is None:
-                    raise ProgramError("Cannot use axis values without a g code that uses them")
-                if motion == 800:
-                    raise ProgramError("Cannot use axis values with G80")
-        if g0 == 530 and motion not in (0, 10):
-            raise ProgramError("Must use G0 or G1 with G53")
-        self._check_words(block, groups, motion, axes)
+        # LinuxCNC's checks of a line read, in its order: the axis words ...
+        if 1 in groups:
+            if groups[1] == 800:
+                if axes and not uses_axes_0:
+                    raise ProgramError("Cannot use axis values with g80")
+                if not axes and g0 == 920:
+                    raise ProgramError("All axes missing with g52 or g92")
+            elif uses_axes_0:
+                raise ProgramError("Cannot use two g codes that both use axis values")
+        elif uses_axes_0:
+            if not axes and g0 == 920:
+                raise ProgramError("All axes missing with g52 or g92")
+        elif axes and (self.motion is None or self.motion == 800):
+            raise ProgramError("Cannot use axis values without a g code that uses them")
+        # ... the motion of the line: its own, the current one for axis words, or the
+        # current arc for I J K words alone ("I1" after a G2), as LinuxCNC's
+        if 1 in groups:
+            to_be = groups[1]
+        elif axes and not uses_axes_0:
+            to_be = self.motion
+        elif self.motion in (20, 30) and any(k in words for k in "ijk") and not uses_axes_0:
+            to_be = self.motion
+        else:
+            to_be = None
+        # ... the G codes ...
+        if g0 == 40:
+            p = words.get("p")
+            if p is None or p == -1.0:  # LinuxCNC's P-1 is its "no P"
+                raise ProgramError("Dwell time missing with g4")
+            if to_be in (20, 30):
+                raise ProgramError("G4 not allowed with G2 or G3 because they both use P")
+            if p < 0:
+                raise ProgramError(f"G4 P{p:g}: a negative dwell time is not supported")
+        elif g0 == 100:
+            self._g10_check(words)
+        elif g0 == 53:
+            if 1 in groups:
+                raise ProgramError("Between G5.2 and G5.3 codes, only additional G5.2 codes "
+                                   "are allowed.")
+        elif g0 == 530:
+            if to_be not in (0, 10):
+                raise ProgramError("Must use g0 or g1 with g53")
+            if groups.get(3) == 910 or (3 not in groups and not self.absolute):
+                raise ProgramError("Cannot use g53 incremental")
+        # ... the other words
+        self._check_words(block, groups, to_be)
+        if g0 == 53:  # (G5.2 is refused as not supported)
+            raise ProgramError("Cannot use G5.3 without G5.2 first")
 
         if block.comments:  # LinuxCNC passes on the last comment of a line only
             self._comment(block.comments[-1])
@@ -609,10 +656,7 @@ class Interpreter:
                 self.emit("MIST_OFF")
                 self.emit("FLOOD_OFF")
         if g0 == 40:
-            p = words.get("p")
-            if p is None or p < 0:
-                raise ProgramError("Dwell time missing with g4")
-            self.emit("DWELL", p)
+            self.emit("DWELL", words["p"])
         if 2 in groups:
             self.plane = groups[2]
             self.emit("SELECT_PLANE", {170: "XY", 180: "XZ", 190: "YZ"}[self.plane])
@@ -643,37 +687,59 @@ class Interpreter:
                       + ("old_z" if groups[10] == 980 else "r_plane"))
         if g0 in (100, 280, 281, 300, 301, 920, 921, 922, 923):
             self._group0(g0, words, axes)
+        if 11 in groups:
+            self._group0(groups[11], words, axes)
         if groups.get(1) == 800:
             self.emit("COMMENT", "interpreter: motion mode set to none")
         if 1 in groups:
             self.motion = groups[1]
         # a motion code moves even with no axis word (to where it is: a zero-length move)
-        if motion is not None and ((axes and not uses_axes_0) or 1 in groups):
-            self._motion(motion, words, axes, g0 == 530)
+        if to_be is not None:
+            self._motion(to_be, words, axes, g0 == 530)
         for code in block.m:
             if GROUP_OF_M[code] == 4:
                 self._stop(code)
 
-    def _check_words(self, block: Block, groups, motion, axes) -> None:
+    def _check_words(self, block: Block, groups, motion) -> None:
+        """The words no code of the line uses, in LinuxCNC's order and words (the codes
+        it names that deltakins does not support are refused before this)."""
         words = block.words
-        arc = motion in (20, 30) and (axes or 1 in groups)
+        arc = motion in (20, 30)
+        g10 = groups.get(0) == 100
         m = set(block.m)
-        if any(k in words for k in "ijk") and not arc:
-            letter = next(k for k in "ijk" if k in words)
-            raise ProgramError(f"{letter.upper()} word with no G2 or G3 to use it")
-        if "r" in words and not arc and groups.get(0) != 100:
-            raise ProgramError("R word with no G code that uses it")
+        if "d" in words:
+            raise ProgramError("D word with no G41, G41.1, G42, G42.1, G71, G71.1, G71.2 or G96 "
+                               "to use it")
         if "e" in words and not m & {66, 67, 68}:
             raise ProgramError("E word with no G70, G76, M66, M67 or M68 to use it")
-        if "l" in words and groups.get(0) != 100 and 66 not in m:
-            raise ProgramError("L word with no G10, G76, M66 to use it")
-        if "q" in words and groups.get(13) != 640 and not m & {66, 67, 68}:
-            raise ProgramError("Q word with no G code that uses it")
-        if "p" in words and not (groups.get(0) in (40, 100) or groups.get(13) == 640 or arc
-                                 or m & {62, 63, 64, 65, 66}):
-            raise ProgramError("P word with no G or M code that uses it")
-        if "d" in words or "h" in words:
-            raise ProgramError(f"{'D' if 'd' in words else 'H'} word with no G code that uses it")
+        if "h" in words:
+            raise ProgramError("H word with no G43 or G76 to use it")
+        if "i" in words and not (arc or g10):
+            raise ProgramError("I word with no G2, G3, G5, G5.1, G10, G33.1, G76, or G87 to use it")
+        if "j" in words and not (arc or g10):
+            raise ProgramError("J word with no G2, G3, G5, G5.1, G10, G76 or G87 to use it")
+        if "k" in words and not arc:
+            raise ProgramError("K word with no G2, G3, G33, G33.1, G76, or G87 to use it")
+        if "l" in words and not g10 and 66 not in m:
+            raise ProgramError("L word with no G10, cutter compensation, canned cycle, "
+                               "digital/analog input, M98 or NURBS code")
+        if "p" in words:
+            if not (groups.get(0) in (40, 100) or groups.get(13) == 640 or arc
+                    or m & {62, 63, 64, 65, 66}):
+                raise ProgramError("P word with no G2 G3 G4 G10 G64 G5 G5.2 G76 G82 G86 G88 G89 "
+                                   "or M50 M51 M52 M53 M62 M63 M64 M65 M66 M98 or user M code "
+                                   "to use it")
+            if arc:
+                turns = math.floor(words["p"] + 0.5)
+                if abs(turns - words["p"]) > 0.001:
+                    raise ProgramError("P value not an integer with M19 G2 or G3")
+                if turns < 1:
+                    raise ProgramError("P value should be 1 or greater with G2 or G3")
+        if "q" in words and not (g10 or groups.get(13) == 640 or m & {66, 67, 68}):
+            raise ProgramError("Q word with no G5, G10, G64, G73, G76, G83, M19, M66, M67, M68 "
+                               "or user M code that uses it")
+        if "r" in words and not (arc or g10):
+            raise ProgramError("R word with no g code that uses it")
 
     def _comment(self, text: str) -> None:
         head = text.lstrip(" \t")
@@ -743,9 +809,10 @@ class Interpreter:
             return
         # M66: wait on input P (digital) or E (analog), mode L, timeout Q seconds
         p, e = words.get("p"), words.get("e")
-        if (p is None) == (e is None):
-            raise ProgramError("One of P or E must be given with M66, not both"
-                               if p is not None else "Need P or E word with M66")
+        if p is not None and e is not None:
+            raise ProgramError("Invalid to select both a digital and an analog input with M66")
+        if (p is None or p < 0) and (e is None or e < 0):
+            raise ProgramError("Need to have either a valid P or a valid E word with M66")
         mode = int(round(words.get("l", 0.0)))
         if mode < 0 or mode > 4:
             raise ProgramError("Invalid wait type (L) with M66")
@@ -755,7 +822,7 @@ class Interpreter:
         kind = 0 if p is not None else 1
         index = int(round(p if p is not None else e))
         if kind == 1 and mode != 0:
-            raise ProgramError("Analog wait with M66 only in immediate mode (L0)")
+            raise ProgramError("Can't select analog input with wait type != immediate return")
         self.emit("WAIT", index, kind, mode, timeout)
         if self.wait_result is not None:
             self._wait_pending = (index, kind, mode, timeout)
@@ -862,7 +929,7 @@ class Interpreter:
                 self.params[base + i] = self._to_machine(machine[i]) if i in LINEAR else machine[i]
         elif code == 920:
             if not axes:
-                raise ProgramError("All axes missing with G92")
+                raise ProgramError("All axes missing with g52 or g92")
             for i, a in enumerate(AXES):
                 if a in words:
                     self.g92[i] = self.pos[i] + self.g92[i] - words[a]
@@ -889,18 +956,34 @@ class Interpreter:
         for i in range(9):
             self.params[5211 + i] = self._to_machine(self.g92[i]) if i in LINEAR else self.g92[i]
 
+    @staticmethod
+    def _g10_p(words) -> int:
+        """G10's P as LinuxCNC rounds it (no P reads -1)."""
+        p = words.get("p", -1.0)
+        return int(p + 0.5) if p >= 0 else int(p - 0.5)
+
+    def _g10_check(self, words) -> None:
+        """LinuxCNC's checks of a G10 line's L and P, before the line runs."""
+        l_word = int(words.get("l", -1))  # (the reader keeps L a whole number)
+        if l_word not in (0, 1, 2, 10, 11, 20):
+            raise ProgramError("Line with G10 does not have L0, L1, L10, L11, L2, or L20")
+        p_int = self._g10_p(words)
+        if (words.get("p", -1.0) + 0.0001) - p_int > 0.0002:
+            raise ProgramError("P value not an integer with G10")
+        if l_word in (2, 20) and not 0 <= p_int <= 9:
+            raise ProgramError(f"P value out of range (0-9) with G10 L{l_word}")
+        if l_word in (1, 10, 11) and p_int < 1:
+            raise ProgramError(f"P value out of range with G10 L{l_word}")
+
     def _g10(self, words, axes) -> None:
-        l_word = words.get("l")
-        if l_word is None or int(round(l_word)) not in (2, 20):
-            raise ProgramError("Line with G10 does not have L2 or L20" if l_word is None
-                               else "Line with G10 has L code other than 2 or 20")
-        p = words.get("p")
-        if p is None:
-            raise ProgramError("P word missing with G10 L2" if int(round(l_word)) == 2
-                               else "P word missing with G10 L20")
-        index = int(round(p))
-        if abs(p - index) > 1e-4 or index < 0 or index > 9:
-            raise ProgramError("P value out of range with G10 L2")
+        l_word = int(words["l"])
+        if l_word not in (2, 20):
+            raise ProgramError(f"G10 L{l_word} (tool table) is not supported")
+        if l_word == 2 and ("i" in words or "j" in words):
+            raise ProgramError("I J words not allowed with G10 L2")
+        if l_word == 20 and "r" in words:
+            raise ProgramError("R not allowed in G10 L20")
+        index = self._g10_p(words)
         if index == 0:
             index = self.g5x_index
         base = 5221 + 20 * (index - 1)
@@ -957,9 +1040,7 @@ class Interpreter:
 
     def _end_point(self, words, machine: bool) -> List[float]:
         end = list(self.pos)
-        if machine:
-            if not self.absolute:
-                raise ProgramError("Cannot use G53 incremental")
+        if machine:  # (G53 in G91 is refused before the line runs)
             target = self._machine_pos()
             for i, a in enumerate(AXES):
                 if a in words:
@@ -1019,43 +1100,48 @@ class Interpreter:
         p1, p2, p3 = {170: (0, 1, 2), 180: (2, 0, 1), 190: (1, 2, 0)}[self.plane]
         off1, off2 = {170: ("i", "j"), 180: ("k", "i"), 190: ("j", "k")}[self.plane]
         other = ({"i", "j", "k"} - {off1, off2}).pop()
+        ijk = "i" in words or "j" in words or "k" in words
+        if "r" not in words and not ijk:
+            raise ProgramError("R i j k words all missing for arc")
+        if "r" in words and ijk:
+            raise ProgramError("Mixed radius ijk format for arc")
         if self.inverse_time and "f" not in words:
-            raise ProgramError(f"F word missing with inverse time {name} move")
+            raise ProgramError("F word missing with inverse time arc move")
         if not self.inverse_time and self.feed == 0.0:
             raise ProgramError("Cannot make arc with zero feed rate")
         a1, a2 = AXES[p1], AXES[p2]
-        if a1 not in words and a2 not in words and "r" in words:
-            raise ProgramError(f"{a1.upper()} and {a2.upper()} words missing for arc in "
-                               f"{a1.upper()}{a2.upper()} plane")
-        if other in words:
-            raise ProgramError(f"{other.upper()} word given for arc in "
-                               f"{a1.upper()}{a2.upper()} plane")
-        turns = 1
-        if "p" in words:
-            turns = int(round(words["p"]))
-            if turns < 1 or abs(words["p"] - turns) > 1e-4:
-                raise ProgramError("P value not an integer with G2 or G3")
+        # LinuxCNC names the planes xy, xz and yz, their axes in that order
+        plane = {170: "xy", 180: "xz", 190: "yz"}[self.plane]
+        if ijk:
+            if other in words:
+                raise ProgramError(f"{other.upper()} word given for arc in {plane} plane")
+            if self.ijk_absolute:
+                for letter in sorted((off1, off2)):
+                    if letter not in words:
+                        raise ProgramError(f"{letter.upper()} word missing in absolute center arc")
+        elif a1 not in words and a2 not in words:
+            raise ProgramError(f"{plane[0].upper()} and {plane[1]} words missing for arc in "
+                               f"{plane} plane")
+        turns = int(math.floor(words["p"] + 0.5)) if "p" in words else 1  # (checked before)
         tol = ARC_TOLERANCE[self.units]
         s1, s2, e1, e2 = self.pos[p1], self.pos[p2], end[p1], end[p2]
         if "r" in words:
-            if off1 in words or off2 in words:
-                raise ProgramError("Mixed radius-ijk format for arc")
             c1, c2 = _arc_center_r(code, s1, s2, e1, e2, words["r"], tol)
         else:
-            if off1 not in words and off2 not in words:
-                raise ProgramError("R i j k words all missing for arc")
             i1, i2 = words.get(off1, 0.0), words.get(off2, 0.0)
             c1, c2 = (i1, i2) if self.ijk_absolute else (s1 + i1, s2 + i2)
             r1 = lib.dk_hypot(c1 - s1, c2 - s2)  # libm's, as LinuxCNC and the fast path
             r2 = lib.dk_hypot(c1 - e1, c2 - e2)
+            A, B = a1.upper(), a2.upper()
+            points = (f"start=({A}{s1:.4f},{B}{s2:.4f}) center=({A}{c1:.4f},{B}{c2:.4f}) "
+                      f"end=({A}{e1:.4f},{B}{e2:.4f}) r1={r1:.4f} r2={r2:.4f}")
             if r1 < 0.1 * tol or r2 < 0.1 * tol:
-                raise ProgramError("Zero radius arc")
+                raise ProgramError(f"Zero-radius arc: {points}")
             if abs(r1 - r2) > tol:
-                A, B = a1.upper(), a2.upper()
-                raise ProgramError(
-                    "Radius to end of arc differs from radius to start: "
-                    f"start=({A}{s1:.4f},{B}{s2:.4f}) center=({A}{c1:.4f},{B}{c2:.4f}) "
-                    f"end=({A}{e1:.4f},{B}{e2:.4f}) r1={r1:.4f} r2={r2:.4f}")
+                error = abs(r1 - r2)
+                raise ProgramError("Radius to end of arc differs from radius to start: "
+                                   f"{points} abs_err={error:.4g} "
+                                   f"rel_err={100.0 * error / max(r1, r2):.4f}%")
         rotation = -turns if code == 20 else turns
         if self.inverse_time:
             self.emit("SET_FEED_RATE", self._inverse_rate(
@@ -1136,9 +1222,10 @@ class Interpreter:
             self._call(label, o.args, frame)
             return
         if kw in ("endsub", "return"):
-            if len(self.frames) == 1 or frame.sub_name != label:
-                if kw == "endsub" and len(self.frames) == 1:
-                    raise ProgramError(f"endsub o<{label}> without a sub")
+            if len(self.frames) == 1:
+                raise ProgramError(f"{frame.index}: not in a subroutine definition: "
+                                   f"'{_line_text(block.text)}'")
+            if frame.sub_name != label:
                 raise ProgramError(f"{kw} o<{label}> outside its sub")
             if o.expr_text:
                 self.globals["_value"] = self.reader.evaluate(o.expr_text)
@@ -1149,22 +1236,21 @@ class Interpreter:
             self._return(frame)
             return
         if kw == "if":
+            self._not_open(frame, kw, label, here)
             if self._condition(o):
                 self._open(frame, "if", label, here, True)
             else:
-                self._skip_if(frame, label)
+                self._skip_if(frame, label, here)
             return
         if kw in ("elseif", "else"):
-            top = self._control(frame, "if", label, kw)
+            top = self._control(frame, "if", label, block)
             # reached by falling out of a taken branch: skip to endif
-            end = source.find(label, ("endif",), frame.index)
-            if end is None:
-                raise ProgramError(f"if o<{label}> has no endif")
+            end = self._skip_to(frame, label, ("endif",), ("elseif", "else"), top)
             self._close(frame, top)
             frame.goto_after(end[0], end[1])
             return
         if kw == "endif":
-            self._close(frame, self._control(frame, "if", label, kw))
+            self._close(frame, self._control(frame, "if", label, block))
             return
         if kw == "do":
             self._open(frame, "do", label, here, None)
@@ -1179,28 +1265,33 @@ class Interpreter:
                     self._close(frame, top)
                 return
             top = self._find_control(frame, ("while",), label)
+            self._not_open(frame, kw, label, here)
             if self._condition(o):
                 if top is None:
                     self._open(frame, "while", label, here, None)
             else:
                 if top is not None:
                     self._close(frame, top)
-                self._skip_past(frame, label, ("endwhile",), "while")
+                end = self._skip_to(frame, label, ("endwhile",), ("break", "continue"),
+                                    ("while", label, here[0]))
+                frame.goto_after(end[0], end[1])
             return
         if kw == "endwhile":
-            top = self._control(frame, "while", label, kw)
+            top = self._control(frame, "while", label, block)
             self._back_to(frame, top)
             frame.goto(top[2], top[3])  # back to the while, to test again
             return
         if kw == "repeat":
+            self._not_open(frame, kw, label, here)
             count = self._condition(o, value=True)
             if count >= 1:
                 self._open(frame, "repeat", label, here, int(count))
             else:
-                self._skip_past(frame, label, ("endrepeat",), "repeat")
+                end = self._skip_to(frame, label, ("endrepeat",), (), ("repeat", label, here[0]))
+                frame.goto_after(end[0], end[1])
             return
         if kw == "endrepeat":
-            top = self._control(frame, "repeat", label, kw)
+            top = self._control(frame, "repeat", label, block)
             top[4] -= 1
             if top[4] > 0:
                 self._back_to(frame, top)
@@ -1211,11 +1302,13 @@ class Interpreter:
         if kw in ("break", "continue"):  # LinuxCNC: for while and do loops only
             top = self._find_control(frame, ("while", "do"), label)
             if top is None:
-                raise ProgramError(f"no matching while/do label for {kw} o<{label}>")
+                found = self._find_control(frame, ("if", "repeat"), label)
+                if found is None:
+                    raise ProgramError(f"{frame.index}: undefined O-word label: "
+                                       f"'{_line_text(block.text)}'")
+                raise ProgramError(_wrong_label(kw, label, frame.index, block.text, found))
             ends = {"while": ("endwhile",), "do": ("while",)}[top[0]]
-            end = source.find(label, ends, frame.index)
-            if end is None:
-                raise ProgramError(f"{top[0]} o<{label}> is not closed")
+            end = self._skip_to(frame, label, ends, ("break", "continue"), top)
             if kw == "break":
                 self._close(frame, top)
                 frame.goto_after(end[0], end[1])
@@ -1229,14 +1322,23 @@ class Interpreter:
         raise ProgramError(f"Unknown o-word {kw}")  # pragma: no cover
 
     def _open(self, frame: _Frame, kind: str, label: str, here: Tuple[int, int], extra) -> None:
-        """A block opens: one of the same label still open (left by a jump, or this very
-        line run again) is closed with all inside it."""
+        """A block opens: one of the same label still open is this very line run again,
+        closed with all inside it; another line's is LinuxCNC's duplicate label."""
         controls = frame.controls
+        self._not_open(frame, kind, label, here)
         for k, entry in enumerate(controls):
             if entry[1] == label:
                 del controls[k:]
                 break
         controls.append([kind, label, here[0], here[1], extra])
+
+    def _not_open(self, frame: _Frame, kind: str, label: str, here: Tuple[int, int]) -> None:
+        """LinuxCNC's duplicate label: a block opening (``kind`` at ``here``) while
+        another line's block of its label is open."""
+        for entry in frame.controls:
+            if entry[1] == label and entry[2] != here[0]:
+                raise ProgramError(_wrong_label(kind, label, frame.index,
+                                                frame.source.line_at(here[1])[0], entry))
 
     def _close(self, frame: _Frame, entry) -> None:
         """A block ends: it and any block left open inside it."""
@@ -1249,8 +1351,8 @@ class Interpreter:
         del controls[_position(controls, entry) + 1:]
 
     def _condition(self, o, value: bool = False) -> float:
-        if not o.expr_text:
-            raise ProgramError(f"{o.keyword} o<{o.name}> needs a [condition]")
+        if not o.expr_text.startswith("["):
+            raise ProgramError(f"Left bracket missing after '{o.keyword}'")
         result = self.reader.evaluate(o.expr_text)
         if result - result != 0.0:  # never: the reader refuses such calculations
             raise ProgramError(f"the value of {o.keyword} o<{o.name}> is not finite ({result})")
@@ -1262,38 +1364,67 @@ class Interpreter:
                 return entry
         return None
 
-    def _control(self, frame: _Frame, kind: str, label: str, kw: str):
+    def _control(self, frame: _Frame, kind: str, label: str, block: Block):
+        """The open block an O-word line closes or continues, or LinuxCNC's error."""
         entry = self._find_control(frame, (kind,), label)
-        if entry is None:
+        if entry is not None:
+            return entry
+        kw = block.o.keyword if block.o is not None else kind
+        found = self._find_control(frame, ("if", "do", "while", "repeat"), label)
+        if found is not None:  # the label opens another kind of block
+            raise ProgramError(_wrong_label(kw, label, frame.index, block.text, found))
+        opener = {"if": ("if",), "while": ("while",), "repeat": ("repeat",)}[kind]
+        earlier = frame.source.find(label, opener, 0)
+        if earlier is not None and earlier[0] < frame.index - 1:
+            # a block of this label that has ended: LinuxCNC goes on, deltakins refuses
             raise ProgramError(f"{kw} o<{label}> without {kind}")
-        return entry
+        raise ProgramError(f"{frame.index}: undefined O-word label: '{_line_text(block.text)}'")
 
-    def _skip_if(self, frame: _Frame, label: str) -> None:
-        """From a false if/elseif: to the next elseif (tested), else or endif."""
+    def _no_end(self, source: _Source):
+        """A block skipped to its end, which the file does not have: LinuxCNC reads on
+        to the end of the file."""
+        self.line = source.last_line
+        raise ProgramError("File ended with no percent sign or program end")
+
+    def _skip_if(self, frame: _Frame, label: str, here: Tuple[int, int]) -> None:
+        """From a false if/elseif: to the next elseif (tested), else or endif.  The block
+        opened is the if's (``here``, its line), whichever branch runs."""
         source = frame.source
         while True:
-            nxt = source.find(label, ("elseif", "else", "endif"), frame.index)
-            if nxt is None:
-                raise ProgramError(f"if o<{label}> has no endif")
-            index, offset, kw = nxt
+            index, offset, kw = self._skip_to(frame, label, ("elseif", "else", "endif"), (),
+                                              ("if", label, here[0]))
             frame.goto_after(index, offset)
             self.line = frame.index
             if kw == "endif":
                 return
             if kw == "else":
-                self._open(frame, "if", label, (index, offset), True)
+                self._open(frame, "if", label, here, True)
                 return
             block = self.reader.read(source.line_at(offset)[0])
             assert block.o is not None
             if self._condition(block.o):
-                self._open(frame, "if", label, (index, offset), True)
+                self._open(frame, "if", label, here, True)
                 return
 
-    def _skip_past(self, frame: _Frame, label: str, keywords, kind: str) -> None:
-        end = frame.source.find(label, keywords, frame.index)
-        if end is None:
-            raise ProgramError(f"{kind} o<{label}> is not closed")
-        frame.goto_after(end[0], end[1])
+    def _skip_to(self, frame: _Frame, label: str, targets, passing, entry) -> Tuple[int, int, str]:
+        """The next line ``o<label> TARGET`` after this one, as LinuxCNC skips to it for
+        the block ``entry`` (kind, label, line index): a line of the label on the way
+        that is not one of ``passing`` (nor a sub's) is an error at that line; if there
+        is none, the file ends."""
+        source = frame.source
+        begin = frame.index
+        while True:
+            nxt = source.find(label, _OWORD_KEYWORDS, begin)
+            if nxt is None:
+                self._no_end(source)
+            index, offset, kw = nxt
+            if kw in targets:
+                return nxt
+            if kw not in passing and kw not in ("sub", "endsub", "return", "call"):
+                self.line = index + 1
+                raise ProgramError(_wrong_label(kw, label, index + 1,
+                                                source.line_at(offset)[0], entry))
+            begin = index + 1
 
     def _call(self, label: str, args: List[float], frame: _Frame) -> None:
         # LinuxCNC 2.9 runs 9 nested calls and refuses the 10th (rs274 -g, a recursive
@@ -1343,14 +1474,39 @@ class Interpreter:
                 raise ProgramError(f"{candidate} does not define o<{label}> sub")
             self.subs[label] = (source, start[0] + 1, source.after(start[1]))
             return self.subs[label]
-        folders = ", ".join(self.search_path)
-        raise ProgramError(f"no subroutine o<{label}>: not in this file, and no "
-                           f"{label}.ngc in {folders}")
+        # LinuxCNC reads on to the end of the file for it
+        frame = self.frames[-1]
+        raise ProgramError(f"EOF in file:{frame.path} seeking o-word: o<{label}> from line: "
+                           f"{frame.index}")
 
     def _return(self, frame: _Frame) -> None:
         for k in range(1, 31):
             self.params[k] = frame.saved[k - 1]
         self.frames.pop()
+
+
+def _line_text(raw: str) -> str:
+    """A line's text as LinuxCNC quotes it in its O-word errors: as written, without
+    the blanks at its end."""
+    return raw.rstrip(" \t\r\n\v\f")
+
+
+def _wrong_label(kw: str, label: str, line: int, raw: str, entry) -> str:
+    """LinuxCNC's error for the O-word line ``kw`` (at ``line``, its text ``raw``) of a
+    label that opens another block, ``entry`` (kind, label, line index)."""
+    text, kind, where = _line_text(raw), entry[0], entry[2] + 1
+    found = f"(found '{kind}' in line {where})"
+    if kw in ("else", "elseif"):
+        return f"{line}: no matching 'if' label: '{text}' {found}"
+    if kw == "endif":
+        return f"{line}: no matching label: '#{label}' {found}: '{text}'"
+    if kw in ("break", "continue"):
+        return f"{line}: no matching while/do label: '{text}' {found}"
+    if kw == "if":
+        return f"{line}: duplicate O-word label - already defined in line {where}: '{text}'"
+    if kw in ("while", "repeat", "do"):
+        return f"{line}: duplicate O-word label: '{text}' - defined in line {where}"
+    return f"{line}: no matching label: '{text}' {found}"
 
 
 def _position(controls: List[list], entry) -> int:

@@ -46,6 +46,11 @@ MAX_PARAMETER = 5601
 TOLERANCE_EQUAL = 0.0001
 #: the longest line, characters: rs274 -g refuses a line of 253 ("Command too long")
 MAX_LINE = 252
+# the first letters LinuxCNC names in "Unknown word starting with X" (of a function:
+# ABS ACOS ASIN ATAN COS EXP EXISTS FIX FUP LN ROUND SIN SQRT TAN) and in "Unknown
+# operation name starting with X" (of a binary operator: AND MOD OR XOR EQ NE GT GE LT LE)
+_FUNCTION_INITIALS = frozenset("acefl" "rst")
+_OPERATOR_INITIALS = frozenset("amoxengl")
 FUNCTIONS = ("abs", "acos", "asin", "atan", "cos", "exists", "exp", "fix", "fup", "ln",
              "round", "sin", "sqrt", "tan")
 # binary operators, longest spelling first, with LinuxCNC's precedences
@@ -55,6 +60,29 @@ OPERATORS = (("**", 6), ("*", 5), ("/", 5), ("mod", 5), ("+", 4), ("-", 4),
 O_KEYWORDS = ("sub", "endsub", "call", "return", "if", "elseif", "else", "endif", "do",
               "while", "endwhile", "repeat", "endrepeat", "break", "continue")
 _O_KEYWORDS_LONGEST_FIRST = tuple(sorted(O_KEYWORDS, key=len, reverse=True))
+
+# The modal group of every G code (in tenths) and M code LinuxCNC 2.9 knows, as its reader
+# checks them while reading a line ("Unknown g code used", "Two g codes used from same
+# modal group"), found by running rs274 on each code and each pair of codes.  Whether
+# deltakins executes a code is the interpreter's question (interp.py); the codes it does
+# not are refused there, after the line has been read as LinuxCNC reads it.
+_G_BY_GROUP = {
+    "0": (40, 100, 280, 281, 300, 301, 520, 53, 530, 920),
+    "1": (0, 10, 20, 30, 50, 51, 52, 330, 331, 382, 383, 384, 385, 700, 710, 711, 712, 720,
+          721, 722, 730, 740, 760, 800, 810, 820, 830, 840, 850, 860, 870, 880, 890),
+    "2": (170, 171, 180, 181, 190, 191), "3": (900, 910), "4": (901, 911),
+    "5": (930, 940, 950), "6": (200, 210), "7": (400, 410, 411, 420, 421),
+    "8": (430, 431, 432, 490), "10": (980, 990),
+    "12": (540, 550, 560, 570, 580, 590, 591, 592, 593), "13": (610, 611, 640),
+    "14": (960, 970), "15": (70, 80),
+    "92.x": (921, 922, 923),  # rs274 takes G92.1 beside G4 or G92: a group of their own
+}
+LINUXCNC_G_GROUP = {code: group for group, codes in _G_BY_GROUP.items() for code in codes}
+_M_BY_GROUP = {
+    4: (0, 1, 2, 30, 60, 99), 5: (62, 63, 64, 65, 66, 67, 68), 6: (6, 61),
+    7: (3, 4, 5, 19, 70, 71, 72, 73), 8: (7, 8, 9), 9: (48, 49, 50, 51, 52, 53), 10: (98,),
+}
+LINUXCNC_M_GROUP = {code: group for group, codes in _M_BY_GROUP.items() for code in codes}
 
 
 class OWord:
@@ -169,6 +197,8 @@ class LineReader:
             elif c in self.letters:
                 self.i += 1
                 self.word(block, c)
+            elif c in "@^":  # LinuxCNC's polar coordinates
+                raise ProgramError(f"polar coordinates ('{c}' words) are not supported")
             else:  # n not at the start, u v w, punctuation: as LinuxCNC says it
                 raise ProgramError(f"Bad character '{c}' used")
         return block
@@ -183,7 +213,7 @@ class LineReader:
         text = self.s[self.i:j]
         self.i = j
         if not text:
-            raise ProgramError("Bad format line number")
+            raise ProgramError("Bad format unsigned integer")
         return int(float(text))
 
     # -- words ---------------------------------------------------------------------
@@ -197,7 +227,7 @@ class LineReader:
         value = self.real_value()
         near = math.floor(value + 0.5)
         if abs(value - near) > 0.0001:
-            raise ProgramError("Non-integer value for integer")
+            raise ProgramError("Non integer value for integer")
         return int(near)
 
     # -- values and expressions ----------------------------------------------------
@@ -222,6 +252,8 @@ class LineReader:
         return self.number()
 
     def number(self) -> float:
+        if self.i >= len(self.s):
+            raise ProgramError("No characters found in reading real value")
         found = _NUMBER.match(self.s, self.i)
         text = found.group() if found else ""
         self.i += len(text)
@@ -255,12 +287,15 @@ class LineReader:
                 break
         else:
             raise ProgramError("Unknown word starting with " + s[self.i]
-                               if self.s[self.i] not in WORD_LETTERS else "Unknown operation")
+                               if s[self.i] in _FUNCTION_INITIALS
+                               else "Unknown word where unary operation could be")
         if self.peek() != "[":
             raise ProgramError("Left bracket missing after unary operation name")
         if name == "exists":
             self.i += 1
-            if not (self.peek() == "#" and self.s.startswith("#<", self.i)):
+            if self.peek() != "#":
+                raise ProgramError("Expected # reading parameter")
+            if not self.s.startswith("#<", self.i):
                 raise ProgramError("EXISTS argument must be a named parameter")
             self.i += 1
             key = self.parameter_key()
@@ -271,10 +306,10 @@ class LineReader:
         arg = self.expression()
         if name == "atan":
             if self.peek() != "/":
-                raise ProgramError("Slash missing after first ATAN argument")
+                raise ProgramError("Slash missing after first atan argument")
             self.i += 1
             if self.peek() != "[":
-                raise ProgramError("Left bracket missing after slash with ATAN")
+                raise ProgramError("Left bracket missing after slash with atan")
             other = self.expression()
             return finite(_atan2d(arg, other))
         return unary(name, arg)
@@ -303,7 +338,9 @@ class LineReader:
             if self.s.startswith(spelling, self.i):
                 self.i += len(spelling)
                 return spelling, precedence
-        raise ProgramError("Unknown operation")
+        c = self.s[self.i]
+        raise ProgramError(f"Unknown operation name starting with {c}" if c in _OPERATOR_INITIALS
+                           else "Unknown operation")
 
     # -- O-words -------------------------------------------------------------------
 
@@ -325,13 +362,13 @@ class LineReader:
                 self.i += len(keyword)
                 break
         else:
-            raise ProgramError("Unknown word where unary operation could be")
+            raise ProgramError("Unknown control command in o word")
         args: List[float] = []
         if keyword == "call":
             while self.peek() == "[":
                 args.append(self.expression())
             if self.i < len(s):
-                raise ProgramError("Unexpected character after O-word call arguments")
+                raise ProgramError("Unexpected character after O-word")
             return OWord(name, keyword, args, "")
         # a condition or value is evaluated when the interpreter gets to it
         return OWord(name, keyword, args, s[self.i:])
@@ -343,7 +380,7 @@ class LineReader:
             raise ProgramError("Left bracket missing")
         value = self.expression()
         if self.i != len(self.s):
-            raise ProgramError("Unexpected characters after expression")
+            raise ProgramError("Unexpected character after O-word")
         return value
 
 
@@ -351,7 +388,7 @@ def parameter_number(value: float) -> int:
     """The parameter a value names (``#[value]``), with LinuxCNC's checks on it."""
     near = math.floor(value + 0.5)
     if abs(value - near) > 0.0001:
-        raise ProgramError("Parameter number must be an integer")
+        raise ProgramError("Non integer value for integer")
     if near < 1 or near > MAX_PARAMETER:
         raise ProgramError("Parameter number out of range")
     return int(near)
@@ -368,17 +405,36 @@ def store_word(block: Block, letter: str, value: float) -> None:
     elif letter == "g":
         tenths = math.floor(value * 10.0 + 0.5)
         if abs(value * 10.0 - tenths) > 0.001:
-            raise ProgramError("Unknown g code used")
+            raise ProgramError("G-code out of range")
         if tenths < 0:
             raise ProgramError("Negative g code used")
+        if tenths > 999:
+            raise ProgramError("G-code out of range")
+        group = LINUXCNC_G_GROUP.get(tenths)
+        if group is None:
+            raise ProgramError("Unknown g code used")
+        for other in block.g:
+            if LINUXCNC_G_GROUP[other] == group:
+                if tenths == 800:  # G80 beside a motion code (or G80): the motion code
+                    return
+                if other != 800:
+                    raise ProgramError("Two g codes used from same modal group")
         block.g.append(tenths)
     elif letter == "m":
         near = math.floor(value + 0.5)
         if abs(value - near) > 0.0001:
-            raise ProgramError("Non-integer value for integer")
+            raise ProgramError("Non integer value for integer")
         if near < 0:
             raise ProgramError("Negative m code used")
-        block.m.append(int(near))
+        code = int(near)
+        if code > 199:
+            raise ProgramError(f"M-code greater than 199: M{code}")
+        mgroup = LINUXCNC_M_GROUP.get(code)
+        if mgroup is None:
+            raise ProgramError(f"Unknown m code used: M{code}")
+        if any(LINUXCNC_M_GROUP[other] == mgroup for other in block.m):
+            raise ProgramError("Two m codes used from same modal group")
+        block.m.append(code)
     else:
         if letter in block.words:
             raise ProgramError(f"Multiple {letter} words on one line")
@@ -386,6 +442,13 @@ def store_word(block: Block, letter: str, value: float) -> None:
             raise ProgramError("Negative f word used")
         if letter == "s" and value < 0:
             raise ProgramError("Negative spindle speed used")
+        if letter == "l":  # LinuxCNC reads L as a whole number
+            near = math.floor(value + 0.5)
+            if abs(value - near) > 0.0001:
+                raise ProgramError("Non integer value for integer")
+            if near < 0:
+                raise ProgramError("Negative l word used")
+            value = float(near)
         block.words[letter] = value
 
 
@@ -475,10 +538,8 @@ def binary(op: str, a: float, b: float) -> float:
         if a < 0.0 and not _is_integer(b):
             raise ProgramError("Attempt to raise negative to non integer power")
         return _power(a, b)
-    if op == "mod":
-        if b == 0.0:
-            raise ProgramError("Attempt to divide by zero")
-        r = math.fmod(a, b) if a - a == 0.0 else math.nan  # C: fmod(inf, b) is NaN
+    if op == "mod":  # C: fmod(a, 0) and fmod(inf, b) are NaN, which the bracket refuses
+        r = math.fmod(a, b) if a - a == 0.0 and b != 0.0 else math.nan
         return r + abs(b) if r < 0.0 else r
     if op == "eq":  # LinuxCNC compares for equality within 1e-4
         return 1.0 if abs(a - b) < TOLERANCE_EQUAL else 0.0
