@@ -88,6 +88,21 @@ def test_corpus_is_checked_by_rs274():
     assert not wrong, "\n".join(wrong)
 
 
+def test_readme_states_the_corpus_as_it_is():
+    """README's conformance paragraph counts the programs this test compares."""
+    import re
+
+    text = " ".join((ROOT / "README.md").read_text().split())
+    good = re.search(r"(\d+) programs \((\d+) covering the language above and the (\w+) "
+                     r"example programs", text)
+    bad = re.search(r"(\d+) bad programs fail at the same line with the same message", text)
+    assert good and bad, "README's conformance paragraph is not where this test looks"
+    examples = len(GOOD) - len(sorted((ROOT / "tests/gcode/good").glob("*.ngc")))
+    assert int(good.group(1)) == len(GOOD) and int(good.group(2)) == len(GOOD) - examples
+    assert good.group(3) == {8: "eight"}.get(examples, str(examples))
+    assert int(bad.group(1)) == len(BAD)
+
+
 @pytest.mark.parametrize("path", GOOD, ids=ident)
 def test_good_program(path):
     ref = run_rs274(path)

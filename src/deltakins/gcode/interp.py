@@ -245,6 +245,7 @@ class Interpreter:
         self.percent = False
         self.subs: Dict[str, Tuple[_Source, int, int]] = {}  # label -> source, line, offset
         self.files_read: List[str] = []  # the subroutine files read, in order
+        self._sub_lines: Dict[str, List[int]] = {}  # file -> its sub lines (indices)
         self.params[5220] = 1.0
         self.globals.update({"_value": 0.0, "_value_returned": 0.0})
         self.spindle_on = False
@@ -285,8 +286,8 @@ class Interpreter:
             source = frame.source
             if frame.offset >= len(source.data):
                 self.file, self.line = source.path, source.last_line
-                if len(self.frames) > 1:
-                    self._fail(f"File ended with no endsub for o<{frame.sub_name}>")
+                if len(self.frames) > 1:  # (a sub's file: LinuxCNC's words for its end)
+                    self._fail("File ended with no percent sign or program end")
                 if self.percent:
                     self._fail("File ended with no percent sign")
                 self._fail("File ended with no percent sign or program end")
@@ -1213,9 +1214,12 @@ class Interpreter:
                                    "found in illegal location")
             self.subs[label] = (source, frame.index, frame.offset)
             end = source.find(label, ("endsub",), frame.index)
+            inner = self._next_sub(source, frame.index)
+            if inner is not None and (end is None or inner < end[0]):
+                self.line = inner + 1
+                raise ProgramError("Nested subroutine definition")
             if end is None:  # LinuxCNC skips to the end of the file looking for it
-                self.line = source.last_line
-                raise ProgramError("File ended with no percent sign or program end")
+                self._no_end(source)
             frame.goto_after(end[0], end[1])
             return
         if kw == "call":
@@ -1380,6 +1384,16 @@ class Interpreter:
             raise ProgramError(f"{kw} o<{label}> without {kind}")
         raise ProgramError(f"{frame.index}: undefined O-word label: '{_line_text(block.text)}'")
 
+    def _next_sub(self, source: _Source, begin: int) -> Optional[int]:
+        """The index of the first ``sub`` line at or after line index ``begin``."""
+        lines = self._sub_lines.get(source.path)
+        if lines is None:
+            lines = sorted(i for table in source.owords.values() if "sub" in table
+                           for i in table["sub"][0])
+            self._sub_lines[source.path] = lines
+        k = bisect_left(lines, begin)
+        return lines[k] if k < len(lines) else None
+
     def _no_end(self, source: _Source):
         """A block skipped to its end, which the file does not have: LinuxCNC reads on
         to the end of the file."""
@@ -1470,8 +1484,10 @@ class Interpreter:
                 raise ProgramError(f"o<{label}> call: {exc}") from None
             self.files_read.append(candidate)
             start = source.find(label, ("sub",), 0)
-            if start is None:
-                raise ProgramError(f"{candidate} does not define o<{label}> sub")
+            if start is None:  # LinuxCNC reads the file to its end for it
+                self.file, self.line = candidate, source.last_line
+                raise ProgramError(f"EOF in file:{candidate} seeking o-word: o<{label}> "
+                                   "from line: 0")
             self.subs[label] = (source, start[0] + 1, source.after(start[1]))
             return self.subs[label]
         # LinuxCNC reads on to the end of the file for it

@@ -354,8 +354,16 @@ class LineReader:
             while j < len(s) and (s[j] in _DIGITS):
                 j += 1
             if j == self.i:
-                raise ProgramError("Bad o-word number")  # o#1 and o[..] are rare
+                raise ProgramError("O-word labels computed from a parameter or an expression "
+                                   "(o#1, o[...]) are not supported")
             name = str(int(s[self.i:j]))
+            if s.startswith(".", j):  # LinuxCNC reads the number as a whole number
+                k = j + 1
+                while k < len(s) and (s[k] in _DIGITS):
+                    k += 1
+                if s[j + 1:k].strip("0"):
+                    raise ProgramError("Non integer value for integer")
+                raise ProgramError("O-word numbers with a decimal point are not supported")
             self.i = j
         for keyword in _O_KEYWORDS_LONGEST_FIRST:
             if s.startswith(keyword, self.i):
@@ -366,6 +374,8 @@ class LineReader:
         args: List[float] = []
         if keyword == "call":
             while self.peek() == "[":
+                if len(args) == 30:  # #1-#30
+                    raise ProgramError("Too many subroutine parameters")
                 args.append(self.expression())
             if self.i < len(s):
                 raise ProgramError("Unexpected character after O-word")
