@@ -801,7 +801,8 @@ class Interpreter:
                 raise ProgramError(f"No valid P word with M{code}")
             index = int(round(p))
             if index < 0 or abs(p - index) > 1e-4:
-                raise ProgramError(f"Invalid P word with M{code}")
+                raise ProgramError(f"M{code} P{p:g}: the output number must be a whole number "
+                                   "from 0")
             self.emit({62: "SET_MOTION_OUTPUT_BIT", 63: "CLEAR_MOTION_OUTPUT_BIT",
                        64: "SET_AUX_OUTPUT_BIT", 65: "CLEAR_AUX_OUTPUT_BIT"}[code], index)
             return
@@ -816,7 +817,7 @@ class Interpreter:
             raise ProgramError("Need to have either a valid P or a valid E word with M66")
         mode = int(round(words.get("l", 0.0)))
         if mode < 0 or mode > 4:
-            raise ProgramError("Invalid wait type (L) with M66")
+            raise ProgramError(f"M66 L{mode}: the wait type must be 0 to 4")
         timeout = words.get("q", 0.0)
         if mode != 0 and timeout <= 0.0:
             raise ProgramError("Zero timeout with wait type != immediate return")
@@ -1212,6 +1213,9 @@ class Interpreter:
             if known is not None and known[0] is source and known[1] == here[0]:
                 raise ProgramError(f"File:{frame.path} line:{frame.index} sub: o|{label}| "
                                    "found in illegal location")
+            if known is not None and (known[0] is not source or known[1] != frame.index):
+                raise ProgramError(f"File:{frame.path} line:{frame.index} redefining sub: "
+                                   f"o|{label}| already defined in file:{known[0].path}")
             self.subs[label] = (source, frame.index, frame.offset)
             end = source.find(label, ("endsub",), frame.index)
             inner = self._next_sub(source, frame.index)

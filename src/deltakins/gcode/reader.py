@@ -267,8 +267,10 @@ class LineReader:
     def bracketed_name(self) -> str:
         """``<name>`` (at '<'), as named parameters and O-word labels are written."""
         end = self.s.find(">", self.i)
-        if end < 0 or end == self.i + 1:
+        if end < 0:
             raise ProgramError("Named parameter not terminated")
+        if end == self.i + 1:  # LinuxCNC takes #<> as a name
+            raise ProgramError("an empty name (#<>, o<>) is not supported")
         name = self.s[self.i + 1:end]
         self.i = end + 1
         return name
@@ -300,7 +302,7 @@ class LineReader:
             self.i += 1
             key = self.parameter_key()
             if self.peek() != "]":
-                raise ProgramError("Right bracket missing after EXISTS argument")
+                raise ProgramError("Expected ] reading bracketed parameter")
             self.i += 1
             return 1.0 if self.exists(str(key)) else 0.0
         arg = self.expression()
@@ -386,8 +388,8 @@ class LineReader:
     def evaluate(self, text: str) -> float:
         """The value of an O-word's condition or argument, read now."""
         self.s, self.i = text, 0
-        if self.peek() != "[":
-            raise ProgramError("Left bracket missing")
+        if self.peek() != "[":  # (conditions are checked for it before: see interp)
+            raise ProgramError("Unexpected character after O-word")
         value = self.expression()
         if self.i != len(self.s):
             raise ProgramError("Unexpected character after O-word")
