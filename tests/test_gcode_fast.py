@@ -42,3 +42,15 @@ def test_fast_path_equals_interpreter(tmp_path, lines, units):
     path = tmp_path / "p.ngc"
     path.write_text(f"{units} F200\n" + "\n".join(lines) + "\nM2\n")
     assert run(path, True) == run(path, False)
+
+
+def test_an_absolute_centre_arc_wants_both_offsets_on_both_paths(tmp_path):
+    """G90.1: an arc without one of its plane's offsets is LinuxCNC's error, not an
+    offset of 0 (the fast path hands the line over, the interpreter refuses it)."""
+    path = tmp_path / "p.ngc"
+    for plane, arc, letter in (("G17", "G2 X1 I0.5", "J"), ("G17", "G2 X1 J0.5", "I"),
+                               ("G18", "G2 X1 K0.5", "I"), ("G19", "G2 Y1 J0.5", "K")):
+        path.write_text(f"G21 G90.1 {plane} F200\nG0 X0 Y0 Z0\n{arc}\nM2\n")
+        for fast in (True, False):
+            assert run(path, fast)[-1] == (
+                "ERROR", f"{path}:3: {letter} word missing in absolute center arc"), (arc, fast)

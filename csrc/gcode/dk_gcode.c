@@ -214,6 +214,8 @@ static int run_plain(dk_gstate *st, const plain_words *w, int line, dk_gcmd *out
         } else {
             if (!HAS(w, o1) && !HAS(w, o2))
                 return 0;
+            if (st->ijk_absolute && !(HAS(w, o1) && HAS(w, o2)))
+                return 0;  /* G90.1 wants both: the interpreter refuses it */
             double i1 = HAS(w, o1) ? w->v[o1 - 'a'] : 0.0;
             double i2 = HAS(w, o2) ? w->v[o2 - 'a'] : 0.0;
             c1 = st->ijk_absolute ? i1 : s1 + i1;

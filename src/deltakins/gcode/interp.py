@@ -985,7 +985,7 @@ class Interpreter:
             raise ProgramError("I J words not allowed with G10 L2")
         if l_word == 20 and "r" in words:
             raise ProgramError("R not allowed in G10 L20")
-        index = self._g10_p(words)
+        index = int(words["p"] + 0.0001)  # as rs274 picks the system: P1.5 is G54
         if index == 0:
             index = self.g5x_index
         base = 5221 + 20 * (index - 1)

@@ -433,12 +433,7 @@ def store_word(block: Block, letter: str, value: float) -> None:
                     raise ProgramError("Two g codes used from same modal group")
         block.g.append(tenths)
     elif letter == "m":
-        near = math.floor(value + 0.5)
-        if abs(value - near) > 0.0001:
-            raise ProgramError("Non integer value for integer")
-        if near < 0:
-            raise ProgramError("Negative m code used")
-        code = int(near)
+        code = _whole(value, "Negative m code used")
         if code > 199:
             raise ProgramError(f"M-code greater than 199: M{code}")
         mgroup = LINUXCNC_M_GROUP.get(code)
@@ -455,13 +450,19 @@ def store_word(block: Block, letter: str, value: float) -> None:
         if letter == "s" and value < 0:
             raise ProgramError("Negative spindle speed used")
         if letter == "l":  # LinuxCNC reads L as a whole number
-            near = math.floor(value + 0.5)
-            if abs(value - near) > 0.0001:
-                raise ProgramError("Non integer value for integer")
-            if near < 0:
-                raise ProgramError("Negative l word used")
-            value = float(near)
+            value = float(_whole(value, "Negative l word used"))
         block.words[letter] = value
+
+
+def _whole(value: float, negative: str) -> int:
+    """A whole number from 0, as LinuxCNC reads an M code or an L word; ``negative``:
+    its error for a number below 0."""
+    near = math.floor(value + 0.5)
+    if abs(value - near) > 0.0001:
+        raise ProgramError("Non integer value for integer")
+    if near < 0:
+        raise ProgramError(negative)
+    return int(near)
 
 
 INFINITY = "Calculation resulted in 'infinity'"
