@@ -736,7 +736,8 @@ class Interpreter:
                     raise ProgramError("P value not an integer with M19 G2 or G3")
                 if turns < 1:
                     raise ProgramError("P value should be 1 or greater with G2 or G3")
-        if "q" in words and not (g10 or groups.get(13) == 640 or m & {66, 67, 68}):
+        # (a Q of -1 is LinuxCNC's "no Q")
+        if words.get("q", -1.0) != -1.0 and not (g10 or groups.get(13) == 640 or m & {66, 67, 68}):
             raise ProgramError("Q word with no G5, G10, G64, G73, G76, G83, M19, M66, M67, M68 "
                                "or user M code that uses it")
         if "r" in words and not (arc or g10):

@@ -124,7 +124,10 @@ def _NUMBER_START(c: str) -> bool:
 
 
 def split_comments(raw: str) -> Tuple[str, List[str]]:
-    """(code, comments): code lower-cased without blanks, comments as written."""
+    """(code, comments): code lower-cased without blanks, with a ``(`` where each
+    comment stood (LinuxCNC reads a comment as an item between words: ``X(c)1`` is an
+    X without its number, a line that starts with one is no O-word line), comments as
+    written."""
     if len(raw) > MAX_LINE:
         raise ProgramError("Command too long")
     if "(" not in raw and ";" not in raw:
@@ -143,9 +146,11 @@ def split_comments(raw: str) -> Tuple[str, List[str]]:
             if j >= n:
                 raise ProgramError("Unclosed comment found")
             comments.append(raw[i + 1:j])
+            code.append("(")
             i = j + 1
             continue
         if c == ";":  # to the end of the line, and not passed on
+            code.append("(")
             break
         if c not in " \t\r\n":
             code.append(c)
@@ -187,9 +192,13 @@ class LineReader:
             return block
         while self.i < len(self.s):
             c = self.s[self.i]
-            if c == "#":
+            if c == "(":  # where a comment stood
+                self.i += 1
+            elif c == "#":
                 self.i += 1
                 key = self.parameter_key()
+                if key.__class__ is int and (5400 <= key <= 5413 or 5420 <= key <= 5428):
+                    raise ProgramError("Parameter is readonly")  # (before its value)
                 if self.peek() != "=":
                     raise ProgramError("Equal sign missing in parameter setting")
                 self.i += 1
@@ -219,7 +228,7 @@ class LineReader:
     # -- words ---------------------------------------------------------------------
 
     def word(self, block: Block, letter: str) -> None:
-        if letter not in "gm" and letter in block.words:
+        if letter not in "gm" and _repeated(block, letter):
             raise ProgramError(f"Multiple {letter} words on one line")
         store_word(block, letter, self.real_value())
 
@@ -297,14 +306,18 @@ class LineReader:
             self.i += 1
             if self.peek() != "#":
                 raise ProgramError("Expected # reading parameter")
-            if not self.s.startswith("#<", self.i):
-                raise ProgramError("EXISTS argument must be a named parameter")
             self.i += 1
-            key = self.parameter_key()
+            if self.peek() == "<":
+                found = self.exists(self.bracketed_name())
+            else:  # a numbered parameter always exists, as LinuxCNC says (#0 too)
+                value = self.real_value()
+                if abs(value - math.floor(value + 0.5)) > 0.0001:
+                    raise ProgramError("Non integer value for integer")
+                found = True
             if self.peek() != "]":
                 raise ProgramError("Expected ] reading bracketed parameter")
             self.i += 1
-            return 1.0 if self.exists(str(key)) else 0.0
+            return 1.0 if found else 0.0
         arg = self.expression()
         if name == "atan":
             if self.peek() != "/":
@@ -375,15 +388,26 @@ class LineReader:
             raise ProgramError("Unknown control command in o word")
         args: List[float] = []
         if keyword == "call":
-            while self.peek() == "[":
+            while True:
+                while self.peek() == "(":  # a comment between the arguments
+                    self.i += 1
+                if self.peek() != "[":
+                    break
                 if len(args) == 30:  # #1-#30
                     raise ProgramError("Too many subroutine parameters")
                 args.append(self.expression())
             if self.i < len(s):
                 raise ProgramError("Unexpected character after O-word")
             return OWord(name, keyword, args, "")
-        # a condition or value is evaluated when the interpreter gets to it
-        return OWord(name, keyword, args, s[self.i:])
+        # a condition or value is evaluated when the interpreter gets to it; what the
+        # line has after the keyword is checked now, as LinuxCNC reads it
+        rest = s[self.i:].rstrip("(")  # (a comment after it)
+        if keyword in ("if", "elseif", "while", "repeat"):
+            if not rest.startswith("["):
+                raise ProgramError(f"Left bracket missing after '{keyword}'")
+        elif rest and not (keyword in ("endsub", "return") and rest.startswith("[")):
+            raise ProgramError("Unexpected character after O-word")
+        return OWord(name, keyword, args, rest)
 
     def evaluate(self, text: str) -> float:
         """The value of an O-word's condition or argument, read now."""
@@ -411,7 +435,7 @@ def store_word(block: Block, letter: str, value: float) -> None:
     if value - value != 0.0:  # inf or NaN (cannot come from a literal or an expression)
         raise ProgramError(f"the value of {letter.upper()} is not finite ({value})")
     if letter in _AXIS_OR_ARC:
-        if letter in block.words:
+        if _repeated(block, letter):
             raise ProgramError(f"Multiple {letter} words on one line")
         block.words[letter] = value
     elif letter == "g":
@@ -449,18 +473,29 @@ def store_word(block: Block, letter: str, value: float) -> None:
             raise ProgramError("Negative f word used")
         if letter == "s" and value < 0:
             raise ProgramError("Negative spindle speed used")
-        if letter == "l":  # LinuxCNC reads L as a whole number
-            value = float(_whole(value, "Negative l word used"))
+        if letter in _WHOLE_WORDS:  # LinuxCNC reads L, H and T as whole numbers
+            value = float(_whole(value, _WHOLE_WORDS[letter]))
         block.words[letter] = value
 
 
-def _whole(value: float, negative: str) -> int:
-    """A whole number from 0, as LinuxCNC reads an M code or an L word; ``negative``:
-    its error for a number below 0."""
+def _repeated(block: Block, letter: str) -> bool:
+    """Whether the line has the word already: a P or Q of -1 or less is one LinuxCNC
+    takes again (its -1 is "no P", "no Q"), the second replacing it."""
+    value = block.words.get(letter)
+    return value is not None and (letter not in "pq" or value > -1.0)
+
+
+# the words LinuxCNC reads as whole numbers, and its error for one below 0 (H: none)
+_WHOLE_WORDS = {"l": "Negative l word used", "h": None, "t": "Negative tool id (tool not found)"}
+
+
+def _whole(value: float, negative: Optional[str]) -> int:
+    """A whole number, as LinuxCNC reads an M code or an L, H or T word; ``negative``:
+    its error for a number below 0 (None: allowed)."""
     near = math.floor(value + 0.5)
     if abs(value - near) > 0.0001:
         raise ProgramError("Non integer value for integer")
-    if near < 0:
+    if near < 0 and negative is not None:
         raise ProgramError(negative)
     return int(near)
 
