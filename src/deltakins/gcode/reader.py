@@ -49,7 +49,7 @@ MAX_LINE = 252
 # the first letters LinuxCNC names in "Unknown word starting with X" (of a function:
 # ABS ACOS ASIN ATAN COS EXP EXISTS FIX FUP LN ROUND SIN SQRT TAN) and in "Unknown
 # operation name starting with X" (of a binary operator: AND MOD OR XOR EQ NE GT GE LT LE)
-_FUNCTION_INITIALS = frozenset("acefl" "rst")
+_FUNCTION_INITIALS = frozenset("aceflrst")
 _OPERATOR_INITIALS = frozenset("amoxengl")
 FUNCTIONS = ("abs", "acos", "asin", "atan", "cos", "exists", "exp", "fix", "fup", "ln",
              "round", "sin", "sqrt", "tan")
@@ -310,9 +310,7 @@ class LineReader:
             if self.peek() == "<":
                 found = self.exists(self.bracketed_name())
             else:  # a numbered parameter always exists, as LinuxCNC says (#0 too)
-                value = self.real_value()
-                if abs(value - math.floor(value + 0.5)) > 0.0001:
-                    raise ProgramError("Non integer value for integer")
+                _whole(self.real_value(), None)
                 found = True
             if self.peek() != "]":
                 raise ProgramError("Expected ] reading bracketed parameter")
