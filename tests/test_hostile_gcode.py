@@ -418,6 +418,21 @@ def test_the_longest_line_and_literal(tmp_path, fast):
 
 
 @needs_rs274
+@pytest.mark.parametrize("block", ["o1 while [0]\n{line}o1 endwhile\n",
+                                   "o1 if [0]\n{line}o1 endif\n",
+                                   "o<s> sub\n{line}o<s> endsub\n"])
+def test_a_line_too_long_where_the_program_skips_is_rs274s_error(tmp_path, block):
+    """LinuxCNC reads the lines it skips as far as their length and comments: a line
+    too long in a loop that does not run is its error (rs274 shows it cut short, so the
+    corpus of bad programs cannot hold it: its line is asserted here)."""
+    line = "G0 X1" + " " * 250 + "Y1\n"
+    path = write(tmp_path, "G21\n" + block.format(line=line) + "M2\n")
+    ref = run_rs274(path)
+    assert ref.error == "Command too long"
+    assert error_of(path) == f"{path}:3: Command too long"
+
+
+@needs_rs274
 @pytest.mark.parametrize("length", [252, 253])
 def test_the_longest_line_is_rs274s(tmp_path, length):
     path = write(tmp_path, "G21\n(" + "a" * (length - 2) + ")\nM2\n")

@@ -246,6 +246,7 @@ class Interpreter:
         self.subs: Dict[str, Tuple[_Source, int, int]] = {}  # label -> source, line, offset
         self.files_read: List[str] = []  # the subroutine files read, in order
         self._sub_lines: Dict[str, List[int]] = {}  # file -> its sub lines (indices)
+        self._unreadable: Dict[str, List[Tuple[int, str]]] = {}  # file -> see _skipping
         self.params[5220] = 1.0
         self.globals.update({"_value": 0.0, "_value_returned": 0.0})
         self.spindle_on = False
@@ -1220,6 +1221,8 @@ class Interpreter:
             self.subs[label] = (source, frame.index, frame.offset)
             end = source.find(label, ("endsub",), frame.index)
             inner = self._next_sub(source, frame.index)
+            self._skipping(source, frame.index, inner if end is None else
+                           end[0] if inner is None else min(inner, end[0]))
             if inner is not None and (end is None or inner < end[0]):
                 self.line = inner + 1
                 raise ProgramError("Nested subroutine definition")
@@ -1399,6 +1402,18 @@ class Interpreter:
         k = bisect_left(lines, begin)
         return lines[k] if k < len(lines) else None
 
+    def _skipping(self, source: _Source, begin: int, end: Optional[int]) -> None:
+        """LinuxCNC reads the lines it skips (line indices ``begin`` to ``end``, not
+        included; None: to the end of the file) as far as their comments and length: a
+        comment error or a line too long there is its error, at that line."""
+        bad = self._unreadable.get(source.path)
+        if bad is None:
+            bad = self._unreadable[source.path] = _unreadable_lines(source.data)
+        k = bisect_left(bad, (begin, ""))
+        if k < len(bad) and (end is None or bad[k][0] < end):
+            self.line = bad[k][0] + 1
+            raise ProgramError(bad[k][1])
+
     def _no_end(self, source: _Source):
         """A block skipped to its end, which the file does not have: LinuxCNC reads on
         to the end of the file."""
@@ -1434,6 +1449,7 @@ class Interpreter:
         begin = frame.index
         while True:
             nxt = source.find(label, _OWORD_KEYWORDS, begin)
+            self._skipping(source, begin, None if nxt is None else nxt[0])
             if nxt is None:
                 self._no_end(source)
             index, offset, kw = nxt
@@ -1504,6 +1520,45 @@ class Interpreter:
         for k in range(1, 31):
             self.params[k] = frame.saved[k - 1]
         self.frames.pop()
+
+
+_LONG_LINE = re.compile(rb"[^\n]{%d}" % (MAX_LINE + 1))
+
+
+def _unreadable_lines(data: bytes) -> List[Tuple[int, str]]:
+    """(line index, error) of the lines of a file that cannot be read for their comments
+    or length, in order: the lines with a "(" and those longer than LinuxCNC reads, found
+    by search (a file of plain lines costs one pass of the regex engine)."""
+    starts = set()
+    at = 0
+    while True:  # the lines with a comment
+        hit = data.find(b"(", at)
+        if hit < 0:
+            break
+        start = data.rfind(b"\n", 0, hit) + 1
+        starts.add(start)
+        end = data.find(b"\n", hit)
+        at = len(data) if end < 0 else end + 1
+    at = 0
+    while True:  # the long ones
+        hit = _LONG_LINE.search(data, at)
+        if hit is None:
+            break
+        starts.add(data.rfind(b"\n", 0, hit.start()) + 1)
+        end = data.find(b"\n", hit.start())
+        at = len(data) if end < 0 else end + 1
+    out: List[Tuple[int, str]] = []
+    index, counted = 0, 0
+    for start in sorted(starts):
+        index += data.count(b"\n", counted, start)
+        counted = start
+        end = data.find(b"\n", start)
+        raw = data[start:min(len(data) if end < 0 else end, start + MAX_LINE + 1)]
+        try:
+            split_comments(raw.decode("latin-1"))
+        except ProgramError as exc:
+            out.append((index, exc.message))
+    return out
 
 
 def _line_text(raw: str) -> str:
