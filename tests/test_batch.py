@@ -160,9 +160,11 @@ def test_a_reader_before_its_writer_in_a_batch(monkeypatch):
     assert used > 100
 
 
-def probes(batch, capacity=100_000, emptied=None):
-    """A base and a servo thread, each with a C probe noting (time, thread) in one log;
-    with ``emptied`` (a list), a full log is emptied into it by the probes' retry."""
+def probes(batch, capacity=100_000, emptied=None,
+           threads=(("base-thread", 20000), ("servo-thread", 1000000))):
+    """A base and a servo thread (or ``threads``: (name, period)), each with a C probe
+    noting (time, thread) in one log; with ``emptied`` (a list), a full log is emptied
+    into it by the probes' retry."""
     from deltakins._hal import ffi
     hal = core.Hal()
     hal.batch = batch
@@ -171,7 +173,7 @@ def probes(batch, capacity=100_000, emptied=None):
     log.entries, log.capacity = entries, capacity
     comp = core.Component(hal, "probe")
     keep = [log, entries]
-    for tag, (name, period) in enumerate((("base-thread", 20000), ("servo-thread", 1000000))):
+    for tag, (name, period) in enumerate(threads):
         probe = ffi.new("dk_hal_probe *", {"log": log, "tag": tag})
         keep.append(probe)
         retry = None
@@ -213,6 +215,31 @@ def test_thread_order_at_shared_instants(seconds, monkeypatch):
     for t in servo:  # the base tick of the same instant came first
         k = log.index((t, 1))
         assert log[k - 1] == (t, 0)
+
+
+@pytest.mark.parametrize("periods", [(20000, 30000, 70000), (30000, 20000, 50000),
+                                     (1000, 1300, 9100), (20000, 20000, 40000)])
+def test_thread_order_with_periods_that_share_few_instants(periods, monkeypatch):
+    """dk_hal_run_threads runs a thread's ticks in one loop until another thread is
+    due: with periods that are not multiples of each other (and equal ones), the
+    order is still the tick-by-tick loop's, tie by tie."""
+    from deltakins._hal import ffi
+
+    def run(batch):
+        threads = [(f"t{k}", p) for k, p in enumerate(periods)]
+        hal, log, entries = probes(batch, threads=threads)
+        for span in (0.000123, 0.00107, 0.0000001, 0.0021):
+            hal.advance(span)
+        flat = ffi.unpack(entries, 2 * log.len)
+        return list(zip(flat[::2], flat[1::2])), {n: t.ticks for n, t in hal.threads.items()}
+
+    batches = []
+    count_batches(monkeypatch, batches)
+    batched = run(True)
+    assert batches
+    assert batched == run(False)
+    times = [t for t, _ in batched[0]]
+    assert times == sorted(times) and len(set(tag for _, tag in batched[0])) == 3
 
 
 def test_a_failing_c_function_stops_the_threads_at_its_tick():

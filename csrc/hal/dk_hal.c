@@ -60,6 +60,23 @@ static ptrdiff_t next_thread(const dk_hal_thread *threads, ptrdiff_t n, int64_t 
     return best;
 }
 
+/* The last time (<= end_ns) at which thread r's ticks still come before every other
+   thread's next tick: strictly before a thread of lower index, at the same instant
+   as one of higher index at the latest.  The other threads do not move while r runs,
+   so r's ticks up to it are the ones next_thread would pick one by one. */
+static int64_t run_limit(const dk_hal_thread *threads, ptrdiff_t n, ptrdiff_t r, int64_t end_ns)
+{
+    int64_t limit = end_ns;
+    for (ptrdiff_t q = 0; q < n; q++) {
+        if (q == r)
+            continue;
+        int64_t before = q > r ? threads[q].next_ns : threads[q].next_ns - 1;
+        if (before < limit)
+            limit = before;
+    }
+    return limit;
+}
+
 int dk_hal_run_threads(dk_hal_thread *threads, ptrdiff_t n_threads, int64_t end_ns,
                        ptrdiff_t resume_thread, ptrdiff_t resume_call,
                        ptrdiff_t *failed_thread, ptrdiff_t *failed_call)
@@ -92,17 +109,28 @@ int dk_hal_run_threads(dk_hal_thread *threads, ptrdiff_t n_threads, int64_t end_
             from = resume_call;
             resume_thread = -1;
         }
-        for (ptrdiff_t c = from; c < t->n_calls; c++) {
-            int rc = t->calls[c].funct(t->calls[c].arg, t->next_ns, t->period_ns);
-            if (rc < 0) {
-                /* the tick stays due: next_ns and ticks are those of the failed tick */
-                *failed_thread = r;
-                *failed_call = c;
-                return rc;
+        /* every tick of r before another thread's is due, in one loop: the base
+           thread's ticks between two servo ticks without choosing the thread again */
+        int64_t limit = run_limit(threads, n_threads, r, end_ns);
+        const dk_hal_call *calls = t->calls;
+        ptrdiff_t n_calls = t->n_calls;
+        int64_t period = t->period_ns, now = t->next_ns;
+        do {
+            for (ptrdiff_t c = from; c < n_calls; c++) {
+                int rc = calls[c].funct(calls[c].arg, now, period);
+                if (rc < 0) {
+                    /* the tick stays due: next_ns and ticks are those of the failed tick */
+                    t->next_ns = now;
+                    *failed_thread = r;
+                    *failed_call = c;
+                    return rc;
+                }
             }
-        }
-        t->ticks++;
-        t->next_ns += t->period_ns;
+            from = 0;
+            t->ticks++;
+            now += period;
+        } while (now <= limit);
+        t->next_ns = now;
     }
 }
 

@@ -10,7 +10,8 @@
 #include "dk_driver.h"
 #include "dk_parport.h"
 
-int dk_parport_line_bit(uint32_t pin)
+/* static, so that the port's on_change (every line change) has it inline */
+static int line_bit(uint32_t pin)
 {
     if (pin >= 2 && pin <= 9)
         return (int)pin - 2;
@@ -21,6 +22,11 @@ int dk_parport_line_bit(uint32_t pin)
     case 17: return 11;
     default: return -1;
     }
+}
+
+int dk_parport_line_bit(uint32_t pin)
+{
+    return line_bit(pin);
 }
 
 int dk_driver_init(dk_driver *d)
@@ -75,8 +81,8 @@ void dk_driver_on_change(void *arg, int64_t time_ns, uint32_t wire)
         return;
     for (ptrdiff_t k = 0; k < bank->n_drivers; k++) {
         dk_driver *d = &bank->drivers[k];
-        int step_bit = dk_parport_line_bit(d->step_pin);
-        int dir_bit = dk_parport_line_bit(d->dir_pin);
+        int step_bit = line_bit(d->step_pin);
+        int dir_bit = line_bit(d->dir_pin);
         if (step_bit < 0 || dir_bit < 0) {
             bank->bad_pins++;
             continue;

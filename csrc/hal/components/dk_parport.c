@@ -39,17 +39,22 @@ static int room(const dk_parport *port, ptrdiff_t n)
 
 /* The registers' word from the out pins; the -reset lines at their HAL 'false' when
    'reset' (a line's level is its HAL value xor its invert parameter, then the
-   hardware's own inversion). */
-static uint32_t word(const dk_parport *port, int reset)
+   hardware's own inversion).  *any_reset: whether an out line has its -reset set (one
+   pass for both: reset runs every base period). */
+static uint32_t word(const dk_parport *port, int reset, int *any_reset)
 {
     uint32_t w = 0;
+    int any = 0;
     for (int b = 0; b < DK_PARPORT_LINES; b++) {
-        if (port->out[b] == NULL)
+        const _Bool *pin = port->out[b];
+        if (pin == NULL)
             continue;
-        _Bool value = reset && port->reset[b] ? 0 : *port->out[b];
-        if (value != port->invert[b])
-            w |= (uint32_t)1 << b;
+        _Bool r = port->reset[b];
+        any |= r;
+        _Bool value = reset && r ? 0 : *pin;
+        w |= (uint32_t)(value != port->invert[b]) << b;
     }
+    *any_reset = any;
     return w ^ port->hw_flip;
 }
 
@@ -88,10 +93,12 @@ int dk_parport_read_funct(void *arg, int64_t now_ns, int64_t period_ns)
     for (int p = 0; p < DK_PARPORT_PINS; p++) {
         /* the pins give the connector's level: the status register's own inversion
            (pin 11) is undone by the driver, as LinuxCNC's does */
-        if (port->in[p] != NULL)
-            *port->in[p] = port->levels[p];
-        if (port->in_not[p] != NULL)
-            *port->in_not[p] = !port->levels[p];
+        _Bool level = port->levels[p];
+        _Bool *in = port->in[p], *in_not = port->in_not[p];
+        if (in != NULL)
+            *in = level;
+        if (in_not != NULL)
+            *in_not = !level;
     }
     return DK_OK;
 }
@@ -102,7 +109,8 @@ int dk_parport_write_funct(void *arg, int64_t now_ns, int64_t period_ns)
     (void)period_ns;
     if (port == NULL)
         return -DK_BAD_ARGUMENT;
-    int rc = store_word(port, word(port, 0), now_ns);
+    int any_reset;
+    int rc = store_word(port, word(port, 0, &any_reset), now_ns);
     if (rc == DK_OK) {
         port->last_write_ns = now_ns;
         port->wrote = 1;
@@ -119,12 +127,11 @@ int dk_parport_reset_funct(void *arg, int64_t now_ns, int64_t period_ns)
         return -DK_BAD_ARGUMENT;
     if (!port->wrote)
         return DK_OK;
-    int any = 0;
-    for (int b = 0; b < DK_PARPORT_LINES; b++)
-        any |= port->out[b] != NULL && port->reset[b];
+    int any;
+    uint32_t w = word(port, 1, &any);
     if (!any)
         return DK_OK;
-    return store_word(port, word(port, 1), port->last_write_ns + (int64_t)port->reset_time);
+    return store_word(port, w, port->last_write_ns + (int64_t)port->reset_time);
 }
 
 int dk_parport_store(dk_parport *port, int64_t time_ns, int offset, uint32_t value)

@@ -359,15 +359,32 @@ static int pins_ok(const dk_stepgen_hal *s)
     return 1;
 }
 
+/* make-pulses runs every base period: it checks only the three pins it uses (the
+   servo-rate functions check them all). */
+static int pulse_pins_ok(const dk_stepgen_hal *s)
+{
+    if (s == NULL || s->n_channels < 0 || (s->n_channels > 0
+        && (s->channels == NULL || s->pins == NULL)))
+        return 0;
+    for (ptrdiff_t c = 0; c < s->n_channels; c++) {
+        const dk_stepgen_pins *p = &s->pins[c];
+        if (!p->enable || !p->step || !p->dir)
+            return 0;
+    }
+    return 1;
+}
+
 int dk_stepgen_make_pulses_funct(void *arg, int64_t now_ns, int64_t period_ns)
 {
     dk_stepgen_hal *s = arg;
     (void)now_ns;
-    if (!pins_ok(s) || period_ns <= 0)
+    if (!pulse_pins_ok(s) || period_ns <= 0)
         return -DK_BAD_ARGUMENT;
-    for (ptrdiff_t c = 0; c < s->n_channels; c++) {
-        dk_stepgen *sg = &s->channels[c];
-        const dk_stepgen_pins *p = &s->pins[c];
+    dk_stepgen *channels = s->channels;
+    const dk_stepgen_pins *pins = s->pins;
+    for (ptrdiff_t c = 0, n = s->n_channels; c < n; c++) {
+        dk_stepgen *sg = &channels[c];
+        const dk_stepgen_pins *p = &pins[c];
         sg->base_period_ns = period_ns;  /* update_freq scales by it */
         sg->enable = *p->enable;
         pulse_period(sg);
