@@ -84,3 +84,52 @@ def test_a_path_that_leaves_the_workspace_is_refused():
     far = line([0, 0, -900, 0], [0, 0, -2500, 0])
     with pytest.raises(dk.WorkspaceError):
         plan_segment(robot, far, LIMITS, traverse=2000.0)
+
+
+def _lp_bounds_exhaustive(a, b, c, xmax, delta, lo, hi):
+    """csrc/planner/dk_topp.c's lp_bounds as first written: every vertex of the
+    polygon tested against every row (what the C prunes must not change)."""
+    rows = [(ak, bk, ck) for ak, bk, ck in zip(a, b, c) if not (ak == 0.0 and bk == 0.0)]
+    if any(not ck >= 0.0 for ak, bk, ck in zip(a, b, c) if ak == 0.0 and bk == 0.0):
+        return None
+    rows += [(0.0, 1.0, xmax), (0.0, -1.0, 0.0), (2 * delta, 1.0, hi), (-2 * delta, -1.0, -lo)]
+    xs = []
+    for i in range(len(rows)):
+        for j in range(i + 1, len(rows)):
+            (ai, bi, ci), (aj, bj, cj) = rows[i], rows[j]
+            det = ai * bj - aj * bi
+            if not abs(det) > 1e-12:
+                continue
+            u, x = (ci * bj - cj * bi) / det, (ai * cj - aj * ci) / det
+            if all(ak * u + bk * x - ck <= 1e-9 * (abs(ak * u) + abs(bk * x) + abs(ck)) + 1e-12
+                   for ak, bk, ck in rows):
+                xs.append(x)
+    return (max(min(xs), 0.0), max(max(xs), 0.0)) if xs else None
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_the_pruned_vertex_search_finds_the_exhaustive_bounds(seed):
+    """dk_topp's backward pass skips vertices that cannot widen the range found and
+    tests the row that last cut a vertex off first: the bounds are still those of
+    testing every vertex against every row (to rounding: the C may fuse products)."""
+    from deltakins.planner.topp import Constraints, topp
+    rng = np.random.default_rng(seed)
+    n, m = 40, 10
+    s = np.cumsum(rng.uniform(0.5, 2.0, n)) - 0.5
+    a = rng.normal(size=(n, m))
+    b = rng.normal(size=(n, m))
+    c = rng.uniform(0.5, 50.0, size=(n, m))
+    a[:, 0] = b[:, 0] = 0.0  # a row that binds nothing
+    a[:, 1] = 0.0            # a row on x alone
+    x_max = rng.uniform(50.0, 500.0, n)
+    from deltakins._planner import ffi, lib
+    lo, hi, x = np.empty(n), np.empty(n), np.empty(n)
+    ptr = [ffi.from_buffer("double[]", v) for v in (s, a, b, c, x_max, lo, hi, x)]
+    assert lib.dk_topp(n, *ptr[:4], m, ptr[4], 0.0, 0.0, *ptr[5:]) == 0
+    # every stage of the backward pass again, exhaustively, from the C's next stage
+    for i in range(n - 2, -1, -1):
+        found = _lp_bounds_exhaustive(a[i], b[i], c[i], x_max[i], s[i + 1] - s[i],
+                                      lo[i + 1], hi[i + 1])
+        assert found is not None
+        assert found == pytest.approx((lo[i], hi[i]), rel=1e-9, abs=1e-12)
+    assert (hi[:-1] > lo[:-1]).sum() > n // 2  # the ranges were not all trivial

@@ -33,6 +33,12 @@ static int lp_bounds(const double *a, const double *b, const double *c, int m, d
     rows += 4;
     int found = 0;
     double best_lo = INFINITY, best_hi = -INFINITY;
+    /* the rows in the order they are tested: a row that cut off a vertex goes first,
+       as it likely cuts off the next ones too (the test is the conjunction of all
+       rows, so the order changes the time, never the answer) */
+    int order[DK_TOPP_MAX_ROWS + 4];
+    for (int k = 0; k < rows; k++)
+        order[k] = k;
     for (int i = 0; i < rows; i++) {
         for (int j = i + 1; j < rows; j++) {
             double det = A[i] * B[j] - A[j] * B[i];
@@ -40,12 +46,21 @@ static int lp_bounds(const double *a, const double *b, const double *c, int m, d
                 continue;
             double u = (C[i] * B[j] - C[j] * B[i]) / det;
             double x = (A[i] * C[j] - A[j] * C[i]) / det;
+            /* a vertex inside the range found already cannot change it: not tested */
+            if (found && x >= best_lo && x <= best_hi)
+                continue;
             int ok = 1;
-            for (int k = 0; k < rows && ok; k++) {
+            for (int t = 0; t < rows; t++) {
+                int k = order[t];
                 double au = A[k] * u, bx = B[k] * x;
                 double slack = au + bx - C[k];
                 /* relative to the terms' size: a vertex on a constraint is on it */
                 ok = slack <= 1e-9 * (fabs(au) + fabs(bx) + fabs(C[k])) + 1e-12;
+                if (!ok) {
+                    order[t] = order[0];
+                    order[0] = k;
+                    break;
+                }
             }
             if (ok) {
                 found = 1;
