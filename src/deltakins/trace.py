@@ -69,7 +69,7 @@ class TraceStream:
         self._speeds(t, cmd)
         err = np.linalg.norm(fb_xyz - pts[:, :3], axis=1)
         self.max_path_error = max(self.max_path_error, float(np.max(err)))
-        self.lines.update(np.unique(line).tolist())
+        self.lines.update(line.tolist())  # (a set: np.unique would import numpy.ma)
         self.samples += len(t)
         self.t_end = float(t[-1])
         self.last_point = np.array(pts[-1])

@@ -31,6 +31,19 @@ from .core import (TYPES, Hal, HalError, c_float, c_integer, check_name, check_p
 _DIRECTION = {"in": "IN", "out": "OUT", "io": "I/O"}  # as halcmd's show prints them
 _INI_REF = re.compile(r"\[([^\]]+)\]([A-Za-z0-9_]+)")
 _ENV_REF = re.compile(r"\$(?:\{([A-Za-z_][A-Za-z0-9_]*)\}|([A-Za-z_][A-Za-z0-9_]*))")
+# what makes a line more than words between blanks for shlex: its quotes, escape and
+# comment characters, and whitespace other than its own (' \t\r\n': str.split would
+# split at a form feed or a no-break space, shlex keeps them in the word)
+_NOT_PLAIN = re.compile(r"['\"\\#]|(?![ \t\r\n])\s")
+
+
+def split_words(text: str) -> List[str]:
+    """The words of a command, as ``shlex.split(text, comments=True)`` gives them
+    (ValueError for bad quoting), without shlex's character-by-character reader for
+    the plain lines that are nearly all of a HAL file (shlex was most of its reading)."""
+    if _NOT_PLAIN.search(text) is None:
+        return text.split()
+    return shlex.split(text, comments=True)
 
 
 class HalFileError(ValueError):
@@ -124,7 +137,7 @@ class Halcmd:
     def command(self, line: str) -> None:
         text = self.substitute(line)
         try:
-            words = shlex.split(text, comments=True)
+            words = split_words(text)
         except ValueError as exc:
             raise HalError(f"bad quoting: {exc}") from None
         if not words:

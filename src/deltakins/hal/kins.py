@@ -103,13 +103,15 @@ def _watch(hal: Hal, comp: Component) -> None:
     state: Dict[str, object] = {}
 
     def snapshot() -> None:
-        state["start"] = {n: p.value for n, p in comp.pins.items() if not n.endswith(_OUTPUTS)}
+        state["start"] = [(n, p, p.value) for n, p in comp.pins.items()
+                          if not n.endswith(_OUTPUTS)]
 
     def changed():
+        # asked after every stretch of a run: the (pin, value) pairs, no lookups by name
         if "start" not in state or "fault" in state:
             return [state["fault"]] if "fault" in state else []
-        for name, value in state["start"].items():
-            now = comp.pins[name].value
+        for name, pin, value in state["start"]:
+            now = pin.value
             if now != value:
                 state["fault"] = (hal.time_ns, f"{comp.prefix}.{name} changed from {value} to "
                                   f"{now} during the run: deltakins plans the program with the "

@@ -114,7 +114,9 @@ class Chain:
         idx = self.locate(s)
         out = np.empty(s.shape + (len(self.pieces[0].start),))
         starts = np.concatenate([[0.0], self.ends[:-1]])
-        for k in np.unique(idx):
+        # the pieces present, ascending (np.unique's answer; np.unique imports numpy.ma,
+        # 10 ms of a short run's start-up)
+        for k in np.flatnonzero(np.bincount(idx.ravel(), minlength=len(self.pieces))):
             sel = idx == k
             out[sel] = self.pieces[k].at(s[sel] - starts[k])
         return out
@@ -523,7 +525,19 @@ def _refined_at(grid: np.ndarray, end: int, ramp: float) -> np.ndarray:
     count = min(MAX_RAMP_POINTS, int(math.ceil(math.log2(h / smallest))))
     offsets = h * 0.5 ** np.arange(1, count + 1)
     extra = grid[0] + offsets if end == 0 else grid[-1] - offsets
-    return np.unique(np.concatenate([grid, extra]))
+    return sorted_unique(np.concatenate([grid, extra]))
+
+
+def sorted_unique(values: np.ndarray) -> np.ndarray:
+    """np.unique of a 1-d float array, without np.unique (which imports numpy.ma at
+    its first call: 10 ms of a short run's start-up): sorted, equal neighbours once."""
+    out = np.sort(values)
+    if len(out) and math.isnan(out[-1]):
+        return np.unique(values)  # NaNs: np.unique's own rule (equal_nan)
+    keep = np.empty(len(out), dtype=bool)
+    keep[:1] = True
+    np.not_equal(out[1:], out[:-1], out=keep[1:])
+    return out[keep]
 
 
 def _held_to_the_interval_end(s: np.ndarray, cons: Constraints, curved: np.ndarray,
