@@ -90,3 +90,63 @@ def test_an_output_file_that_cannot_be_written_is_bad_input(args, capsys, monkey
     assert main(args) == 2
     err = capsys.readouterr().err
     assert "/nonexistent-dir/" in err and "cannot write" in err and "Traceback" not in err
+
+
+def _parsed_or_output(parser_factory, argv, capsys):
+    """What parsing argv does: (namespace without func, None) or (exit code, output)."""
+    try:
+        ns = parser_factory().parse_args(argv)
+    except SystemExit as exc:
+        out = capsys.readouterr()
+        return ("exit", exc.code, out.out, out.err)
+    d = dict(vars(ns))
+    func = d.pop("func", None)
+    return ("ns", d, getattr(func, "__name__", None))
+
+
+def test_the_command_list_is_the_parsers():
+    from deltakins import cli
+    sub = next(a for a in cli.build_parser()._actions if a.dest == "command")
+    assert tuple(sub.choices) == cli.COMMANDS
+
+
+@pytest.mark.parametrize("argv", [
+    ["run", "x.ngc"], ["run", "x.ngc", "--vcd", "y.vcd", "--config", "c.ini", "--max-lines", "9"],
+    ["run", "-h"], ["run", "--hel"], ["run"], ["run", "x.ngc", "--bogus"], ["run", "x", "y"],
+    ["run", "x.ngc", "--max-lines", "-3"], ["ik", "0", "0", "-900"], ["ik", "0", "0", "-1e3"],
+    ["ik", "-h"], ["fk", "1", "2"], ["canon", "-h"], ["check", "p.ngc", "--config", "c"],
+    ["hal", "-h"], ["linuxcnc", "config", "-o", "d"], ["linuxcnc", "-h"], ["linuxcnc"],
+    ["linuxcnc", "install", "-h"], ["workspace", "-h"], ["design", "-h"], ["calibrate", "-h"],
+    ["simulate-measurements", "-h"], ["latency-test", "-h"], ["preview", "-h"],
+    ["latency-test", "--seconds", "x"],
+])
+def test_one_subcommand_parser_parses_and_words_as_the_full_one(argv, capsys):
+    """main parses with the named subcommand's parser alone: the same namespace, the
+    same help, and every error worded by the full parser."""
+    from deltakins import cli
+    full = _parsed_or_output(cli.build_parser, argv, capsys)
+    quick = _parsed_or_output(lambda: _MainParser(cli), argv, capsys)
+    assert quick == full
+
+
+class _MainParser:
+    """main's parsing, as a parser (cli._parse)."""
+
+    def __init__(self, cli):
+        self.cli = cli
+
+    def parse_args(self, argv):
+        return self.cli._parse(argv)
+
+
+def test_a_named_subcommand_builds_only_its_parser(monkeypatch):
+    from deltakins import cli
+    built = []
+    real = cli._Parser.__init__
+
+    def note(self, *args, **kwargs):
+        built.append(kwargs.get("prog"))
+        real(self, *args, **kwargs)
+    monkeypatch.setattr(cli._Parser, "__init__", note)
+    cli._parse(["run", "x.ngc"])
+    assert len(built) == 2  # deltakins and deltakins run, not the other subcommands

@@ -463,11 +463,51 @@ def _max_lines(p: argparse.ArgumentParser) -> None:
                         f"config's [RS274NGC]MAX_EXECUTED_LINES, else {limits.MAX_EXECUTED_LINES:,})")
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="deltakins", description="Rotary DELTA robot kinematics and control.")
+#: the subcommands, as build_parser adds them (tests/test_cli.py checks the two agree)
+COMMANDS = ("ik", "fk", "canon", "check", "preview", "hal", "run", "latency-test", "calibrate",
+            "simulate-measurements", "workspace", "design", "linuxcnc")
+
+
+class _Fallback(Exception):
+    """A command line the one-subcommand parser does not take as it is: the full
+    parser parses it again (and words any error, as always)."""
+
+
+class _QuickParser(_Parser):
+    def error(self, message: str):
+        raise _Fallback(message)
+
+
+class _Skipped:
+    """What build_parser builds of a subcommand the command line does not name: it
+    takes every call (add_argument, set_defaults, add_subparsers...) and keeps nothing."""
+
+    def __getattr__(self, name):
+        return lambda *args, **kwargs: self
+
+
+class _OnlyOne:
+    """add_subparsers' action, adding the parser of one subcommand alone."""
+
+    def __init__(self, action, name: str):
+        self._action, self._name = action, name
+
+    def add_parser(self, name, **kwargs):
+        return self._action.add_parser(name, **kwargs) if name == self._name else _Skipped()
+
+
+def build_parser(only: Optional[str] = None) -> argparse.ArgumentParser:
+    """The command's parser; ``only``: with that subcommand's parser alone (what main
+    parses a command line naming it with: argparse spends milliseconds on each
+    subcommand, in gettext mostly).  Its usage, help and results are the full parser's;
+    any error it meets, main leaves to the full parser."""
+    cls = _Parser if only is None else _QuickParser
+    parser = cls(prog="deltakins", description="Rotary DELTA robot kinematics and control.")
     parser.add_argument("--version", action="version", version=f"deltakins {__version__}")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=cls)
     sub.required = True
+    if only is not None:
+        sub = _OnlyOne(sub, only)
 
     ik = sub.add_parser("ik", help="joint angles (deg) of a tool point (mm)",
                         description="Inverse kinematics: prints j0 j1 j2 in degrees.")
@@ -739,8 +779,7 @@ def _kept(args) -> str:
 
 def main(argv: Optional[List[str]] = None) -> int:
     # Leading negative numbers ("deltakins ik 0 0 -900") are values, not options.
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    args = _parse(sys.argv[1:] if argv is None else list(argv))
     import signal
     import threading
 
@@ -766,6 +805,17 @@ def main(argv: Optional[List[str]] = None) -> int:
     except Interrupted:
         print(f"deltakins {args.command}: terminated (SIGTERM): {_kept(args)}", file=sys.stderr)
         return Interrupted.status
+
+
+def _parse(argv: List[str]) -> argparse.Namespace:
+    """The command line parsed: by the named subcommand's parser alone where it takes
+    it (help included: that parser is the full one's), else by the full parser."""
+    if argv and argv[0] in COMMANDS:
+        try:
+            return build_parser(argv[0]).parse_args(argv)
+        except _Fallback:
+            pass
+    return build_parser().parse_args(argv)
 
 
 def _loaded(module: str, *names: str) -> tuple:
