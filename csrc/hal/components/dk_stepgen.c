@@ -273,6 +273,19 @@ static void other_outputs(dk_stepgen *sg)
 static void pulse_period(dk_stepgen *sg)
 {
     int stepped = 0;
+    /* A channel at rest (enabled, no timer running, nothing to ramp to: a joint that
+       stands still, the 4th axis of a 3-axis program) keeps everything as it is: the
+       general path below would ramp 0 to 0, keep dir, add 0.  What it still does is
+       done here, without its dozen tests. */
+    if (sg->enable && (sg->timer_step | sg->timer_dir | sg->timer_reverse | sg->timer_setup) == 0
+        && !sg->hold_dds && sg->addval == 0 && sg->target_addval == 0 && sg->deltalim >= 0) {
+        sg->rawcount = wrap_s32(whole_counts(sg->accum));
+        sg->step = 0;
+        sg->dir = sg->curr_dir < 0;
+        if (sg->step_type != 0)
+            other_outputs(sg);
+        return;
+    }
     if (sg->timer_step > 0)
         sg->timer_step--;
     if (sg->timer_dir > 0)
