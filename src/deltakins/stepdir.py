@@ -177,6 +177,9 @@ class Waveform:
                  for p in pins]
         self.vcd.flush()  # the header, and #0 with every wire low
         self.ids = np.array([w.ident for w in wires], dtype=object)
+        # the line of each change, by level * wires + wire: "0id\n" or "1id\n"
+        self.lines = np.array([f"{level}{w.ident}\n" for level in "01" for w in wires],
+                              dtype=object)
         self.levels = np.zeros(len(pins), dtype=bool)
         self.last_ns = 0   # the last #time written
         self.changes = 0
@@ -197,9 +200,17 @@ class Waveform:
         stamp = np.empty(len(at), dtype=bool)
         stamp[0] = at[0] != self.last_ns
         stamp[1:] = at[1:] != at[:-1]
-        values = np.where(levels[rows, cols], "1", "0").astype(object) + self.ids[cols]
-        self.fh.write("".join([f"#{t}\n{v}\n" if new else f"{v}\n" for t, v, new in
-                               zip(at.tolist(), values.tolist(), stamp.tolist())]))
+        # the text as pieces in order: "#", the time, "\n" before each change at a new
+        # time, then the change's line (no string made per change but the times)
+        values = self.lines[levels[rows, cols].astype(np.intp) * len(self.ids) + cols]
+        position = np.arange(len(at)) + 3 * np.cumsum(stamp)
+        pieces = np.empty(len(at) + 3 * int(stamp.sum()), dtype=object)
+        pieces[position] = values
+        first = position[stamp]
+        pieces[first - 3] = "#"
+        pieces[first - 2] = at[stamp].astype(str)
+        pieces[first - 1] = "\n"
+        self.fh.write("".join(pieces.tolist()))
         self.last_ns = int(at[-1])
         self.changes += len(rows)
 
