@@ -38,8 +38,16 @@ SAFETY = 0.97                     # the blends' search aims this far inside the 
 
 Move = Union[Line, Arc]
 
-_GL_X, _GL_W = np.polynomial.legendre.leggauss(16)
-_GL_X, _GL_W = 0.5 * (_GL_X + 1.0), 0.5 * _GL_W  # on [0, 1]
+_GAUSS: list = []
+
+
+def _gauss_legendre() -> tuple:
+    """The 16-point Gauss-Legendre nodes and weights on [0, 1], made at the first cubic
+    (np.polynomial, 4 ms of imports, is not needed by a program of lines alone)."""
+    if not _GAUSS:
+        x, w = np.polynomial.legendre.leggauss(16)
+        _GAUSS.append((0.5 * (x + 1.0), 0.5 * w))
+    return _GAUSS[0]
 
 
 class Circle:
@@ -80,7 +88,8 @@ class Cubic:
 
     def _length(self, u):
         u = np.asarray(u, dtype=float)
-        return u * (self._speed(u[..., None] * _GL_X) @ _GL_W)
+        nodes, weights = _gauss_legendre()
+        return u * (self._speed(u[..., None] * nodes) @ weights)
 
     def xyz(self, s) -> np.ndarray:
         s = np.asarray(s, dtype=float)
