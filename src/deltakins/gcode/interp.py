@@ -1404,8 +1404,8 @@ class Interpreter:
 
     def _skipping(self, source: _Source, begin: int, end: Optional[int]) -> None:
         """LinuxCNC reads the lines it skips (line indices ``begin`` to ``end``, not
-        included; None: to the end of the file) as far as their comments and length: a
-        comment error or a line too long there is its error, at that line."""
+        included; None: to the end of the file) as far as their comments, length, N word
+        and O-word label and keyword: an error there is its error, at that line."""
         bad = self._unreadable.get(source.path)
         if bad is None:
             bad = self._unreadable[source.path] = _unreadable_lines(source.data)
@@ -1523,13 +1523,15 @@ class Interpreter:
 
 
 _LONG_LINE = re.compile(rb"[^\n]{%d}" % (MAX_LINE + 1))
+_N_OR_O_LINE = re.compile(rb"(?m)^[ \t]*[/nNoO]")
 
 
 def _unreadable_lines(data: bytes) -> List[Tuple[int, str]]:
-    """(line index, error) of the lines of a file that cannot be read for their comments
-    or length, in order: the lines with a "(" and those longer than LinuxCNC reads, found
-    by search (a file of plain lines costs one pass of the regex engine)."""
-    starts = set()
+    """(line index, error) of the lines of a file that LinuxCNC cannot read even where it
+    skips them, in order: among the lines with a "(", those longer than it reads and
+    those that start with an N word or an O-word, found by search (a file of plain lines
+    costs a pass of the regex engine or two)."""
+    starts = {m.start() for m in _N_OR_O_LINE.finditer(data)}
     at = 0
     while True:  # the lines with a comment
         hit = data.find(b"(", at)
@@ -1555,10 +1557,50 @@ def _unreadable_lines(data: bytes) -> List[Tuple[int, str]]:
         end = data.find(b"\n", start)
         raw = data[start:min(len(data) if end < 0 else end, start + MAX_LINE + 1)]
         try:
-            split_comments(raw.decode("latin-1"))
+            message = _skipped_line_error(split_comments(raw.decode("latin-1"))[0])
         except ProgramError as exc:
-            out.append((index, exc.message))
+            message = exc.message
+        if message is not None:
+            out.append((index, message))
     return out
+
+
+def _skipped_line_error(code: str) -> Optional[str]:
+    """LinuxCNC's error for the N word or the O-word label or keyword of a line it
+    skips (``code``: as split_comments gives it), or None."""
+    i = 1 if code.startswith("/") else 0
+    if code.startswith("n", i):
+        j = i + 1
+        while j < len(code) and ((code[j] in _DIGITS) or code[j] == "."):
+            j += 1
+        if j == i + 1:
+            return "Bad format unsigned integer"
+        i = j
+    if not code.startswith("o", i):
+        return None
+    i += 1
+    if code.startswith("<", i):
+        end = code.find(">", i)
+        if end < 0:
+            return None  # (refused as the line is run, if it is)
+        i = end + 1
+    else:
+        j = i
+        while j < len(code) and (code[j] in _DIGITS):
+            j += 1
+        if j == i:
+            return None  # o#1, o[...]: not read here
+        if code.startswith(".", j):
+            k = j + 1
+            while k < len(code) and (code[k] in _DIGITS):
+                k += 1
+            if code[j + 1:k].strip("0"):
+                return "Non integer value for integer"
+            j = k
+        i = j
+    if not code.startswith(_OWORD_KEYWORDS, i):
+        return "Unknown control command in o word"
+    return None
 
 
 def _line_text(raw: str) -> str:
