@@ -13,6 +13,7 @@ that its output can be compared with rs274's to the digit.
 from __future__ import annotations
 
 import math
+import operator
 import os
 import re
 import struct
@@ -23,6 +24,7 @@ from typing import Any, Callable, Dict, Iterator, List, Optional, Sequence, Tupl
 from .. import files, limits
 from .._gcode import ffi, lib
 from .canon import Canon
+from .compiled import run_lines
 from .errors import GCodeError, ProgramError
 from .reader import _DIGITS, MAX_LINE, WORD_LETTERS, Block, LineReader, ParamKey, split_comments
 
@@ -149,7 +151,7 @@ class _Frame:
         self.index, self.offset = index, offset  # the next line: 0-based number, byte offset
         self.start = offset  # where the line being executed starts
         self.call_line = 0
-        self.saved: List[float] = []
+        self.saved: Sequence[float] = ()
         self.locals: Dict[str, float] = {}
         # open O-word blocks, innermost last: [kind, label, line index, offset, extra]
         self.controls: List[list] = []
@@ -175,14 +177,16 @@ class Interpreter:
                  block_delete: bool = False, machine_units: str = "mm",
                  preamble: bool = True, max_lines: Optional[int] = None,
                  fast: bool = True, wait_result: Optional[Callable[[tuple], float]] = None,
-                 axes: str = RS274_AXES, units: str = "mm"):
+                 axes: str = RS274_AXES, units: str = "mm", compiled: bool = True):
         """``wait_result``: what an M66 wait ended with, for #5399, asked of it (with
         the wait's (index, analog, mode, timeout)) when the line after the M66 is read,
         that is once the wait is over where the interpreter runs ahead of motion no
         further than the planner asks (deltakins run: the motion module's result).
         None: #5399 is left as it is, as LinuxCNC's standalone rs274 leaves it.
         ``units``: the program's length units until a G20 or G21 ("mm" as rs274's; a
-        LinuxCNC machine starts in its [TRAJ]LINEAR_UNITS, see options_from_ini)."""
+        LinuxCNC machine starts in its [TRAJ]LINEAR_UNITS, see options_from_ini).
+        ``compiled``: lines that run again run compiled (.compiled; False: every line
+        read from its text, as the tests compare)."""
         self.path = os.fspath(path)
         self.wait_result = wait_result
         # the machine's axes ([TRAJ]COORDINATES): another axis' word is "Bad character",
@@ -208,6 +212,8 @@ class Interpreter:
         self.max_lines = _max_lines(max_lines)
         self.fast = fast  # plain motion lines through csrc/gcode/dk_gcode.c
         self._fast_buf: Any = None  # cffi buffers, made when first needed
+        # lines that run again, compiled (.compiled): file -> line offset -> its code
+        self._compiled: Optional[Dict[Any, Dict[int, Any]]] = {} if compiled else None
         self.executed = 0
         self.out: List[Canon] = []
         self.reader = LineReader(self.get_param, self.named_exists,
@@ -283,6 +289,8 @@ class Interpreter:
                     self._fail("File ended with no percent sign")
                 self._fail("File ended with no percent sign or program end")
             if (self.fast and not self.inverse_time and source.data[frame.offset] not in _NOT_PLAIN
+                    and (self._compiled is None
+                         or frame.offset not in self._compiled.get(source, ()))  # (.compiled)
                     and self._fast_lines(frame)):
                 yield from self._flush()
                 continue
@@ -295,7 +303,9 @@ class Interpreter:
             if self.executed > self.max_lines:
                 self._fail(_too_many_lines(self.max_lines))
             try:
-                self._line(raw, frame)
+                # this line and the compiled ones after it (.compiled), or this line read
+                if self._compiled is None or not (yield from run_lines(self, frame)):
+                    self._line(raw, frame)
             except ProgramError as exc:
                 raise GCodeError(self.file, self.line, exc.message) from None
             except GCodeError:
@@ -1313,9 +1323,14 @@ class Interpreter:
         new = _Frame(source, index, offset)
         new.sub_name = label
         new.call_line = frame.index
-        new.saved = [self.params.get(k, 0.0) for k in range(1, 31)]
-        for k in range(1, 31):
-            self.params[k] = args[k - 1] if k <= len(args) else 0.0
+        params = self.params
+        try:
+            new.saved = _CALL_SAVE(params)
+        except KeyError:  # (until each of #1-#30 has been set)
+            new.saved = tuple(map(params.get, _CALL_PARAMS, _ZEROS))
+        # #1-#30: the arguments, 0 past them
+        params.update(_CALL_ZEROS)
+        params.update(zip(_CALL_PARAMS, args))
         self.globals.pop("_value_returned", None)
         self.globals["_value_returned"] = 0.0
         self.frames.append(new)
@@ -1348,9 +1363,14 @@ class Interpreter:
                            f"{label}.ngc in {folders}")
 
     def _return(self, frame: _Frame) -> None:
-        for k in range(1, 31):
-            self.params[k] = frame.saved[k - 1]
+        self.params.update(zip(_CALL_PARAMS, frame.saved))
         self.frames.pop()
+
+
+_CALL_PARAMS = range(1, 31)  # a call's arguments, saved and restored around it
+_CALL_SAVE = operator.itemgetter(*_CALL_PARAMS)
+_CALL_ZEROS = dict.fromkeys(_CALL_PARAMS, 0.0)
+_ZEROS = (0.0,) * 30
 
 
 def _position(controls: List[list], entry) -> int:

@@ -1,0 +1,1032 @@
+"""Compiled lines: a line that runs again (a loop's body, a subroutine) is read once into
+Python code, and its later runs execute that code instead of reading its text.
+
+What a line compiles to, by what it holds:
+
+* parameter settings only (``#1 = [#2 + 1]``, ``#<i> = ...``; numbered 1-5160, named
+  locals and globals that are not the interpreter's own): a function that reads and
+  computes every value, then stores them all (the RS274/NGC rule: settings take effect
+  after the line);
+* an O-word line of control flow (if/elseif/else/endif, while/endwhile, do/while,
+  repeat/endrepeat, break/continue, call, return/endsub) with no comment: its condition
+  or arguments as a function, and where it jumps (the lines its label's other keywords
+  are on, found once in the file's index) kept with it;
+* any other line: a function that makes the :class:`~.reader.Block` the reader would,
+  executed by the interpreter's own ``_block``.
+
+A run of such lines executes in one loop (:func:`run_lines`, called by the interpreter
+for the line it is at) until a line that emits a canonical command, a line without a
+compiled form, or one that cannot go on.  Nothing here raises a program error or holds a
+message: a compiled function only computes (any exception it raises, a division by zero,
+an unknown parameter, a calculation that is not finite, an out-of-range argument,
+means "this line the old way"), its effects come after all of it has been computed, and
+control flow that finds nothing to match (an endwhile with no while...) changes nothing
+either: in all those cases the line is handed back to the interpreter, which reads and
+runs it from its text and so raises the error, with its message, at its line.
+
+A line is compiled on its COMPILE_AT-th run (a line that runs a few times is read as
+before), and checked when compiled: its code and the reader, given the same made-up parameter values,
+must give the same block (words, codes, settings, O-word, condition and argument
+values); a line where they differ, or that the reader refuses, is not compiled.
+"""
+from __future__ import annotations
+
+import math
+import zlib
+from typing import Any, Dict, List, Optional, Tuple
+
+from .. import limits
+from .errors import ProgramError
+from .reader import (FUNCTIONS, MAX_LINE, O_KEYWORDS, OPERATORS, TOLERANCE_EQUAL, Block,
+                     LineReader, OWord, _atan2d, _cosd, _is_integer, _power, _sind, _tand,
+                     binary, parameter_number, split_comments, store_word, unary)
+
+# line kinds
+ASSIGN, BLOCK, IF, ELSE, ENDIF, DO, WHILE, ENDWHILE, REPEAT, ENDREPEAT, BREAK, CONTINUE, \
+    CALL, RETURN, MOVE = range(15)
+_KIND_OF = {"if": IF, "elseif": ELSE, "else": ELSE, "endif": ENDIF, "do": DO,
+            "while": WHILE, "endwhile": ENDWHILE, "repeat": REPEAT, "endrepeat": ENDREPEAT,
+            "break": BREAK, "continue": CONTINUE, "call": CALL, "return": RETURN,
+            "endsub": RETURN}
+_O_KEYWORDS_LONGEST_FIRST = tuple(sorted(O_KEYWORDS, key=len, reverse=True))
+_DIGITS = frozenset("0123456789")
+_LETTERS = frozenset("abcdefghijklmnopqrstuvwxyz")
+_IF, _DO, _WHILE, _REPEAT, _LOOPS = ("if",), ("do",), ("while",), ("repeat",), ("while", "do")
+#: numbered parameters a compiled line reads and sets in the table directly: below the
+#: interpreter's own (#5161 on: coordinate systems, positions), always plain numbers
+_PLAIN_NUMBERED = range(1, 5161)
+
+
+class _Reject(Exception):
+    """The line is not compiled (the reader reads it, and says what is wrong with it)."""
+
+
+class _Fallback(Exception):
+    """A compiled line cannot go on: the interpreter runs it from its text."""
+
+
+class _NotCompiled:
+    """A line that has no compiled form (a line not yet compiled: how often it ran)."""
+
+
+_NOT = _NotCompiled()
+
+
+class _Line:
+    __slots__ = ("kind", "index", "next", "here", "fn", "label", "end", "ends", "chain",
+                 "axes", "motion", "n", "block_fn", "count", "offsets")
+
+    def __init__(self, kind: int, index: int, offset: int, nxt: int, fn=None, label=""):
+        self.kind, self.index, self.next, self.fn, self.label = kind, index, nxt, fn, label
+        self.here = (index, offset)
+        self.end: Optional[Tuple[int, int]] = None  # (line index, offset) to go on at
+        self.ends: Dict[str, Optional[Tuple[int, int, int, int]]] = {}
+        self.chain: List[Any] = []
+        # a plain move (MOVE): the axes its values are for, its G code (None: the modal
+        # one), its N, and the line as a block (when it is not a plain move after all)
+        self.axes: Tuple[int, ...] = ()
+        self.motion: Optional[int] = None
+        self.n: Optional[int] = None
+        self.block_fn = None
+        # settings lines run as one (ASSIGN): how many, where each starts and the next
+        self.count = 1
+        self.offsets: Tuple[int, ...] = ()
+
+
+# -- reading a line into a tree ---------------------------------------------------------
+#
+# The reader's grammar (reader.LineReader), building expressions instead of computing
+# them.  Anything it does not take as the reader does is _Reject: that line is read by
+# the reader.  Nodes: ("num", v) ("p", key) ("pc", node) ("sign", s, node)
+# ("bin", op, a, b) ("br", node) ("fn", name, node) ("atan", a, b) ("exists", name).
+
+class _Parser:
+    def __init__(self, s: str, letters: frozenset):
+        self.s, self.i, self.letters = s, 0, letters
+
+    def peek(self) -> str:
+        return self.s[self.i] if self.i < len(self.s) else ""
+
+    def line(self) -> dict:
+        out = {"delete": False, "n": None, "o": None, "items": []}
+        if self.peek() == "/":
+            out["delete"] = True
+            self.i += 1
+        if self.peek() == "n":
+            self.i += 1
+            j = self.i
+            while j < len(self.s) and ((self.s[j] in _DIGITS) or self.s[j] == "."):
+                j += 1
+            text = self.s[self.i:j]
+            self.i = j
+            try:
+                out["n"] = int(float(text))
+            except ValueError:
+                raise _Reject() from None
+        if self.peek() == "o":
+            out["o"] = self.o_word()
+            return out
+        seen = set()
+        while self.i < len(self.s):
+            c = self.s[self.i]
+            if c == "#":
+                self.i += 1
+                key = self.parameter_key()
+                if self.peek() != "=":
+                    raise _Reject()
+                self.i += 1
+                out["items"].append(("s", key, self.real_value()))
+            elif c in self.letters:
+                self.i += 1
+                if c not in "gm":
+                    if c in seen:
+                        raise _Reject()
+                    seen.add(c)
+                out["items"].append(("w", c, self.real_value()))
+            else:
+                raise _Reject()
+        return out
+
+    def real_value(self):
+        c = self.peek()
+        if c == "[":
+            return self.expression()
+        if c == "#":
+            self.i += 1
+            key = self.parameter_key()
+            return ("pc", key[1]) if isinstance(key, tuple) else ("p", key)
+        if c in _LETTERS:
+            return self.function()
+        s = self.s
+        if c in "+-" and self.i + 1 < len(s) and not _number_start(s[self.i + 1]):
+            sign = 1.0
+            while c in "+-" and self.i + 1 < len(s) and not _number_start(s[self.i + 1]):
+                sign = -sign if c == "-" else sign
+                self.i += 1
+                c = self.peek()
+            return ("sign", sign, self.real_value())
+        return self.number()
+
+    def number(self):
+        j = self.i
+        s = self.s
+        if j < len(s) and s[j] in "+-":
+            j += 1
+        while j < len(s) and (s[j] in _DIGITS or s[j] == "."):
+            j += 1
+        text = s[self.i:j]
+        self.i = j
+        digits = text.lstrip("+-")
+        if not any((ch in _DIGITS) for ch in digits) or digits.count(".") > 1:
+            raise _Reject()
+        return ("num", float(text))
+
+    def bracketed_name(self) -> str:
+        end = self.s.find(">", self.i)
+        if end < 0 or end == self.i + 1:
+            raise _Reject()
+        name = self.s[self.i + 1:end]
+        self.i = end + 1
+        return name
+
+    def parameter_key(self):
+        """A name, a number, or ("pc", node): a number computed when the line runs."""
+        if self.peek() == "<":
+            return self.bracketed_name()
+        node = self.real_value()
+        if node[0] == "num":
+            try:
+                return parameter_number(node[1])
+            except ProgramError:
+                raise _Reject() from None
+        return ("pc", node)
+
+    def function(self):
+        s = self.s
+        for name in FUNCTIONS:
+            if s.startswith(name, self.i):
+                self.i += len(name)
+                break
+        else:
+            raise _Reject()
+        if self.peek() != "[":
+            raise _Reject()
+        if name == "exists":
+            self.i += 1
+            if not s.startswith("#<", self.i):
+                raise _Reject()
+            self.i += 1
+            key = self.bracketed_name()
+            if self.peek() != "]":
+                raise _Reject()
+            self.i += 1
+            return ("exists", key)
+        arg = self.expression()
+        if name == "atan":
+            if self.peek() != "/":
+                raise _Reject()
+            self.i += 1
+            if self.peek() != "[":
+                raise _Reject()
+            return ("atan", arg, self.expression())
+        return ("fn", name, arg)
+
+    def expression(self):
+        self.i += 1  # '['
+        values = [self.real_value()]
+        ops: List[Tuple[str, int]] = []
+        while True:
+            if self.peek() == "]":
+                self.i += 1
+                while ops:
+                    values[-2:] = [("bin", ops.pop()[0], values[-2], values[-1])]
+                return ("br", values[0])
+            op = self.operator()
+            while ops and ops[-1][1] >= op[1]:
+                values[-2:] = [("bin", ops.pop()[0], values[-2], values[-1])]
+            ops.append(op)
+            values.append(self.real_value())
+
+    def operator(self) -> Tuple[str, int]:
+        if self.i >= len(self.s):
+            raise _Reject()
+        for spelling, precedence in OPERATORS:
+            if self.s.startswith(spelling, self.i):
+                self.i += len(spelling)
+                return spelling, precedence
+        raise _Reject()
+
+    def o_word(self):
+        self.i += 1
+        s = self.s
+        if self.peek() == "<":
+            name = self.bracketed_name()
+        else:
+            j = self.i
+            while j < len(s) and (s[j] in _DIGITS):
+                j += 1
+            if j == self.i:
+                raise _Reject()
+            name = str(int(s[self.i:j]))
+            self.i = j
+        for keyword in _O_KEYWORDS_LONGEST_FIRST:
+            if s.startswith(keyword, self.i):
+                self.i += len(keyword)
+                break
+        else:
+            raise _Reject()
+        args = []
+        if keyword == "call":
+            while self.peek() == "[":
+                args.append(self.expression())
+            if self.i < len(s):
+                raise _Reject()
+            return name, keyword, args, ""
+        return name, keyword, args, s[self.i:]
+
+    def condition(self):
+        """An O-word's condition or value: one bracketed expression and nothing else."""
+        if self.peek() != "[":
+            raise _Reject()
+        node = self.expression()
+        if self.i != len(self.s):
+            raise _Reject()
+        return node
+
+
+def _number_start(c: str) -> bool:
+    return (c in _DIGITS) or c == "."
+
+
+# -- code --------------------------------------------------------------------------------
+
+def _mod(a: float, b: float) -> float:
+    """reader.binary's MOD (LinuxCNC's: the result has the sign of b), without its
+    dispatch; a division by zero raises."""
+    if b == 0.0:
+        raise _Fallback()
+    r = math.fmod(a, b) if a - a == 0.0 else math.nan
+    return r + abs(b) if r < 0.0 else r
+
+
+def _pow(a: float, b: float) -> float:
+    """reader.binary's ** without its dispatch."""
+    if a < 0.0 and not _is_integer(b):
+        raise _Fallback()
+    return _power(a, b)
+
+
+_NAMESPACE = {"_F": _Fallback, "_binary": binary, "_unary": unary, "_atan2d": _atan2d,
+              "_mod": _mod, "_pow": _pow, "_sind": _sind, "_cosd": _cosd, "_tand": _tand,
+              "_pnum": parameter_number, "_store": store_word, "_Block": Block,
+              "_OWord": OWord}
+_COMPARE = {"gt": ">", "ge": ">=", "lt": "<", "le": "<="}
+_TRIG = {"sin": "_sind", "cos": "_cosd", "tan": "_tand"}
+
+
+class _Code:
+    """Python statements computing expression trees, into temporaries."""
+
+    def __init__(self, special):
+        self.lines: List[str] = []
+        self.count = 0
+        self.special = special  # name -> whether it is one of the interpreter's own
+        self.consts: Dict[str, Any] = {}
+
+    def tmp(self) -> str:
+        self.count += 1
+        return f"t{self.count}"
+
+    def const(self, value) -> str:
+        name = f"c{len(self.consts)}"
+        self.consts[name] = value
+        return name
+
+    def add(self, line: str) -> None:
+        self.lines.append(line)
+
+    def check(self, t: str) -> None:
+        self.add(f"if {t} - {t} != 0.0: raise _F")
+
+    def read(self, key) -> str:
+        t = self.tmp()
+        if isinstance(key, int):
+            if key in _PLAIN_NUMBERED:
+                self.add(f"{t} = P.get({key}, 0.0)")
+                self.check(t)
+            else:
+                self.add(f"{t} = I.get_param({key})")
+        elif self.special(key):
+            self.add(f"{t} = I.get_param({self.const(key)})")
+        else:
+            self.add(f"{t} = {'G' if key.startswith('_') else 'L'}[{self.const(key)}]")
+            self.check(t)
+        return t
+
+    def value(self, node) -> str:
+        kind = node[0]
+        if kind == "num":
+            return f"({node[1]!r})"
+        if kind == "p":
+            return self.read(node[1])
+        if kind == "pc":
+            v = self.value(node[1])
+            t = self.tmp()
+            self.add(f"{t} = I.get_param(_pnum({v}))")
+            return t
+        if kind == "sign":
+            v = self.value(node[2])
+            t = self.tmp()
+            self.add(f"{t} = {node[1]!r} * {v}")
+            return t
+        if kind == "br":
+            v = self.value(node[1])
+            self.check(v)
+            return v
+        if kind == "bin":
+            op = node[1]
+            a = self.value(node[2])
+            b = self.value(node[3])
+            t = self.tmp()
+            if op in ("+", "-", "*", "/"):  # a division by zero raises ZeroDivisionError
+                self.add(f"{t} = {a} {op} {b}")
+            elif op == "mod":
+                self.add(f"{t} = _mod({a}, {b})")
+            elif op == "**":
+                self.add(f"{t} = _pow({a}, {b})")
+            elif op == "eq":
+                self.add(f"{t} = 1.0 if abs({a} - {b}) < {TOLERANCE_EQUAL!r} else 0.0")
+            elif op == "ne":
+                self.add(f"{t} = 1.0 if abs({a} - {b}) >= {TOLERANCE_EQUAL!r} else 0.0")
+            elif op in _COMPARE:
+                self.add(f"{t} = 1.0 if {a} {_COMPARE[op]} {b} else 0.0")
+            elif op == "and":
+                self.add(f"{t} = 1.0 if ({a} != 0.0 and {b} != 0.0) else 0.0")
+            elif op == "or":
+                self.add(f"{t} = 1.0 if ({a} != 0.0 or {b} != 0.0) else 0.0")
+            elif op == "xor":
+                self.add(f"{t} = 1.0 if (({a} != 0.0) != ({b} != 0.0)) else 0.0")
+            else:  # pragma: no cover (OPERATORS has no other)
+                raise _Reject()
+            return t
+        if kind == "fn":
+            v = self.value(node[2])
+            t = self.tmp()
+            if node[1] in _TRIG:  # (unary's sin, cos, tan: the C function, then finite)
+                self.add(f"{t} = {_TRIG[node[1]]}({v})")
+                self.check(t)
+            else:
+                self.add(f"{t} = _unary({node[1]!r}, {v})")
+            return t
+        if kind == "atan":
+            a = self.value(node[1])
+            b = self.value(node[2])
+            t = self.tmp()
+            self.add(f"{t} = _atan2d({a}, {b})")
+            self.check(t)
+            return t
+        if kind == "exists":
+            t = self.tmp()
+            self.add(f"{t} = 1.0 if I.named_exists({self.const(node[1])}) else 0.0")
+            return t
+        raise _Reject()  # pragma: no cover
+
+    def function(self):
+        source = "def _f(P, L, G, I):\n" + "".join(f"    {line}\n" for line in self.lines
+                                                   or ["pass"])
+        namespace = dict(_NAMESPACE)
+        namespace.update(self.consts)
+        exec(compile(source, "<compiled G-code line>", "exec"), namespace)
+        return namespace["_f"]
+
+
+# -- the check against the reader -------------------------------------------------------
+
+def _made_up(key) -> float:
+    """A parameter's made-up value for the check: in (0.1, 0.9), different by key."""
+    return 0.1 + 0.8 * (zlib.crc32(repr(key).encode()) % 9973) / 9973
+
+
+class _MadeUpTable(dict):
+    def get(self, key, default=None):
+        return dict.get(self, key) if key in self else _made_up(key)
+
+
+class _MadeUpScope(dict):
+    def __missing__(self, key):
+        return _made_up(key)
+
+
+class _MadeUpInterp:
+    def get_param(self, key):
+        return _made_up(key)
+
+    def named_exists(self, key):
+        return True
+
+
+def _same_block(a: Block, b: Block) -> bool:
+    if (a.text, a.delete, a.n, list(a.words.items()), a.g, a.m, a.settings, a.comments) != \
+            (b.text, b.delete, b.n, list(b.words.items()), b.g, b.m, b.settings, b.comments):
+        return False
+    if (a.o is None) != (b.o is None):
+        return False
+    return a.o is None or (a.o.name, a.o.keyword, a.o.args, a.o.expr_text) == \
+        (b.o.name, b.o.keyword, b.o.args, b.o.expr_text)
+
+
+# -- compiling a line -------------------------------------------------------------------
+
+def _reader(interp) -> LineReader:
+    return LineReader(_made_up, lambda name: True, interp.reader.letters)
+
+
+def _special(interp):
+    return lambda name: name.startswith("_") and interp._named_special(name) is not None
+
+
+def _condition_fn(interp, text: str):
+    """The compiled value of an O-word's condition, checked against the reader's; None
+    where the reader would refuse it or it is not compiled."""
+    try:
+        node = _Parser(text, interp.reader.letters).condition()
+        code = _Code(_special(interp))
+        code.add(f"return {code.value(node)}")
+        fn = code.function()
+        if fn(_MadeUpTable(), _MadeUpScope(), _MadeUpScope(), _MadeUpInterp()) != \
+                _reader(interp).evaluate(text):
+            return None
+        return fn
+    except Exception:
+        return None
+
+
+def _read(interp, raw: str):
+    """(parsed line, comments) of a line, or _Reject."""
+    if len(raw) > MAX_LINE or "%" in raw:
+        raise _Reject()
+    try:
+        code, comments = split_comments(raw)
+    except ProgramError:
+        raise _Reject() from None
+    return _Parser(code, interp.reader.letters).line(), comments
+
+
+def _target(source, label: str, keywords, begin: int):
+    """Where a jump to the next ``o<label> KEYWORD`` (from line index ``begin``) lands:
+    (index, offset, after index, after offset, keyword), or None (no such line)."""
+    found = source.find(label, keywords, begin)
+    if found is None:
+        return None
+    index, offset, kw = found
+    return index, offset, index + 1, source.after(offset), kw
+
+
+def compile_line(interp, source, index: int, offset: int):
+    """The compiled form of the line ``index`` (starting at ``offset``), or _NOT."""
+    raw, nxt = source.line_at(offset)
+    try:
+        parsed, comments = _read(interp, raw)
+        o = parsed["o"]
+        if o is not None and not comments and not parsed["delete"] and o[1] != "sub":
+            line = _control(interp, source, index, offset, nxt, o, raw)
+            if line is not None:
+                return line
+        if _is_assign(interp, parsed, comments):
+            return _assign(interp, source, index, offset, nxt, parsed, raw)
+        line = _block(interp, index, offset, nxt, parsed, comments, raw)
+        if o is None and not comments and not parsed["delete"]:
+            return _move(interp, line, parsed, raw)
+        return line
+    except Exception:  # _Reject, or the check failed: the reader reads it
+        return _NOT
+
+
+def _is_assign(interp, parsed, comments) -> bool:
+    """Settings only, of parameters a compiled line sets itself."""
+    return (parsed["o"] is None and not comments and not parsed["delete"]
+            and bool(parsed["items"]) and all(item[0] == "s" and _plain_key(interp, item[1])
+                                              for item in parsed["items"]))
+
+
+def _plain_key(interp, key) -> bool:
+    if isinstance(key, int):
+        return key in _PLAIN_NUMBERED
+    return isinstance(key, str) and not _special(interp)(key)
+
+
+def _store(key, code: _Code) -> str:
+    if isinstance(key, int):
+        return f"P[{key}]"
+    return f"{'G' if key.startswith('_') else 'L'}[{code.const(key)}]"
+
+
+#: the most settings lines run as one function
+MAX_RUN = 16
+
+
+def _assign(interp, source, index, offset, nxt, parsed, raw):
+    """Settings lines, this one and those right after it (at most MAX_RUN): one function
+    that runs them in order and returns how many it ran (fewer: the next one cannot)."""
+    lines = [(index, offset, nxt, parsed, raw)]
+    while len(lines) < MAX_RUN:
+        at = lines[-1][2]
+        if at >= len(source.data):
+            break
+        more, after = source.line_at(at)
+        try:
+            more_parsed, more_comments = _read(interp, more)
+        except _Reject:
+            break
+        if not _is_assign(interp, more_parsed, more_comments):
+            break
+        lines.append((lines[-1][0] + 1, at, after, more_parsed, more))
+    while lines:
+        try:
+            return _assign_run(interp, lines)
+        except Exception:  # a line of the run is not compiled: the run ends before it
+            if len(lines) == 1:
+                raise
+            lines = lines[:-1]
+    raise _Reject()  # pragma: no cover
+
+
+def _assign_run(interp, lines):
+    special = _special(interp)
+    code = _Code(special)
+    expected: Dict[Any, float] = {}
+    for k, (index, offset, nxt, parsed, raw) in enumerate(lines):
+        one = _Code(special)
+        one.consts = code.consts
+        one.count = code.count
+        if any(special(node_key) for node_key in _names(parsed)):
+            one.add(f"I.line = {index + 1}")  # #<_line> reads it
+        values = [(key, one.value(node)) for _, key, node in parsed["items"]]
+        for key, v in values:
+            one.add(f"{_store(key, one)} = {v}")
+        code.count = one.count
+        code.add("try:")
+        code.lines.extend("    " + line for line in one.lines)
+        code.add("except Exception:")
+        code.add(f"    return {k}")
+        # the check: the reader, on the same made-up values as the code below
+        block = LineReader(lambda key: expected[key] if key in expected else _made_up(key),
+                           lambda name: True, interp.reader.letters).read(raw)
+        if block.words or block.g or block.m or block.o is not None:
+            raise _Reject()
+        for key, value in block.settings:
+            expected[key] = value
+    code.add(f"return {len(lines)}")
+    fn = code.function()
+    table, local, glob = _MadeUpTable(), _MadeUpScope(), _MadeUpScope()
+    if fn(table, local, glob, _MadeUpInterp()) != len(lines):
+        raise _Reject()
+    got = {**table, **local, **glob}
+    if got != expected or len(table) + len(local) + len(glob) != len(got):
+        raise _Reject()
+    first = lines[0]
+    line = _Line(ASSIGN, first[0], first[1], lines[-1][2], fn)
+    line.count = len(lines)
+    line.offsets = tuple(item[1] for item in lines) + (lines[-1][2],)
+    return line
+
+
+def _names(parsed):
+    """The parameter names a line reads or sets."""
+    out = []
+
+    def walk(node):
+        if isinstance(node, tuple):
+            if node and node[0] in ("p", "exists") and isinstance(node[1], str):
+                out.append(node[1])
+            for part in node[1:]:
+                walk(part)
+
+    for item in parsed["items"]:
+        walk(item[2])
+    return out
+
+
+def _block(interp, index, offset, nxt, parsed, comments, raw):
+    code = _Code(_special(interp))
+    code.add(f"b = _Block({code.const(raw)})")
+    if parsed["delete"]:
+        code.add("b.delete = True")
+    if parsed["n"] is not None:
+        code.add(f"b.n = {parsed['n']!r}")
+    if comments:
+        code.add(f"b.comments = list({code.const(tuple(comments))})")
+    for what, key, node in parsed["items"]:
+        if what == "w":
+            code.add(f"_store(b, {key!r}, {code.value(node)})")
+        else:
+            if isinstance(key, tuple):
+                k = code.tmp()
+                code.add(f"{k} = _pnum({code.value(key[1])})")
+            else:
+                k = code.const(key)
+            code.add(f"b.settings.append(({k}, {code.value(node)}))")
+    o = parsed["o"]
+    if o is not None:
+        name, keyword, args, expr_text = o
+        values = [code.value(node) for node in args]
+        code.add(f"b.o = _OWord({code.const(name)}, {keyword!r}, [{', '.join(values)}], "
+                 f"{code.const(expr_text)})")
+    code.add("return b")
+    fn = code.function()
+    made = fn(_MadeUpTable(), _MadeUpScope(), _MadeUpScope(), _MadeUpInterp())
+    if not _same_block(made, _reader(interp).read(raw)):
+        raise _Reject()
+    return _Line(BLOCK, index, offset, nxt, fn)
+
+
+_AXES = "xyzabcuvw"  # LinuxCNC's axes in its order (the interpreter's AXES)
+_MOVE_AXES = frozenset("xyzabc")
+
+
+def _move(interp, line: _Line, parsed, raw) -> _Line:
+    """A plain move: G0 or G1 (or neither: the modal motion) and axis words, nothing
+    else: its axis values as a function, the line as a block kept for when it is not
+    (G93, another motion mode, no feed, a result out of range)."""
+    items = parsed["items"]
+    g = [node for what, letter, node in items if letter == "g"]
+    axes = [(letter, node) for what, letter, node in items if letter != "g"]
+    if (len(g) > 1 or not axes or any(letter not in _MOVE_AXES or letter in interp.axes_off
+                                      for letter, _ in axes)
+            or (g and not (g[0][0] == "num" and g[0][1] in (0.0, 1.0)))):
+        return line
+    code = _Code(_special(interp))
+    code.add(f"return ({''.join(code.value(node) + ', ' for _, node in axes)})")
+    fn = code.function()
+    words = _reader(interp).read(raw).words
+    if fn(_MadeUpTable(), _MadeUpScope(), _MadeUpScope(), _MadeUpInterp()) != \
+            tuple(words[letter] for letter, _ in axes):
+        return line
+    move = _Line(MOVE, line.index, line.here[1], line.next, fn)
+    move.axes = tuple(_AXES.index(letter) for letter, _ in axes)
+    move.motion = None if not g else int(g[0][1]) * 10
+    move.n = parsed["n"]
+    move.block_fn = line.fn
+    return move
+
+
+def _control(interp, source, index, offset, nxt, o, raw) -> Optional[_Line]:
+    """An O-word line of control flow, or None (made a block instead)."""
+    name, keyword, args, expr_text = o
+    block = _reader(interp).read(raw)
+    if block.o is None or (block.o.name, block.o.keyword, block.o.expr_text) != \
+            (name, keyword, expr_text):
+        raise _Reject()
+    kind = _KIND_OF[keyword]
+    begin = index + 1  # where the interpreter searches from: the line after this one
+    fn = None
+    if kind == CALL:
+        code = _Code(_special(interp))
+        code.add(f"return [{', '.join(code.value(node) for node in args)}]")
+        fn = code.function()
+        if fn(_MadeUpTable(), _MadeUpScope(), _MadeUpScope(), _MadeUpInterp()) != block.o.args:
+            raise _Reject()
+    elif kind in (IF, WHILE, REPEAT) or (kind == RETURN and expr_text):
+        fn = _condition_fn(interp, expr_text)
+        if fn is None:
+            return None
+    line = _Line(kind, index, offset, nxt, fn, name)
+    if kind == IF:
+        line.chain = _if_chain(interp, source, name, begin)
+    elif kind == ELSE:
+        line.end = _after(_target(source, name, ("endif",), begin))
+    elif kind == WHILE:
+        line.end = _after(_target(source, name, ("endwhile",), begin))
+    elif kind == REPEAT:
+        line.end = _after(_target(source, name, ("endrepeat",), begin))
+    elif kind in (BREAK, CONTINUE):
+        line.ends = {"while": _target(source, name, ("endwhile",), begin),
+                     "do": _target(source, name, ("while",), begin)}
+    return line
+
+
+def _after(target) -> Optional[Tuple[int, int]]:
+    return None if target is None else (target[2], target[3])
+
+
+def _if_chain(interp, source, label: str, begin: int) -> list:
+    """What a false ``if`` goes through, in order: (keyword, index, offset, after index,
+    after offset, the elseif's condition or None); None last where the search ends
+    without an endif (the interpreter's error)."""
+    chain: List[Any] = []
+    while True:
+        found = _target(source, label, ("elseif", "else", "endif"), begin)
+        if found is None:
+            chain.append(None)
+            return chain
+        index, offset, after, after_offset, kw = found
+        cond = None
+        if kw == "elseif":
+            try:
+                parsed, _ = _read(interp, source.line_at(offset)[0])
+                if parsed["o"] is not None and parsed["o"][3]:
+                    cond = _condition_fn(interp, parsed["o"][3])
+            except Exception:
+                cond = None
+        chain.append((kw, index, offset, after, after_offset, cond))
+        if kw != "elseif":
+            return chain
+        begin = after
+
+
+# -- running ----------------------------------------------------------------------------
+
+#: a line is compiled when it runs for the COMPILE_AT-th time (compiling one costs about
+#: as much as reading it four times)
+COMPILE_AT = 4
+#: lines of one file remembered as run (a long program run once is read as before
+#: past them, in constant memory), and lines one interpreter compiles
+MAX_LINES_KEPT = 200_000
+MAX_COMPILED = 20_000
+_COUNT = "compiled lines"  # (the cache's count of them, beside its files)
+
+
+def _entry(interp, frame, index: int, offset: int):
+    """The compiled line at ``offset`` of the frame's file, compiling it on its second
+    run: (line or None, the file's cache)."""
+    caches = interp._compiled
+    cache = caches.get(frame.source)
+    if cache is None:
+        cache = caches[frame.source] = {}
+    entry = cache.get(offset)
+    if entry.__class__ is _Line:
+        return entry, cache
+    if offset >= len(frame.source.data):  # the end of the file: the interpreter's
+        return None, cache
+    if entry is None:
+        if len(cache) < MAX_LINES_KEPT:
+            cache[offset] = 1
+        return None, cache
+    if entry.__class__ is int:
+        if entry < COMPILE_AT - 1:
+            cache[offset] = entry + 1
+            return None, cache
+        count = caches.get(_COUNT, 0)
+        if count >= MAX_COMPILED:
+            return None, cache
+        caches[_COUNT] = count + 1
+        entry = cache[offset] = compile_line(interp, frame.source, index, offset)
+    return (entry if entry.__class__ is _Line else None), cache
+
+
+def run_lines(interp, frame):
+    """Run the line the interpreter is at (``frame.start``, counted) compiled, and the
+    lines after it while they are compiled, yielding the commands they emit; returns
+    False if this line has no compiled form or cannot go on, and nothing was done (the
+    interpreter reads it).  A generator, run inside the interpreter's loop: an error of
+    a line is raised with the interpreter's file and line, which are kept up to date."""
+    entry, cache = _entry(interp, frame, frame.index - 1, frame.start)
+    if entry is None or interp.executed + entry.count - 1 > interp.max_lines:
+        return False
+    I = interp
+    P, G, L = I.params, I.globals, frame.locals
+    source = frame.source
+    first = True
+    block = None
+    while True:
+        kind = entry.kind
+        try:
+            if kind == ASSIGN:
+                done = entry.fn(P, L, G, I)
+                if done != entry.count:  # line `done` of the run cannot: the others ran
+                    if done == 0:
+                        raise _Fallback()
+                    frame.index = entry.index + done
+                    frame.offset = entry.offsets[done]
+                    I.executed += done - 1
+                    I.line = entry.index + done
+                    return True
+                if done > 1:
+                    frame.index = entry.index + done
+                    frame.offset = entry.offsets[done]
+                    I.executed += done - 1
+            elif kind == MOVE:
+                values = entry.fn(P, L, G, I)
+                motion = I.motion if entry.motion is None else entry.motion
+                if (I.inverse_time or (motion != 10 and motion != 0)
+                        or (motion == 10 and I.feed == 0.0)):
+                    block = entry.block_fn(P, L, G, I)  # not a plain move now: a line
+                    kind = BLOCK
+            elif kind == BLOCK:
+                block = entry.fn(P, L, G, I)
+            elif kind == IF:
+                if entry.fn(P, L, G, I) != 0.0:
+                    I._open(frame, "if", entry.label, entry.here, True)
+                else:
+                    _skip_if(I, frame, entry, P, L, G)
+            elif kind == CALL:
+                label = entry.label
+                if label not in I.subs or len(I.frames) > limits.MAX_CALL_DEPTH:
+                    raise _Fallback()
+                args = entry.fn(P, L, G, I)
+                I._call(label, args, frame)
+            elif kind == RETURN:
+                if len(I.frames) == 1 or frame.sub_name != entry.label:
+                    raise _Fallback()
+                if entry.fn is not None:
+                    value = entry.fn(P, L, G, I)
+                    G["_value"] = value
+                    G["_value_returned"] = 1.0
+                else:
+                    G["_value"] = 0.0
+                    G["_value_returned"] = 0.0
+                I._return(frame)
+            elif kind == WHILE:
+                value = entry.fn(P, L, G, I)
+                top = I._find_control(frame, _DO, entry.label)
+                if top is not None:  # the end of a do ... while
+                    if value != 0.0:
+                        I._back_to(frame, top)
+                        frame.goto_after(top[2], top[3])
+                    else:
+                        I._close(frame, top)
+                else:
+                    top = I._find_control(frame, _WHILE, entry.label)
+                    if value != 0.0:
+                        if top is None:
+                            I._open(frame, "while", entry.label, entry.here, None)
+                    else:
+                        if entry.end is None:
+                            raise _Fallback()
+                        if top is not None:
+                            I._close(frame, top)
+                        frame.index, frame.offset = entry.end
+            elif kind == ENDWHILE:
+                top = I._find_control(frame, _WHILE, entry.label)
+                if top is None:
+                    raise _Fallback()
+                I._back_to(frame, top)
+                frame.goto(top[2], top[3])
+            elif kind == REPEAT:
+                count = entry.fn(P, L, G, I)
+                if count >= 1:
+                    I._open(frame, "repeat", entry.label, entry.here, int(count))
+                else:
+                    if entry.end is None:
+                        raise _Fallback()
+                    frame.index, frame.offset = entry.end
+            elif kind == ENDREPEAT:
+                top = I._find_control(frame, _REPEAT, entry.label)
+                if top is None:
+                    raise _Fallback()
+                top[4] -= 1
+                if top[4] > 0:
+                    I._back_to(frame, top)
+                    frame.goto_after(top[2], top[3])
+                else:
+                    I._close(frame, top)
+            elif kind == DO:
+                I._open(frame, "do", entry.label, entry.here, None)
+            elif kind == ELSE:
+                top = I._find_control(frame, _IF, entry.label)
+                if top is None or entry.end is None:
+                    raise _Fallback()
+                I._close(frame, top)
+                frame.index, frame.offset = entry.end
+            elif kind == ENDIF:
+                top = I._find_control(frame, _IF, entry.label)
+                if top is None:
+                    raise _Fallback()
+                I._close(frame, top)
+            else:  # BREAK, CONTINUE
+                top = I._find_control(frame, _LOOPS, entry.label)
+                end = None if top is None else entry.ends[top[0]]
+                if end is None:
+                    raise _Fallback()
+                if kind == BREAK:
+                    I._close(frame, top)
+                    frame.index, frame.offset = end[2], end[3]
+                else:
+                    I._back_to(frame, top)
+                    if top[0] == "while":
+                        frame.goto(top[2], top[3])
+                    else:
+                        frame.index, frame.offset = end[0], end[1]
+        except Exception:
+            # a compiled line computes before it changes anything: nothing was changed,
+            # and the interpreter runs this line from its text (and so says what is wrong)
+            I.line = entry.index + 1
+            if first:
+                return False
+            frame.index, frame.offset = entry.index, entry.here[1]
+            I.executed -= 1
+            return True
+        if kind == MOVE:
+            end = I.pos[:]
+            if I.absolute:
+                for axis, value in zip(entry.axes, values):
+                    end[axis] = value
+            else:
+                for axis, value in zip(entry.axes, values):
+                    end[axis] += value
+            total = sum(end)
+            if total - total == 0.0:  # (else as any line: the interpreter refuses it)
+                I.n = entry.n
+                I.motion = motion
+                I.emit("STRAIGHT_FEED" if motion == 10 else "STRAIGHT_TRAVERSE",
+                       *end[:I.width])
+                I.pos = end
+            else:
+                I.n = None
+                I._block(entry.block_fn(P, L, G, I), frame)
+            out = I.out
+            I.out = []
+            yield from out
+        elif kind == BLOCK:
+            I.n = None
+            I._block(block, frame)  # its errors are the line's, as the interpreter's own
+            if I.out:
+                out = I.out
+                I.out = []
+                yield from out
+            if I.ended or I._wait_pending is not None:
+                return True
+        if I.frames[-1] is not frame:  # a call, a return
+            frame = I.frames[-1]
+            L = frame.locals
+            I.file = frame.source.path
+        first = False
+        # the next line, counted as the interpreter counts it
+        offset = frame.offset
+        if frame.source is not source:
+            source = frame.source
+            entry = None
+        else:
+            entry = cache.get(offset)
+        if entry.__class__ is not _Line:
+            entry, cache = _entry(I, frame, frame.index, offset)
+            if entry is None:
+                return True
+        if I.executed + entry.count > I.max_lines:
+            return True  # the interpreter stops there
+        frame.start = offset
+        frame.index = entry.index + 1
+        frame.offset = entry.next
+        I.line = entry.index + 1
+        I.executed += 1
+
+
+def _skip_if(I, frame, entry, P, L, G) -> None:
+    """From a false if: through the elseif conditions to the branch taken, or past the
+    endif (as the interpreter's _skip_if, with the lines found when compiled)."""
+    label = entry.label
+    for step in entry.chain:
+        if step is None:
+            raise _Fallback()
+        kw, index, offset, after, after_offset, cond = step
+        if kw == "elseif":
+            if cond is None:
+                raise _Fallback()
+            I.line = index + 1  # (#<_line> in the condition: the elseif's line)
+            if cond(P, L, G, I) == 0.0:
+                continue
+        frame.index, frame.offset = after, after_offset
+        if kw != "endif":
+            I._open(frame, "if", label, (index, offset), True)
+        return
+    raise _Fallback()  # pragma: no cover (a chain ends with endif, else or None)
