@@ -320,7 +320,17 @@ _NAMESPACE = {"_F": _Fallback, "_binary": binary, "_unary": unary, "_atan2d": _a
               "_mod": _mod, "_pow": _pow, "_sind": _sind, "_cosd": _cosd, "_tand": _tand,
               "_pnum": parameter_number, "_store": store_word, "_Block": Block,
               "_OWord": OWord}
-_COMPARE = {"gt": ">", "ge": ">=", "lt": "<", "le": "<="}
+# reader.binary's operations as Python expressions (a division by zero raises
+# ZeroDivisionError; MOD and ** through functions that raise where binary refuses)
+_BINARY = {"+": "{a} + {b}", "-": "{a} - {b}", "*": "{a} * {b}", "/": "{a} / {b}",
+           "mod": "_mod({a}, {b})", "**": "_pow({a}, {b})",
+           "eq": "1.0 if abs({a} - {b}) < %r else 0.0" % TOLERANCE_EQUAL,
+           "ne": "1.0 if abs({a} - {b}) >= %r else 0.0" % TOLERANCE_EQUAL,
+           "gt": "1.0 if {a} > {b} else 0.0", "ge": "1.0 if {a} >= {b} else 0.0",
+           "lt": "1.0 if {a} < {b} else 0.0", "le": "1.0 if {a} <= {b} else 0.0",
+           "and": "1.0 if ({a} != 0.0 and {b} != 0.0) else 0.0",
+           "or": "1.0 if ({a} != 0.0 or {b} != 0.0) else 0.0",
+           "xor": "1.0 if (({a} != 0.0) != ({b} != 0.0)) else 0.0"}
 _TRIG = {"sin": "_sind", "cos": "_cosd", "tan": "_tand"}
 
 
@@ -388,26 +398,7 @@ class _Code:
             a = self.value(node[2])
             b = self.value(node[3])
             t = self.tmp()
-            if op in ("+", "-", "*", "/"):  # a division by zero raises ZeroDivisionError
-                self.add(f"{t} = {a} {op} {b}")
-            elif op == "mod":
-                self.add(f"{t} = _mod({a}, {b})")
-            elif op == "**":
-                self.add(f"{t} = _pow({a}, {b})")
-            elif op == "eq":
-                self.add(f"{t} = 1.0 if abs({a} - {b}) < {TOLERANCE_EQUAL!r} else 0.0")
-            elif op == "ne":
-                self.add(f"{t} = 1.0 if abs({a} - {b}) >= {TOLERANCE_EQUAL!r} else 0.0")
-            elif op in _COMPARE:
-                self.add(f"{t} = 1.0 if {a} {_COMPARE[op]} {b} else 0.0")
-            elif op == "and":
-                self.add(f"{t} = 1.0 if ({a} != 0.0 and {b} != 0.0) else 0.0")
-            elif op == "or":
-                self.add(f"{t} = 1.0 if ({a} != 0.0 or {b} != 0.0) else 0.0")
-            elif op == "xor":
-                self.add(f"{t} = 1.0 if (({a} != 0.0) != ({b} != 0.0)) else 0.0")
-            else:  # pragma: no cover (OPERATORS has no other)
-                raise _Reject()
+            self.add(f"{t} = " + _BINARY[op].format(a=a, b=b))
             return t
         if kind == "fn":
             v = self.value(node[2])
