@@ -36,6 +36,7 @@ import zlib
 from typing import Any, Dict, List, Optional, Tuple
 
 from .. import limits
+from .canon import Canon
 from .errors import ProgramError
 from .reader import (FUNCTIONS, MAX_LINE, O_KEYWORDS, OPERATORS, TOLERANCE_EQUAL, Block,
                      LineReader, OWord, _atan2d, _cosd, _is_integer, _power, _sind, _tand,
@@ -337,10 +338,11 @@ _TRIG = {"sin": "_sind", "cos": "_cosd", "tan": "_tand"}
 class _Code:
     """Python statements computing expression trees, into temporaries."""
 
-    def __init__(self, special):
+    def __init__(self, special, line: int):
         self.lines: List[str] = []
         self.count = 0
         self.special = special  # name -> whether it is one of the interpreter's own
+        self.line = line  # the line's number, for #<_line>
         self.consts: Dict[str, Any] = {}
 
     def tmp(self) -> str:
@@ -366,7 +368,8 @@ class _Code:
                 self.check(t)
             else:
                 self.add(f"{t} = I.get_param({key})")
-        elif self.special(key):
+        elif self.special(key):  # (#<_line> among them: the interpreter's line is set)
+            self.add(f"I.line = {self.line}")
             self.add(f"{t} = I.get_param({self.const(key)})")
         else:
             self.add(f"{t} = {'G' if key.startswith('_') else 'L'}[{self.const(key)}]")
@@ -476,12 +479,12 @@ def _special(interp):
     return lambda name: name.startswith("_") and interp._named_special(name) is not None
 
 
-def _condition_fn(interp, text: str):
+def _condition_fn(interp, text: str, line: int):
     """The compiled value of an O-word's condition, checked against the reader's; None
     where the reader would refuse it or it is not compiled."""
     try:
         node = _Parser(text, interp.reader.letters).condition()
-        code = _Code(_special(interp))
+        code = _Code(_special(interp), line)
         code.add(f"return {code.value(node)}")
         fn = code.function()
         if fn(_MadeUpTable(), _MadeUpScope(), _MadeUpScope(), _MadeUpInterp()) != \
@@ -584,14 +587,12 @@ def _assign(interp, source, index, offset, nxt, parsed, raw):
 
 def _assign_run(interp, lines):
     special = _special(interp)
-    code = _Code(special)
+    code = _Code(special, lines[0][0] + 1)
     expected: Dict[Any, float] = {}
     for k, (index, offset, nxt, parsed, raw) in enumerate(lines):
-        one = _Code(special)
+        one = _Code(special, index + 1)
         one.consts = code.consts
         one.count = code.count
-        if any(special(node_key) for node_key in _names(parsed)):
-            one.add(f"I.line = {index + 1}")  # #<_line> reads it
         values = [(key, one.value(node)) for _, key, node in parsed["items"]]
         for key, v in values:
             one.add(f"{_store(key, one)} = {v}")
@@ -622,24 +623,8 @@ def _assign_run(interp, lines):
     return line
 
 
-def _names(parsed):
-    """The parameter names a line reads or sets."""
-    out = []
-
-    def walk(node):
-        if isinstance(node, tuple):
-            if node and node[0] in ("p", "exists") and isinstance(node[1], str):
-                out.append(node[1])
-            for part in node[1:]:
-                walk(part)
-
-    for item in parsed["items"]:
-        walk(item[2])
-    return out
-
-
 def _block(interp, index, offset, nxt, parsed, comments, raw):
-    code = _Code(_special(interp))
+    code = _Code(_special(interp), index + 1)
     code.add(f"b = _Block({code.const(raw)})")
     if parsed["delete"]:
         code.add("b.delete = True")
@@ -686,7 +671,7 @@ def _move(interp, line: _Line, parsed, raw) -> _Line:
                                       for letter, _ in axes)
             or (g and not (g[0][0] == "num" and g[0][1] in (0.0, 1.0)))):
         return line
-    code = _Code(_special(interp))
+    code = _Code(_special(interp), line.index + 1)
     code.add(f"return ({''.join(code.value(node) + ', ' for _, node in axes)})")
     fn = code.function()
     words = _reader(interp).read(raw).words
@@ -712,13 +697,13 @@ def _control(interp, source, index, offset, nxt, o, raw) -> Optional[_Line]:
     begin = index + 1  # where the interpreter searches from: the line after this one
     fn = None
     if kind == CALL:
-        code = _Code(_special(interp))
+        code = _Code(_special(interp), index + 1)
         code.add(f"return [{', '.join(code.value(node) for node in args)}]")
         fn = code.function()
         if fn(_MadeUpTable(), _MadeUpScope(), _MadeUpScope(), _MadeUpInterp()) != block.o.args:
             raise _Reject()
     elif kind in (IF, WHILE, REPEAT) or (kind == RETURN and expr_text):
-        fn = _condition_fn(interp, expr_text)
+        fn = _condition_fn(interp, expr_text, index + 1)
         if fn is None:
             return None
     line = _Line(kind, index, offset, nxt, fn, name)
@@ -756,7 +741,7 @@ def _if_chain(interp, source, label: str, begin: int) -> list:
             try:
                 parsed, _ = _read(interp, source.line_at(offset)[0])
                 if parsed["o"] is not None and parsed["o"][3]:
-                    cond = _condition_fn(interp, parsed["o"][3])
+                    cond = _condition_fn(interp, parsed["o"][3], index + 1)
             except Exception:
                 cond = None
         chain.append((kw, index, offset, after, after_offset, cond))
@@ -837,6 +822,7 @@ def run_lines(interp, frame):
                     frame.offset = entry.offsets[done]
                     I.executed += done - 1
             elif kind == MOVE:
+                I.line = entry.index + 1
                 values = entry.fn(P, L, G, I)
                 motion = I.motion if entry.motion is None else entry.motion
                 if (I.inverse_time or (motion != 10 and motion != 0)
@@ -844,6 +830,7 @@ def run_lines(interp, frame):
                     block = entry.block_fn(P, L, G, I)  # not a plain move now: a line
                     kind = BLOCK
             elif kind == BLOCK:
+                I.line = entry.index + 1
                 block = entry.fn(P, L, G, I)
             elif kind == IF:
                 if entry.fn(P, L, G, I) != 0.0:
@@ -959,17 +946,20 @@ def run_lines(interp, frame):
             if total - total == 0.0:  # (else as any line: the interpreter refuses it)
                 I.n = entry.n
                 I.motion = motion
-                I.emit("STRAIGHT_FEED" if motion == 10 else "STRAIGHT_TRAVERSE",
-                       *end[:I.width])
                 I.pos = end
+                # (the values are finite: what the interpreter's emit checks)
+                yield Canon("STRAIGHT_FEED" if motion == 10 else "STRAIGHT_TRAVERSE",
+                            tuple(end[:I.width]), I.file, I.line, entry.n)
             else:
                 I.n = None
+                frame.start = entry.here[1]
                 I._block(entry.block_fn(P, L, G, I), frame)
-            out = I.out
-            I.out = []
-            yield from out
+                out = I.out
+                I.out = []
+                yield from out
         elif kind == BLOCK:
             I.n = None
+            frame.start = entry.here[1]
             I._block(block, frame)  # its errors are the line's, as the interpreter's own
             if I.out:
                 out = I.out
@@ -977,7 +967,11 @@ def run_lines(interp, frame):
                 yield from out
             if I.ended or I._wait_pending is not None:
                 return True
-        if I.frames[-1] is not frame:  # a call, a return
+            if I.frames[-1] is not frame:  # an O-word line read as a block: a call...
+                frame = I.frames[-1]
+                L = frame.locals
+                I.file = frame.source.path
+        elif kind == CALL or kind == RETURN:
             frame = I.frames[-1]
             L = frame.locals
             I.file = frame.source.path
@@ -995,10 +989,9 @@ def run_lines(interp, frame):
                 return True
         if I.executed + entry.count > I.max_lines:
             return True  # the interpreter stops there
-        frame.start = offset
+        # (frame.start and the interpreter's line: set where a line needs them)
         frame.index = entry.index + 1
         frame.offset = entry.next
-        I.line = entry.index + 1
         I.executed += 1
 
 
