@@ -43,8 +43,10 @@ from .reader import (FUNCTIONS, MAX_LINE, O_KEYWORDS, OPERATORS, TOLERANCE_EQUAL
                      binary, parameter_number, split_comments, store_word, unary)
 
 # line kinds
-ASSIGN, BLOCK, IF, ELSE, ENDIF, DO, WHILE, ENDWHILE, REPEAT, ENDREPEAT, BREAK, CONTINUE, \
-    CALL, RETURN, MOVE = range(15)
+# (in the order the runner tests for them; from CALL on, a line changes more than its
+# frame's place and the parameters)
+ASSIGN, WHILE, ENDWHILE, ENDREPEAT, REPEAT, IF, ENDIF, ELSE, DO, BREAK, CONTINUE, \
+    CALL, RETURN, MOVE, BLOCK = range(15)
 _KIND_OF = {"if": IF, "elseif": ELSE, "else": ELSE, "endif": ENDIF, "do": DO,
             "while": WHILE, "endwhile": ENDWHILE, "repeat": REPEAT, "endrepeat": ENDREPEAT,
             "break": BREAK, "continue": CONTINUE, "call": CALL, "return": RETURN,
@@ -821,22 +823,96 @@ def run_lines(interp, frame):
                     frame.index = entry.index + done
                     frame.offset = entry.offsets[done]
                     I.executed += done - 1
-            elif kind == MOVE:
-                I.line = entry.index + 1
-                values = entry.fn(P, L, G, I)
-                motion = I.motion if entry.motion is None else entry.motion
-                if (I.inverse_time or (motion != 10 and motion != 0)
-                        or (motion == 10 and I.feed == 0.0)):
-                    block = entry.block_fn(P, L, G, I)  # not a plain move now: a line
-                    kind = BLOCK
-            elif kind == BLOCK:
-                I.line = entry.index + 1
-                block = entry.fn(P, L, G, I)
+            elif kind == WHILE:
+                value = entry.fn(P, L, G, I)
+                label = entry.label
+                controls = frame.controls
+                top = controls[-1] if controls else None
+                if top is None or top[1] != label or top[0] != "do":
+                    top = I._find_control(frame, _DO, label)
+                if top is not None:  # the end of a do ... while
+                    if value != 0.0:
+                        I._back_to(frame, top)
+                        frame.goto_after(top[2], top[3])
+                    else:
+                        I._close(frame, top)
+                else:
+                    top = controls[-1] if controls else None
+                    if top is None or top[1] != label or top[0] != "while":
+                        top = I._find_control(frame, _WHILE, label)
+                    if value != 0.0:
+                        if top is None:
+                            I._open(frame, "while", label, entry.here, None)
+                    else:
+                        if entry.end is None:
+                            raise _Fallback()
+                        if top is not None:
+                            I._close(frame, top)
+                        frame.index, frame.offset = entry.end
+            elif kind == ENDWHILE:
+                controls = frame.controls
+                top = controls[-1] if controls else None
+                if top is None or top[1] != entry.label or top[0] != "while":
+                    top = I._find_control(frame, _WHILE, entry.label)
+                    if top is None:
+                        raise _Fallback()
+                    I._back_to(frame, top)
+                frame.index, frame.offset = top[2], top[3]
+            elif kind == ENDREPEAT:
+                controls = frame.controls
+                top = controls[-1] if controls else None
+                inner = top is None or top[1] != entry.label or top[0] != "repeat"
+                if inner:  # (blocks left open inside the loop)
+                    top = I._find_control(frame, _REPEAT, entry.label)
+                    if top is None:
+                        raise _Fallback()
+                top[4] -= 1
+                if top[4] > 0:
+                    if inner:
+                        I._back_to(frame, top)
+                    frame.goto_after(top[2], top[3])
+                else:
+                    I._close(frame, top)
+            elif kind == REPEAT:
+                count = entry.fn(P, L, G, I)
+                if count >= 1:
+                    I._open(frame, "repeat", entry.label, entry.here, int(count))
+                else:
+                    if entry.end is None:
+                        raise _Fallback()
+                    frame.index, frame.offset = entry.end
             elif kind == IF:
                 if entry.fn(P, L, G, I) != 0.0:
                     I._open(frame, "if", entry.label, entry.here, True)
                 else:
                     _skip_if(I, frame, entry, P, L, G)
+            elif kind == ENDIF:
+                top = I._find_control(frame, _IF, entry.label)
+                if top is None:
+                    raise _Fallback()
+                I._close(frame, top)
+            elif kind == ELSE:
+                top = I._find_control(frame, _IF, entry.label)
+                if top is None or entry.end is None:
+                    raise _Fallback()
+                I._close(frame, top)
+                frame.index, frame.offset = entry.end
+            elif kind == DO:
+                I._open(frame, "do", entry.label, entry.here, None)
+            elif kind == BREAK or kind == CONTINUE:
+                top = I._find_control(frame, _LOOPS, entry.label)
+                end = None if top is None else entry.ends[top[0]]
+                if end is None:
+                    raise _Fallback()
+                if kind == BREAK:
+                    I._close(frame, top)
+                    frame.index, frame.offset = end[2], end[3]
+                else:
+                    I._back_to(frame, top)
+                    if top[0] == "while":
+                        frame.goto(top[2], top[3])
+                    else:
+                        frame.index, frame.offset = end[0], end[1]
             elif kind == CALL:
                 label = entry.label
                 if label not in I.subs or len(I.frames) > limits.MAX_CALL_DEPTH:
@@ -854,77 +930,17 @@ def run_lines(interp, frame):
                     G["_value"] = 0.0
                     G["_value_returned"] = 0.0
                 I._return(frame)
-            elif kind == WHILE:
-                value = entry.fn(P, L, G, I)
-                top = I._find_control(frame, _DO, entry.label)
-                if top is not None:  # the end of a do ... while
-                    if value != 0.0:
-                        I._back_to(frame, top)
-                        frame.goto_after(top[2], top[3])
-                    else:
-                        I._close(frame, top)
-                else:
-                    top = I._find_control(frame, _WHILE, entry.label)
-                    if value != 0.0:
-                        if top is None:
-                            I._open(frame, "while", entry.label, entry.here, None)
-                    else:
-                        if entry.end is None:
-                            raise _Fallback()
-                        if top is not None:
-                            I._close(frame, top)
-                        frame.index, frame.offset = entry.end
-            elif kind == ENDWHILE:
-                top = I._find_control(frame, _WHILE, entry.label)
-                if top is None:
-                    raise _Fallback()
-                I._back_to(frame, top)
-                frame.goto(top[2], top[3])
-            elif kind == REPEAT:
-                count = entry.fn(P, L, G, I)
-                if count >= 1:
-                    I._open(frame, "repeat", entry.label, entry.here, int(count))
-                else:
-                    if entry.end is None:
-                        raise _Fallback()
-                    frame.index, frame.offset = entry.end
-            elif kind == ENDREPEAT:
-                top = I._find_control(frame, _REPEAT, entry.label)
-                if top is None:
-                    raise _Fallback()
-                top[4] -= 1
-                if top[4] > 0:
-                    I._back_to(frame, top)
-                    frame.goto_after(top[2], top[3])
-                else:
-                    I._close(frame, top)
-            elif kind == DO:
-                I._open(frame, "do", entry.label, entry.here, None)
-            elif kind == ELSE:
-                top = I._find_control(frame, _IF, entry.label)
-                if top is None or entry.end is None:
-                    raise _Fallback()
-                I._close(frame, top)
-                frame.index, frame.offset = entry.end
-            elif kind == ENDIF:
-                top = I._find_control(frame, _IF, entry.label)
-                if top is None:
-                    raise _Fallback()
-                I._close(frame, top)
-            else:  # BREAK, CONTINUE
-                top = I._find_control(frame, _LOOPS, entry.label)
-                end = None if top is None else entry.ends[top[0]]
-                if end is None:
-                    raise _Fallback()
-                if kind == BREAK:
-                    I._close(frame, top)
-                    frame.index, frame.offset = end[2], end[3]
-                else:
-                    I._back_to(frame, top)
-                    if top[0] == "while":
-                        frame.goto(top[2], top[3])
-                    else:
-                        frame.index, frame.offset = end[0], end[1]
+            elif kind == MOVE:
+                I.line = entry.index + 1
+                values = entry.fn(P, L, G, I)
+                motion = I.motion if entry.motion is None else entry.motion
+                if (I.inverse_time or (motion != 10 and motion != 0)
+                        or (motion == 10 and I.feed == 0.0)):
+                    block = entry.block_fn(P, L, G, I)  # not a plain move now: a line
+                    kind = BLOCK
+            else:  # BLOCK
+                I.line = entry.index + 1
+                block = entry.fn(P, L, G, I)
         except Exception:
             # a compiled line computes before it changes anything: nothing was changed,
             # and the interpreter runs this line from its text (and so says what is wrong)
@@ -934,7 +950,9 @@ def run_lines(interp, frame):
             frame.index, frame.offset = entry.index, entry.here[1]
             I.executed -= 1
             return True
-        if kind == MOVE:
+        if kind < CALL:
+            pass
+        elif kind == MOVE:
             end = I.pos[:]
             if I.absolute:
                 for axis, value in zip(entry.axes, values):
@@ -971,7 +989,7 @@ def run_lines(interp, frame):
                 frame = I.frames[-1]
                 L = frame.locals
                 I.file = frame.source.path
-        elif kind == CALL or kind == RETURN:
+        else:  # CALL, RETURN
             frame = I.frames[-1]
             L = frame.locals
             I.file = frame.source.path
