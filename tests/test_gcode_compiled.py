@@ -50,6 +50,14 @@ def compiled_count(interp) -> int:
                for entry in cache.values() if isinstance(entry, compiled_lines._Line))
 
 
+def compiled_texts(interp):
+    """The lines compiled to code that computes (not blocks the interpreter reads on)."""
+    return [source.line_at(offset)[0] for source, cache in interp._compiled.items()
+            if isinstance(cache, dict)
+            for offset, entry in cache.items() if isinstance(entry, compiled_lines._Line)
+            and entry.kind != compiled_lines.BLOCK]
+
+
 # -- generated programs ------------------------------------------------------------------
 
 NAMES = ["#<a>", "#<b>", "#<_g>", "#1", "#2", "#31", "#<_value>", "#<n>"]
@@ -372,3 +380,20 @@ def test_the_switch_is_honoured(tmp_path):
     path.write_text("#<n> = 0\no1 while [#<n> LT 50]\n#<n> = [#<n> + 1]\no1 endwhile\nM2\n")
     assert run(path, False)[3]._compiled is None
     assert compiled_count(run(path, True)[3]) >= 3
+
+
+def test_a_compiled_form_unlike_the_reader_is_not_used(tmp_path, monkeypatch):
+    """The check when a line is compiled: code that computes another value than the
+    reader (here + compiled as -) is refused, the lines are read from their text, and
+    the results stay the reader's.  (The check is one set of made-up values: a condition
+    that comes out the same for them, true or false, is not told apart by it.)"""
+    path = tmp_path / "p.ngc"
+    path.write_text("#<n> = 0\no1 while [#<n> LT 8]\n#<a> = [#<n> + 2]\nG0 X[#<a> + 1]\n"
+                    "o<s> call [#<n> + 1]\n#<n> = [#<n> + 1]\no1 endwhile\nM2\n"
+                    "o<s> sub\nG0 Y#1\no<s> return [#1 + 1]\no<s> endsub\n")
+    good = same(path)
+    monkeypatch.setitem(compiled_lines._BINARY, "+", "{a} - {b}")
+    bad = same(path)
+    assert bad[0] == good[0] and 0 < compiled_count(bad[3]) < compiled_count(good[3])
+    assert not any("+" in text for text in compiled_texts(bad[3]))
+    assert sum("+" in text for text in compiled_texts(good[3])) == 5

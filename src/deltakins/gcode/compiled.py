@@ -739,10 +739,13 @@ def _if_chain(interp, source, label: str, begin: int) -> list:
             return chain
         index, offset, after, after_offset, kw = found
         cond = None
-        if kw == "elseif":
+        if kw == "elseif":  # its condition as the interpreter reads it (else None)
             try:
-                parsed, _ = _read(interp, source.line_at(offset)[0])
-                if parsed["o"] is not None and parsed["o"][3]:
+                raw = source.line_at(offset)[0]
+                parsed, _ = _read(interp, raw)
+                block = _reader(interp).read(raw)
+                if (parsed["o"] is not None and parsed["o"][3] and block.o is not None
+                        and block.o.expr_text == parsed["o"][3]):
                     cond = _condition_fn(interp, parsed["o"][3], index + 1)
             except Exception:
                 cond = None
