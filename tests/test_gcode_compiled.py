@@ -296,8 +296,9 @@ def test_nan_and_inf_never_reach_a_call(tmp_path):
 
 CASES = {
     "line number in a loop": "#<n> = 0\no1 while [#<n> LT 5]\n#<l> = #<_line>\n"
-                             "(DEBUG, #<l> #<_line>)\no2 if [#<n> GT 10]\no2 elseif [#<_line> EQ 6]\n"
-                             "G0 X#<_line>\no2 endif\n#<n> = [#<n> + 1]\no1 endwhile\nM2\n",
+                             "(DEBUG, #<l> #<_line>)\no2 if [#<n> GT 10]\n"
+                             "o2 elseif [#<_line> EQ 6]\nG0 X#<_line>\no2 endif\n"
+                             "#<n> = [#<n> + 1]\no1 endwhile\nM2\n",
     "locals per call": "o<s> sub\n#<v> = [#1 + 1]\n#<_seen> = EXISTS[#<w>]\n#<w> = 1\n"
                        "G0 X#<v> Y#<_seen>\no<s> endsub\n#<n> = 0\no1 while [#<n> LT 6]\n"
                        "o<s> call [#<n>]\n#<n> = [#<n> + 1]\no1 endwhile\n"
@@ -306,7 +307,8 @@ CASES = {
                                "o1 endrepeat\nM2\n",
     "return values": "o<f> sub\no<f> if [#1 GT 2]\no<f> return [#1 * 10]\no<f> endif\n"
                      "o<f> endsub\n#<n> = 0\no1 do\no<f> call [#<n>]\n"
-                     "G0 X#<_value> Y#<_value_returned>\n#<n> = [#<n> + 1]\no1 while [#<n> LT 6]\nM2\n",
+                     "G0 X#<_value> Y#<_value_returned>\n#<n> = [#<n> + 1]\n"
+                     "o1 while [#<n> LT 6]\nM2\n",
     "recursion too deep": "o<r> sub\no<r> call [#1 + 1]\no<r> endsub\no1 repeat [5]\n"
                           "o<r> call [0]\no1 endrepeat\nM2\n",
     "break and continue": "#<n> = 0\no1 while [#<n> LT 20]\n#<n> = [#<n> + 1]\n"
@@ -315,8 +317,8 @@ CASES = {
                           "#<k> = 0\no4 do\n#<k> = [#<k> + 1]\no5 if [#<k> EQ 2]\no4 continue\n"
                           "o5 endif\nG0 Y#<k>\no4 while [#<k> LT 6]\nM2\n",
     "modal motion and G53": "F100\n#<n> = 0\no1 while [#<n> LT 6]\nG1 X#<n>\nY[#<n> * 2]\n"
-                            "G0 Z#<n>\nG53 G0 X1\nG91\nX1\nG90\nG2 X4 Y[#<n> * 2] I1\n#<n> = [#<n> + 1]\n"
-                            "o1 endwhile\nM2\n",
+                            "G0 Z#<n>\nG53 G0 X1\nG91\nX1\nG90\nG2 X4 Y[#<n> * 2] I1\n"
+                            "#<n> = [#<n> + 1]\no1 endwhile\nM2\n",
     "coordinate systems in a loop": "#<n> = 0\no1 while [#<n> LT 5]\nG10 L2 P1 X[#<n>]\n"
                                     "G0 X1 Y#5221\nG92 X[#<n>]\n#5211 = 3\nG92.3\n"
                                     "#<n> = [#<n> + 1]\no1 endwhile\nM2\n",

@@ -1,33 +1,38 @@
-"""Compiled lines: a line that runs again (a loop's body, a subroutine) is read once into
-Python code, and its later runs execute that code instead of reading its text.
+"""Compiled lines: a line that runs again and again (a loop's body, a subroutine) is read
+once into Python code, and its later runs execute that code instead of reading its text.
 
 What a line compiles to, by what it holds:
 
 * parameter settings only (``#1 = [#2 + 1]``, ``#<i> = ...``; numbered 1-5160, named
   locals and globals that are not the interpreter's own): a function that reads and
   computes every value, then stores them all (the RS274/NGC rule: settings take effect
-  after the line);
+  after the line); a run of such lines (at most MAX_RUN) is one function, line by line;
 * an O-word line of control flow (if/elseif/else/endif, while/endwhile, do/while,
   repeat/endrepeat, break/continue, call, return/endsub) with no comment: its condition
   or arguments as a function, and where it jumps (the lines its label's other keywords
   are on, found once in the file's index) kept with it;
+* a plain move (G0 or G1, or the modal one, and axis words X Y Z A B C, nothing else):
+  its values as a function, the move made here (while the modal state makes it a plain
+  move: else as the next kind);
 * any other line: a function that makes the :class:`~.reader.Block` the reader would,
   executed by the interpreter's own ``_block``.
 
-A run of such lines executes in one loop (:func:`run_lines`, called by the interpreter
-for the line it is at) until a line that emits a canonical command, a line without a
-compiled form, or one that cannot go on.  Nothing here raises a program error or holds a
-message: a compiled function only computes (any exception it raises, a division by zero,
-an unknown parameter, a calculation that is not finite, an out-of-range argument,
-means "this line the old way"), its effects come after all of it has been computed, and
-control flow that finds nothing to match (an endwhile with no while...) changes nothing
-either: in all those cases the line is handed back to the interpreter, which reads and
-runs it from its text and so raises the error, with its message, at its line.
+A run of such lines executes in one loop (:func:`run_lines`, a generator in the
+interpreter's loop, yielding the commands they emit) until a line without a compiled
+form, one that cannot go on, the program's end or an M66 wait.  Nothing here raises a
+program error or holds a message: a compiled function only computes (any exception it
+raises, a division by zero, an unknown parameter, a calculation that is not finite, an
+out-of-range argument, means "this line the old way"), its effects come after all of it
+has been computed, and control flow that finds nothing to match (an endwhile with no
+while...) changes nothing either: in all those cases the line is handed back to the
+interpreter, which reads and runs it from its text and so raises the error, with its
+message, at its line.  A block's execution is the interpreter's own, errors included.
 
 A line is compiled on its COMPILE_AT-th run (a line that runs a few times is read as
-before), and checked when compiled: its code and the reader, given the same made-up parameter values,
-must give the same block (words, codes, settings, O-word, condition and argument
-values); a line where they differ, or that the reader refuses, is not compiled.
+before), and checked when compiled: its code and the reader, given the same made-up
+parameter values, must give the same block (words, codes, settings, O-word, condition
+and argument values); a line where they differ, or that the reader refuses, is not
+compiled.  The grammar here is the reader's (reader.LineReader), building trees.
 """
 from __future__ import annotations
 
