@@ -43,9 +43,9 @@ from typing import Any, Dict, List, Optional, Tuple
 from .. import limits
 from .canon import Canon
 from .errors import ProgramError
-from .reader import (FUNCTIONS, MAX_LINE, O_KEYWORDS, OPERATORS, TOLERANCE_EQUAL, Block,
+from .reader import (_LETTERS, _NUMBER_START, FUNCTIONS, MAX_LINE, TOLERANCE_EQUAL, Block,
                      LineReader, OWord, _atan2d, _cosd, _is_integer, _power, _sind, _tand,
-                     binary, parameter_number, split_comments, store_word, unary)
+                     parameter_number, split_comments, store_word, unary)
 
 # line kinds
 # (in the order the runner tests for them; from CALL on, a line changes more than its
@@ -56,9 +56,7 @@ _KIND_OF = {"if": IF, "elseif": ELSE, "else": ELSE, "endif": ENDIF, "do": DO,
             "while": WHILE, "endwhile": ENDWHILE, "repeat": REPEAT, "endrepeat": ENDREPEAT,
             "break": BREAK, "continue": CONTINUE, "call": CALL, "return": RETURN,
             "endsub": RETURN}
-_O_KEYWORDS_LONGEST_FIRST = tuple(sorted(O_KEYWORDS, key=len, reverse=True))
-_DIGITS = frozenset("0123456789")
-_LETTERS = frozenset("abcdefghijklmnopqrstuvwxyz")
+
 _IF, _DO, _WHILE, _REPEAT, _LOOPS = ("if",), ("do",), ("while",), ("repeat",), ("while", "do")
 #: numbered parameters a compiled line reads and sets in the table directly: below the
 #: interpreter's own (#5161 on: coordinate systems, positions), always plain numbers
@@ -103,17 +101,16 @@ class _Line:
 
 # -- reading a line into a tree ---------------------------------------------------------
 #
-# The reader's grammar (reader.LineReader), building expressions instead of computing
-# them.  Anything it does not take as the reader does is _Reject: that line is read by
-# the reader.  Nodes: ("num", v) ("p", key) ("pc", node) ("sign", s, node)
+# The reader's own grammar (reader.LineReader: its numbers, names, operators, O-word
+# lines and conditions), building expressions instead of computing them.  Anything it
+# refuses (its errors) or that is not taken here is _Reject: that line is read by the
+# reader.  Nodes: ("num", v) ("p", key) ("pc", node) ("sign", s, node)
 # ("bin", op, a, b) ("br", node) ("fn", name, node) ("atan", a, b) ("exists", name).
 
-class _Parser:
+class _Parser(LineReader):
     def __init__(self, s: str, letters: frozenset):
-        self.s, self.i, self.letters = s, 0, letters
-
-    def peek(self) -> str:
-        return self.s[self.i] if self.i < len(self.s) else ""
+        super().__init__(_no_value, _no_value, letters)
+        self.s, self.i = s, 0
 
     def line(self) -> dict:
         out = {"delete": False, "n": None, "o": None, "items": []}
@@ -122,17 +119,10 @@ class _Parser:
             self.i += 1
         if self.peek() == "n":
             self.i += 1
-            j = self.i
-            while j < len(self.s) and ((self.s[j] in _DIGITS) or self.s[j] == "."):
-                j += 1
-            text = self.s[self.i:j]
-            self.i = j
-            try:
-                out["n"] = int(float(text))
-            except ValueError:
-                raise _Reject() from None
+            out["n"] = self.line_number()
         if self.peek() == "o":
-            out["o"] = self.o_word()
+            o = self.o_word()  # (a call's arguments: trees, from expression below)
+            out["o"] = (o.name, o.keyword, o.args, o.expr_text)
             return out
         seen = set()
         while self.i < len(self.s):
@@ -166,36 +156,14 @@ class _Parser:
         if c in _LETTERS:
             return self.function()
         s = self.s
-        if c in "+-" and self.i + 1 < len(s) and not _number_start(s[self.i + 1]):
+        if c in "+-" and self.i + 1 < len(s) and not _NUMBER_START(s[self.i + 1]):
             sign = 1.0
-            while c in "+-" and self.i + 1 < len(s) and not _number_start(s[self.i + 1]):
+            while c in "+-" and self.i + 1 < len(s) and not _NUMBER_START(s[self.i + 1]):
                 sign = -sign if c == "-" else sign
                 self.i += 1
                 c = self.peek()
             return ("sign", sign, self.real_value())
-        return self.number()
-
-    def number(self):
-        j = self.i
-        s = self.s
-        if j < len(s) and s[j] in "+-":
-            j += 1
-        while j < len(s) and (s[j] in _DIGITS or s[j] == "."):
-            j += 1
-        text = s[self.i:j]
-        self.i = j
-        digits = text.lstrip("+-")
-        if not any((ch in _DIGITS) for ch in digits) or digits.count(".") > 1:
-            raise _Reject()
-        return ("num", float(text))
-
-    def bracketed_name(self) -> str:
-        end = self.s.find(">", self.i)
-        if end < 0 or end == self.i + 1:
-            raise _Reject()
-        name = self.s[self.i + 1:end]
-        self.i = end + 1
-        return name
+        return ("num", self.number())
 
     def parameter_key(self):
         """A name, a number, or ("pc", node): a number computed when the line runs."""
@@ -203,20 +171,12 @@ class _Parser:
             return self.bracketed_name()
         node = self.real_value()
         if node[0] == "num":
-            try:
-                return parameter_number(node[1])
-            except ProgramError:
-                raise _Reject() from None
+            return parameter_number(node[1])
         return ("pc", node)
 
     def function(self):
         s = self.s
-        for name in FUNCTIONS:
-            if s.startswith(name, self.i):
-                self.i += len(name)
-                break
-        else:
-            raise _Reject()
+        name = self.spelled(FUNCTIONS)
         if self.peek() != "[":
             raise _Reject()
         if name == "exists":
@@ -239,6 +199,14 @@ class _Parser:
             return ("atan", arg, self.expression())
         return ("fn", name, arg)
 
+    def spelled(self, names) -> str:
+        """The first of ``names`` the text goes on with, read past."""
+        for name in names:
+            if self.s.startswith(name, self.i):
+                self.i += len(name)
+                return name
+        raise _Reject()
+
     def expression(self):
         self.i += 1  # '['
         values = [self.real_value()]
@@ -255,55 +223,14 @@ class _Parser:
             ops.append(op)
             values.append(self.real_value())
 
-    def operator(self) -> Tuple[str, int]:
-        if self.i >= len(self.s):
-            raise _Reject()
-        for spelling, precedence in OPERATORS:
-            if self.s.startswith(spelling, self.i):
-                self.i += len(spelling)
-                return spelling, precedence
-        raise _Reject()
-
-    def o_word(self):
-        self.i += 1
-        s = self.s
-        if self.peek() == "<":
-            name = self.bracketed_name()
-        else:
-            j = self.i
-            while j < len(s) and (s[j] in _DIGITS):
-                j += 1
-            if j == self.i:
-                raise _Reject()
-            name = str(int(s[self.i:j]))
-            self.i = j
-        for keyword in _O_KEYWORDS_LONGEST_FIRST:
-            if s.startswith(keyword, self.i):
-                self.i += len(keyword)
-                break
-        else:
-            raise _Reject()
-        args = []
-        if keyword == "call":
-            while self.peek() == "[":
-                args.append(self.expression())
-            if self.i < len(s):
-                raise _Reject()
-            return name, keyword, args, ""
-        return name, keyword, args, s[self.i:]
-
-    def condition(self):
-        """An O-word's condition or value: one bracketed expression and nothing else."""
-        if self.peek() != "[":
-            raise _Reject()
-        node = self.expression()
-        if self.i != len(self.s):
-            raise _Reject()
-        return node
+    def condition(self, text: str):
+        """An O-word's condition or value: one bracketed expression and nothing else
+        (the reader's evaluate, reading a tree)."""
+        return self.evaluate(text)
 
 
-def _number_start(c: str) -> bool:
-    return (c in _DIGITS) or c == "."
+def _no_value(key):
+    raise _Reject()
 
 
 # -- code --------------------------------------------------------------------------------
@@ -324,7 +251,7 @@ def _pow(a: float, b: float) -> float:
     return _power(a, b)
 
 
-_NAMESPACE = {"_F": _Fallback, "_binary": binary, "_unary": unary, "_atan2d": _atan2d,
+_NAMESPACE = {"_F": _Fallback, "_unary": unary, "_atan2d": _atan2d,
               "_mod": _mod, "_pow": _pow, "_sind": _sind, "_cosd": _cosd, "_tand": _tand,
               "_pnum": parameter_number, "_store": store_word, "_Block": Block,
               "_OWord": OWord}
@@ -490,7 +417,7 @@ def _condition_fn(interp, text: str, line: int):
     """The compiled value of an O-word's condition, checked against the reader's; None
     where the reader would refuse it or it is not compiled."""
     try:
-        node = _Parser(text, interp.reader.letters).condition()
+        node = _Parser("", interp.reader.letters).condition(text)
         code = _Code(_special(interp), line)
         code.add(f"return {code.value(node)}")
         fn = code.function()
