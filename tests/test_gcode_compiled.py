@@ -399,3 +399,17 @@ def test_a_compiled_form_unlike_the_reader_is_not_used(tmp_path, monkeypatch):
     assert bad[0] == good[0] and 0 < compiled_count(bad[3]) < compiled_count(good[3])
     assert not any("+" in text for text in compiled_texts(bad[3]))
     assert sum("+" in text for text in compiled_texts(good[3])) == 5
+
+
+def test_what_is_kept_is_bounded(tmp_path, monkeypatch):
+    """Lines remembered as run and lines compiled are bounded per interpreter: past the
+    bounds lines are read from their text, with the same results."""
+    monkeypatch.setattr(compiled_lines, "MAX_LINES_KEPT", 5)
+    monkeypatch.setattr(compiled_lines, "MAX_COMPILED", 3)
+    path = tmp_path / "p.ngc"
+    body = "".join(f"#<v{k}> = [#<n> * {k}]\nG0 X#<v{k}>\n" for k in range(10))
+    path.write_text(f"#<n> = 0\no1 while [#<n> LT 9]\n{body}#<n> = [#<n> + 1]\no1 endwhile\nM2\n")
+    calls, error, executed, interp = same(path)
+    assert error is None
+    assert compiled_count(interp) == 3
+    assert all(len(cache) <= 5 for cache in interp._compiled.values() if isinstance(cache, dict))
