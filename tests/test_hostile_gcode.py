@@ -829,6 +829,21 @@ def test_control_characters_in_a_file_name_are_escaped(tmp_path):
                           "G83, M19, M66, M67, M68 or user M code that uses it")
 
 
+
+def test_control_characters_in_canon_output_are_escaped(tmp_path):
+    # a comment's, a message's and a PRINT's control characters reach stdout as \xNN (a
+    # tab as a tab), each kind on lines of its own, on every line of a long output
+    kinds = [b"\x1b[31m", b"\x85", b"\x7f", b"\x0b", b"\x00", b"\tend"]
+    body = b"".join(b"G1 X%d (MSG, m%d %s)\n" % (k, k, kinds[k % len(kinds)])
+                    for k in range(6000))
+    path = write(tmp_path, b"G21 F100\n" + body + b"(PRINT, p\x1fq)\nM2\n")
+    proc = canon(str(path))
+    assert proc.returncode == 0, proc.stderr
+    assert not re.search(r"[\x00-\x08\x0b-\x1f\x7f-\x9f]", proc.stdout)
+    for shown in ("\\x1b[31m", "\\x85", "\\x7f", "\\x0b", "\\x00", "\tend"):
+        assert proc.stdout.count(shown + '")') == 1000, shown
+    assert "p\\x1fq\n" in proc.stdout and proc.stdout.count("STRAIGHT_FEED(") == 6000
+
 # -- 8. random hostile programs ------------------------------------------------------------
 
 CORPUS = sorted((ROOT / "tests" / "gcode" / "good").glob("*.ngc"))

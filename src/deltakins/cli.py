@@ -91,13 +91,15 @@ def cmd_canon(args) -> int:
     # a comment's or message's control characters (ESC, NUL...) are not sent to the
     # terminal raw, as rs274 sends them: shown as \xNN (a tab stays a tab)
     controls = {c: f"\\x{c:02x}" for c in (*range(0x20), 0x7F, *range(0x80, 0xA0)) if c != 0x09}
+    # (found by one regex scan: translate() looks up every character of every line)
+    has_control = re.compile("[\x00-\x08\x0a-\x1f\x7f-\x9f]").search
     try:
         # rs274's standalone interpreter keeps its parameters in inches: so do we here,
         # so that the two outputs can be compared line for line; with a machine's
         # config, as that machine's interpreter (its axes, SUBROUTINE_PATH, limits, mm)
         options = _canon_options(args)
         for text in rs274_lines(interpret(args.program, **options)):
-            chunk.append(text.translate(controls))
+            chunk.append(text.translate(controls) if has_control(text) else text)
             if len(chunk) >= 4096:
                 out.write("\n".join(chunk) + "\n")
                 chunk.clear()
