@@ -33,8 +33,8 @@ EXTENSIONS = {
                                                "workspace/dk_workspace.c"],
               "flags": FAST},
     # the G-code interpreter's fast path (its arithmetic is rs274's)
-    "_gcode": {"headers": ["dk_status.h", "gcode/dk_gcode.h"],
-               "sources": ["gcode/dk_gcode.c"], "flags": EXACT},
+    "_gcode": {"headers": ["dk_status.h", "gcode/dk_gcode.h", "gcode/dk_canon_text.h"],
+               "sources": ["gcode/dk_gcode.c", "gcode/dk_canon_text.c"], "flags": EXACT},
     # the planner's time-optimal passes
     "_planner": {"headers": ["dk_status.h", "planner/dk_topp.h"],
                  "sources": ["planner/dk_topp.c"], "flags": FAST},

@@ -48,19 +48,82 @@ def interpret(path: "str | os.PathLike[str]", *, search_path: Sequence[str] = ()
                        wait_result=wait_result, units=units, **extra).run()
 
 
+#: the motion calls printed in C, in batches (csrc/gcode/dk_canon_text.c)
+_MOTION_KINDS = {"STRAIGHT_TRAVERSE": 0, "STRAIGHT_FEED": 1, "ARC_FEED": 2}
+_BATCH = 512
+
+
 def rs274_lines(commands) -> Iterator[str]:
     """The commands as LinuxCNC's ``rs274 -g`` prints them, numbered from 1."""
     from .canon import _FORMAT
 
+    pending: list = []  # motion calls not printed yet
     number = 0
-    for cmd in commands:
+    commands = iter(commands)
+    while True:
+        try:
+            cmd = next(commands)
+        except StopIteration:
+            break
+        except BaseException:  # what came before an error is printed before it
+            yield from _motion_lines(pending, number + 1)
+            raise
         name = cmd.name
+        if name in _MOTION_KINDS and (name != "ARC_FEED" or type(cmd.args[4]) is int):
+            pending.append(cmd)
+            if len(pending) >= _BATCH:
+                yield from _motion_lines(pending, number + 1)
+                number += len(pending)
+                pending = []
+            continue
+        if pending:
+            yield from _motion_lines(pending, number + 1)
+            number += len(pending)
+            pending = []
         fmt = _FORMAT[name]
         if fmt is None:
             if name == "PRINT":
                 yield cmd.args[0]
             continue
         number += 1
-        n = cmd.n
-        yield (f"{number:5d} N..... {name}({fmt(cmd.args)})" if n is None
-               else f"{number:5d} N{n:<6d}{name}({fmt(cmd.args)})")
+        yield _python_line(number, cmd, fmt)
+    yield from _motion_lines(pending, number + 1)
+
+
+def _python_line(number: int, cmd, fmt) -> str:
+    n = cmd.n
+    return (f"{number:5d} N..... {cmd.name}({fmt(cmd.args)})" if n is None
+            else f"{number:5d} N{n:<6d}{cmd.name}({fmt(cmd.args)})")
+
+
+def _motion_lines(cmds: list, first: int) -> Iterator[str]:
+    """The lines of a run of motion calls, numbered from ``first``: printed in C, or
+    in Python where a value is not a number C can take (an int beyond a double)."""
+    if not cmds:
+        return
+    from .._gcode import ffi, lib
+    from .canon import _FORMAT
+
+    values: list = []
+    counts = []
+    for cmd in cmds:
+        values.extend(cmd.args)
+        counts.append(len(cmd.args))
+    try:
+        if max(counts) > lib.DK_CANON_MAX_VALUES:
+            raise OverflowError
+        c_values = ffi.new("double[]", values)
+    except (TypeError, OverflowError):
+        for k, cmd in enumerate(cmds):
+            yield _python_line(first + k, cmd, _FORMAT[cmd.name])
+        return
+    kinds = [_MOTION_KINDS[cmd.name] for cmd in cmds]
+    n_words = [-1 if cmd.n is None else cmd.n for cmd in cmds]
+    # a line's fixed text is under 64 characters; a number's at most 330 (1.8e308 "%.4f")
+    capacity = 64 * len(cmds) + 340 * len(values) + 1
+    out = ffi.new("char[]", capacity)
+    length = lib.dk_canon_lines(kinds, n_words, counts, len(cmds), c_values, first, out,
+                                capacity)
+    if length < 0:
+        raise RuntimeError(f"internal: dk_canon_lines failed ({-length})")
+    yield from ffi.unpack(out, length).decode("ascii").splitlines()
