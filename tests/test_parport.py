@@ -213,3 +213,71 @@ def test_port_functions_check_their_arguments():
     c.log_capacity = c.log_len
     with pytest.raises(HalError, match="parport.0.write: no room"):
         f.run(20000)
+
+
+def _changing_run(replan_every_tick):
+    """A base thread of read, make-pulses, write and reset while its wiring and
+    parameters change between stretches: invert and -reset set and cleared, pins
+    netted and unlinked, an unlinked pin set, the inputs changed.  With
+    replan_every_tick, a Python function first in the thread has the port work its
+    lines out again from its fields every tick (the straightforward computation);
+    without, the port keeps its plan until a link, unlink or setp."""
+    from deltakins._hal import lib
+    from deltakins.hal.core import Component
+    cmd = Halcmd(out=lambda s: None)
+    cmd.run_text("\n".join([
+        'loadrt hal_parport cfg="0x378 out"', "loadrt stepgen step_type=0,0",
+        "loadrt threads name1=base period1=20000 name2=servo period2=1000000",
+        "addf parport.0.read base", "addf stepgen.make-pulses base",
+        "addf parport.0.write base", "addf parport.0.reset base",
+        "addf stepgen.update-freq servo",
+        "setp stepgen.0.enable 1", "setp stepgen.1.enable 1",
+        "setp stepgen.0.position-scale 50", "setp stepgen.1.position-scale 30",
+        "setp stepgen.0.maxaccel 0", "setp stepgen.1.maxaccel 0",
+        "setp parport.0.reset-time 5000",
+        "net s0 stepgen.0.step => parport.0.pin-03-out",
+        "net d0 stepgen.0.dir => parport.0.pin-02-out",
+        "setp parport.0.pin-03-out-reset 1"]))
+    hal = cmd.hal
+    (p,) = hal.parports
+    if replan_every_tick:
+        comp = Component(hal, "replan")
+        comp.export("tick", lambda period: setattr(p.regs.port, "planned", False))
+        comp.ready()
+        hal.addf("replan.tick", "base", 1)
+    changes = [
+        ["setp parport.0.pin-02-out-invert 1"],
+        ["net s1 stepgen.1.step => parport.0.pin-05-out", "setp parport.0.pin-05-out-reset 1"],
+        ["setp parport.0.pin-03-out-reset 0", "setp parport.0.pin-16-out 1"],
+        ["net d1 stepgen.1.dir => parport.0.pin-17-out", "setp parport.0.pin-17-out-invert 1"],
+        ["unlinkp parport.0.pin-03-out", "setp parport.0.pin-03-out 1"],
+        ["setp parport.0.pin-05-out-reset 0", "setp parport.0.pin-02-out-invert 0",
+         "setp parport.0.pin-14-out-reset 1", "setp parport.0.pin-14-out 1"],
+        ["unlinkp parport.0.pin-05-out", "net s1 parport.0.pin-09-out",
+         "setp parport.0.pin-09-out-reset 1"],
+        ["net in10 parport.0.pin-10-in", "net in12n parport.0.pin-12-in-not"],
+    ]
+    hal.start()
+    states = []
+    for n in range(len(changes) + 1):
+        for j in range(2):
+            hal.setp(f"stepgen.{j}.position-cmd", str((n % 3) * (1 + j) - 2 * j))
+        p.regs.inputs.update({10: n % 2 == 0, 12: n % 3 == 0, 15: n % 2 == 1})
+        hal.advance(0.0043)
+        states.append((p.regs.data, p.regs.control, p.regs.write_count,
+                       {name: pin.value for name, pin in hal.pins.items()
+                        if name.startswith("parport")},
+                       {name: sig.value for name, sig in hal.signals.items()}))
+        if n < len(changes):
+            cmd.run_text("\n".join(changes[n]))
+    return p.regs.writes, states
+
+
+def test_changes_mid_run_as_the_straightforward_computation():
+    # the port works its lines out once; a setp, net or unlink mid-run must give what
+    # working them out again every tick gives (every register write, time and value)
+    writes, states = _changing_run(False)
+    assert (writes, states) == _changing_run(True)
+    # the changes do change the waveform: pins 5, 9, 14, 16 and 17 all reach the port
+    assert len({v for t, a, v in writes if a == 0x378}) > 4
+    assert len({v for t, a, v in writes if a == 0x37A}) > 2

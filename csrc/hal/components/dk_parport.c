@@ -37,25 +37,59 @@ static int room(const dk_parport *port, ptrdiff_t n)
            && port->log_capacity - port->log_len >= n;
 }
 
-/* The registers' word from the out pins; the -reset lines at their HAL 'false' when
-   'reset' (a line's level is its HAL value xor its invert parameter, then the
-   hardware's own inversion).  *any_reset: whether an out line has its -reset set (one
-   pass for both: reset runs every base period). */
-static uint32_t word(const dk_parport *port, int reset, int *any_reset)
+int dk_parport_plan(dk_parport *port)
+{
+    if (port == NULL)
+        return -DK_BAD_ARGUMENT;
+    /* a line's level is its HAL value xor its invert parameter, then the hardware's
+       own inversion: one xor of the word with 'flip' after the pins are gathered (a
+       line without a pin is 0 before the hardware's inversion) */
+    uint32_t flip = port->hw_flip;
+    int n = 0;
+    for (int pass = 0; pass < 2; pass++) {
+        /* the lines without -reset first: reset reads only those, the first n_kept */
+        for (int b = 0; b < DK_PARPORT_LINES; b++) {
+            if (port->out[b] == NULL || port->reset[b] != (pass == 1))
+                continue;
+            port->line_pin[n] = port->out[b];
+            port->line_bit[n] = (uint8_t)b;
+            n++;
+            if (port->invert[b])
+                flip ^= (uint32_t)1 << b;
+        }
+        if (pass == 0)
+            port->n_kept = n;
+    }
+    port->n_out = n;
+    port->flip = flip;
+    port->n_regs = ((port->registers & DK_PARPORT_DATA) != 0)
+                   + ((port->registers & DK_PARPORT_CONTROL) != 0);
+    int k = 0;
+    for (int p = 0; p < DK_PARPORT_PINS; p++) {
+        _Bool *pins[2] = {port->in[p], port->in_not[p]};
+        for (int neg = 0; neg < 2; neg++) {
+            if (pins[neg] == NULL)
+                continue;
+            port->input_pin[k] = pins[neg];
+            port->input_level[k] = (uint8_t)p;
+            port->input_not[k] = (uint8_t)neg;
+            k++;
+        }
+    }
+    port->n_inputs = k;
+    port->planned = 1;
+    return DK_OK;
+}
+
+/* The registers' word from the first n of the plan's lines: all of them for write;
+   for reset the n_kept without -reset, the others at their HAL 'false' (a 0 here,
+   their invert parameter in 'flip'). */
+static uint32_t word(const dk_parport *port, int n)
 {
     uint32_t w = 0;
-    int any = 0;
-    for (int b = 0; b < DK_PARPORT_LINES; b++) {
-        const _Bool *pin = port->out[b];
-        if (pin == NULL)
-            continue;
-        _Bool r = port->reset[b];
-        any |= r;
-        _Bool value = reset && r ? 0 : *pin;
-        w |= (uint32_t)(value != port->invert[b]) << b;
-    }
-    *any_reset = any;
-    return w ^ port->hw_flip;
+    for (int i = 0; i < n; i++)
+        w |= (uint32_t)*port->line_pin[i] << port->line_bit[i];
+    return w ^ port->flip;
 }
 
 /* What is behind the connector hears of a change once per function call (a write of
@@ -70,9 +104,8 @@ static void tell(const dk_parport *port, ptrdiff_t logged_before, int64_t time_n
 
 static int store_word(dk_parport *port, uint32_t w, int64_t time_ns)
 {
-    int regs = (port->registers & DK_PARPORT_DATA) != 0;
-    regs += (port->registers & DK_PARPORT_CONTROL) != 0;
-    if (!room(port, regs))
+    /* (the caller has planned: n_regs is that of 'registers') */
+    if (!room(port, port->n_regs))
         return -DK_BAD_ARGUMENT;
     ptrdiff_t before = port->log_len;
     if (port->registers & DK_PARPORT_DATA)
@@ -90,16 +123,13 @@ int dk_parport_read_funct(void *arg, int64_t now_ns, int64_t period_ns)
     (void)period_ns;
     if (port == NULL)
         return -DK_BAD_ARGUMENT;
-    for (int p = 0; p < DK_PARPORT_PINS; p++) {
-        /* the pins give the connector's level: the status register's own inversion
-           (pin 11) is undone by the driver, as LinuxCNC's does */
-        _Bool level = port->levels[p];
-        _Bool *in = port->in[p], *in_not = port->in_not[p];
-        if (in != NULL)
-            *in = level;
-        if (in_not != NULL)
-            *in_not = !level;
-    }
+    if (!port->planned)
+        dk_parport_plan(port);
+    /* the pins give the connector's level: the status register's own inversion
+       (pin 11) is undone by the driver, as LinuxCNC's does */
+    const _Bool *levels = port->levels;
+    for (int i = 0, n = port->n_inputs; i < n; i++)
+        *port->input_pin[i] = levels[port->input_level[i]] ^ port->input_not[i];
     return DK_OK;
 }
 
@@ -109,8 +139,9 @@ int dk_parport_write_funct(void *arg, int64_t now_ns, int64_t period_ns)
     (void)period_ns;
     if (port == NULL)
         return -DK_BAD_ARGUMENT;
-    int any_reset;
-    int rc = store_word(port, word(port, 0, &any_reset), now_ns);
+    if (!port->planned)
+        dk_parport_plan(port);
+    int rc = store_word(port, word(port, port->n_out), now_ns);
     if (rc == DK_OK) {
         port->last_write_ns = now_ns;
         port->wrote = 1;
@@ -127,11 +158,12 @@ int dk_parport_reset_funct(void *arg, int64_t now_ns, int64_t period_ns)
         return -DK_BAD_ARGUMENT;
     if (!port->wrote)
         return DK_OK;
-    int any;
-    uint32_t w = word(port, 1, &any);
-    if (!any)
-        return DK_OK;
-    return store_word(port, w, port->last_write_ns + (int64_t)port->reset_time);
+    if (!port->planned)
+        dk_parport_plan(port);
+    if (port->n_kept == port->n_out)
+        return DK_OK;  /* no out line has its -reset set */
+    return store_word(port, word(port, port->n_kept),
+                      port->last_write_ns + (int64_t)port->reset_time);
 }
 
 int dk_parport_store(dk_parport *port, int64_t time_ns, int offset, uint32_t value)

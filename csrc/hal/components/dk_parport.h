@@ -46,6 +46,23 @@ typedef struct dk_parport {
        inversions); NULL: nothing */
     void (*on_change)(void *arg, int64_t time_ns, uint32_t wire);
     void *on_change_arg;
+    /* What read, write and reset do, worked out from out, invert, reset, in, in_not,
+       hw_flip and registers once rather than every base period (they change only
+       when the HAL is wired or a parameter set): the functions work it out again
+       when 'planned' is 0, which whoever changes one of those fields sets
+       (src/deltakins/hal/parport.py does on every link, unlink and setp of the port's
+       pins and parameters; a zeroed port starts unplanned). */
+    _Bool planned;
+    int32_t n_out;            /* output lines with a pin (out[b] not NULL) */
+    int32_t n_kept;           /* the first n_kept of them have no -reset */
+    const _Bool *line_pin[DK_PARPORT_LINES];  /* their pins, the -reset lines last */
+    uint8_t line_bit[DK_PARPORT_LINES];       /* their word bits */
+    uint32_t flip;            /* the bits flipped after the pins: invert, then hw_flip */
+    int32_t n_regs;           /* registers a store writes (0-2) */
+    int32_t n_inputs;         /* in and in-not pins */
+    _Bool *input_pin[2 * DK_PARPORT_PINS];
+    uint8_t input_level[2 * DK_PARPORT_PINS]; /* the index of its level in levels[] */
+    uint8_t input_not[2 * DK_PARPORT_PINS];   /* 1: an in-not pin, the level negated */
 } dk_parport;
 
 /* parport.N.read (inputs to their pins), parport.N.write (the out pins, inverted as
@@ -54,6 +71,9 @@ typedef struct dk_parport {
 int dk_parport_read_funct(void *arg, int64_t now_ns, int64_t period_ns);
 int dk_parport_write_funct(void *arg, int64_t now_ns, int64_t period_ns);
 int dk_parport_reset_funct(void *arg, int64_t now_ns, int64_t period_ns);
+/* Work out the port's plan now (the functions do when 'planned' is 0); DK_OK or
+   -DK_BAD_ARGUMENT (port NULL). */
+int dk_parport_plan(dk_parport *port);
 /* One register write (offset 0 or 2), logged as the functions' are.  Returns DK_OK or
    -DK_BAD_ARGUMENT (bad offset, full log). */
 int dk_parport_store(dk_parport *port, int64_t time_ns, int offset, uint32_t value);

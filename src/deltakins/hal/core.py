@@ -268,6 +268,7 @@ class Pin(_Valued):
         self._cell = cell
         if self._slot is not None:
             self._slot[0] = cell
+            _changed(self.owner)
 
 
 class Param(_Valued):
@@ -281,6 +282,24 @@ class Param(_Valued):
         if cell is not None:
             _check_pointer(f"parameter {name}", cell, CTYPES[kind])
         self._cell = new_cell(kind) if cell is None else cell
+
+    @property
+    def value(self) -> Value:
+        return self._cell[0]
+
+    @value.setter
+    def value(self, v: Value) -> None:
+        _put(self._cell, self.type, v, self.name)
+        _changed(self.owner)
+
+
+def _changed(owner: "Component") -> None:
+    """A C component's pin was repointed or one of its parameters set: its
+    ``changed`` hook (when it has one) refreshes what it works out from them once
+    rather than every tick (hal_parport's plan of lines)."""
+    hook = getattr(owner, "changed", None)
+    if hook is not None:
+        hook()
 
 
 class Function:
@@ -446,6 +465,8 @@ class Component:
         self.pins: Dict[str, Pin] = {}
         self.params: Dict[str, Param] = {}
         self.is_ready = False
+        # called when a pin in a C struct is repointed or a parameter set (_changed)
+        self.changed: Optional[Callable[[], None]] = None
         hal.components[name] = self
 
     def _full(self, short: str) -> str:

@@ -271,6 +271,11 @@ class Parport:
         self._call(lib.dk_parport_reset_funct)
 
 
+def _replan(ports: List[Parport]) -> None:
+    for p in ports:
+        p.regs.port.planned = False
+
+
 def _word_bit(pin: int) -> int:
     """A connector pin's bit in the two output registers' word (csrc/hal/components/dk_parport.h)."""
     return DATA_PINS.index(pin) if pin in DATA_PINS else 8 + CONTROL_PINS.index(pin)
@@ -289,6 +294,9 @@ def load(hal: Hal, options: Dict[str, str]) -> List[Parport]:
 def load_parport(hal: Hal, cfg: str) -> List[Parport]:
     comp = Component(hal, "hal_parport", prefix="")
     ports = [Parport(comp, k, base, mode) for k, (base, mode) in enumerate(parse_cfg(cfg))]
+    # the C functions work out their lines once (dk_parport_plan), again after a link,
+    # unlink or setp of any port's pins and parameters
+    comp.changed = lambda: _replan(ports)
     comp.export("parport.read-all", lambda period: [p.read() for p in ports] and None)
     comp.export("parport.write-all", lambda period: [p.write() for p in ports] and None)
     comp.ready()
