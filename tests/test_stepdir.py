@@ -331,6 +331,7 @@ def test_the_driver_counts_and_flags_each_kind_of_violation():
     assert lib.dk_driver_init(ffi.NULL) == -lib.DK_BAD_ARGUMENT
     lib.dk_driver_on_change(ffi.NULL, 0, 0)  # ignored, not a crash
     d.step_pin = 10                 # an input pin: not a line the driver can be on
+    bank.planned = False            # (a pin changed: the bank works its bits out again)
     wire(70_000, 0)
     assert bank.bad_pins == 1
 
@@ -344,3 +345,72 @@ def test_loading_the_drivers_needs_a_port():
     with pytest.raises(HalFileError, match="stepdriver: module already loaded"):
         Halcmd(out=lambda s: None).run_text('loadrt hal_parport cfg="0x378"\nloadrt stepdriver\n'
                                             "loadrt stepdriver\n")
+
+
+def _rewired_run(replan_every_tick):
+    """Two stepgens on the port, two drivers behind it, and mid-run: a driver moved to
+    other pins by setp, a stepgen's outputs netted to other lines and unlinked, its
+    enable netted.  With replan_every_tick, a Python function first in the base thread
+    has the drivers work their lines' bits out again and make-pulses check its pins
+    every tick (the straightforward computation); without, they keep them until a
+    setp, link or unlink."""
+    from deltakins.hal.core import Component
+    cmd = Halcmd(out=lambda s: None)
+    cmd.run_text("\n".join([
+        'loadrt hal_parport cfg="0x378 out"', "loadrt stepgen step_type=0,0",
+        "loadrt stepdriver count=2 port=0",
+        "loadrt threads name1=base period1=20000 name2=servo period2=1000000",
+        "addf stepgen.make-pulses base", "addf parport.0.write base",
+        "addf parport.0.reset base", "addf stepgen.update-freq servo",
+        "setp parport.0.reset-time 5000",
+        "net s0 stepgen.0.step => parport.0.pin-03-out", "net d0 stepgen.0.dir => parport.0.pin-02-out",
+        "net s1 stepgen.1.step => parport.0.pin-05-out", "net d1 stepgen.1.dir => parport.0.pin-04-out",
+        "setp parport.0.pin-03-out-reset 1", "setp parport.0.pin-05-out-reset 1",
+        "setp parport.0.pin-07-out-reset 1",
+        "setp stepdriver.0.step-pin 3", "setp stepdriver.0.dir-pin 2",
+        "setp stepdriver.1.step-pin 5", "setp stepdriver.1.dir-pin 4",
+        "setp stepgen.0.enable 1", "setp stepgen.1.enable 1",
+        "setp stepgen.0.position-scale 40", "setp stepgen.1.position-scale 25",
+        "setp stepgen.0.maxaccel 0", "setp stepgen.1.maxaccel 0"]))
+    hal = cmd.hal
+    if replan_every_tick:
+        sg, drivers = hal.components["stepgen"], hal.components["stepdriver"]
+        comp = Component(hal, "replan")
+
+        def tick(period):
+            sg.changed()
+            drivers.changed()
+        comp.export("tick", tick)
+        comp.ready()
+        hal.addf("replan.tick", "base", 1)
+    changes = [
+        ["setp stepdriver.1.step-pin 3", "setp stepdriver.1.dir-pin 2"],
+        ["unlinkp parport.0.pin-05-out", "net s1 parport.0.pin-07-out",
+         "setp stepdriver.0.step-pin 7", "setp stepdriver.0.dir-pin 4"],
+        ["unlinkp stepgen.1.step", "net s1b stepgen.1.step => parport.0.pin-09-out",
+         "setp stepdriver.1.step-pin 9", "setp stepdriver.1.dir-pin 6"],
+        ["net en stepgen.0.enable", "setp stepdriver.0.step-pin 10"],
+        ["sets en 1", "setp stepdriver.0.step-pin 3", "setp stepdriver.0.dir-pin 2"],
+    ]
+    hal.start()
+    states = []
+    for n in range(len(changes) + 1):
+        for j in range(2):
+            hal.setp(f"stepgen.{j}.position-cmd", str((n % 3) * (2 - j) - j))
+        hal.advance(0.0051)
+        states.append({name: pin.value for name, pin in hal.pins.items()})
+        if n < len(changes):
+            cmd.run_text("\n".join(changes[n]))
+    (p,) = hal.parports
+    d = hal.components["stepdriver"]
+    return p.regs.writes, states, [hal.getp(f"stepdriver.{k}.{what}") for k in range(2)
+                                   for what in ("counts", "short-high", "short-low",
+                                                "setup-violations", "hold-violations")]
+
+
+def test_drivers_and_stepgen_rewired_mid_run_as_the_straightforward_computation():
+    writes, states, counters = _rewired_run(False)
+    assert (writes, states, counters) == _rewired_run(True)
+    # the drivers did follow their new pins: both counted steps after the moves
+    assert states[-1]["stepdriver.0.counts"] != states[0]["stepdriver.0.counts"]
+    assert states[2]["stepdriver.1.counts"] != states[0]["stepdriver.1.counts"]

@@ -79,10 +79,18 @@ void dk_driver_on_change(void *arg, int64_t time_ns, uint32_t wire)
     dk_driver_bank *bank = arg;
     if (bank == NULL || bank->n_drivers < 0 || (bank->n_drivers > 0 && bank->drivers == NULL))
         return;
+    if (!bank->planned) {
+        for (ptrdiff_t k = 0; k < bank->n_drivers; k++) {
+            dk_driver *d = &bank->drivers[k];
+            d->step_bit = line_bit(d->step_pin);
+            d->dir_bit = line_bit(d->dir_pin);
+        }
+        bank->planned = 1;
+    }
     for (ptrdiff_t k = 0; k < bank->n_drivers; k++) {
         dk_driver *d = &bank->drivers[k];
-        int step_bit = line_bit(d->step_pin);
-        int dir_bit = line_bit(d->dir_pin);
+        int step_bit = d->step_bit;
+        int dir_bit = d->dir_bit;
         if (step_bit < 0 || dir_bit < 0) {
             bank->bad_pins++;
             continue;

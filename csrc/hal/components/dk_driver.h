@@ -39,6 +39,8 @@ typedef struct dk_driver {
     int64_t min_interval;                /* ns between two rising steps, the least seen (0: none) */
     int32_t short_high, short_low, setup_violations, hold_violations;
     double peak_rate;                    /* steps/s: 1e9 / min_interval */
+    int32_t step_bit, dir_bit;           /* the pins' bits in the port's word (-1: not
+                                            an output line), as the bank last planned */
 } dk_driver;
 
 typedef struct dk_driver_bank {
@@ -46,6 +48,12 @@ typedef struct dk_driver_bank {
     dk_driver *drivers;
     dk_driver_pins *pins;
     int32_t bad_pins;                    /* changes seen while a driver's pins were not output lines */
+    /* the drivers' step_bit and dir_bit are those of their step_pin and dir_pin: the
+       port calls on_change at every line change, the pins change only by setp, so
+       on_change works the bits out again only when this is 0, which whoever changes
+       a step_pin or dir_pin sets (src/deltakins/hal/stepdriver.py does on every setp
+       of the drivers' parameters; a zeroed bank starts unplanned) */
+    _Bool planned;
 } dk_driver_bank;
 
 /* The port's on_change hook: arg a dk_driver_bank. */

@@ -373,7 +373,8 @@ static int pins_ok(const dk_stepgen_hal *s)
 }
 
 /* make-pulses runs every base period: it checks only the three pins it uses (the
-   servo-rate functions check them all). */
+   servo-rate functions check them all), and only when they may have changed
+   (pulse_pins_checked 0). */
 static int pulse_pins_ok(const dk_stepgen_hal *s)
 {
     if (s == NULL || s->n_channels < 0 || (s->n_channels > 0
@@ -391,8 +392,13 @@ int dk_stepgen_make_pulses_funct(void *arg, int64_t now_ns, int64_t period_ns)
 {
     dk_stepgen_hal *s = arg;
     (void)now_ns;
-    if (!pulse_pins_ok(s) || period_ns <= 0)
+    if (s == NULL || period_ns <= 0)
         return -DK_BAD_ARGUMENT;
+    if (!s->pulse_pins_checked) {
+        if (!pulse_pins_ok(s))
+            return -DK_BAD_ARGUMENT;
+        s->pulse_pins_checked = 1;
+    }
     dk_stepgen *channels = s->channels;
     const dk_stepgen_pins *pins = s->pins;
     for (ptrdiff_t c = 0, n = s->n_channels; c < n; c++) {

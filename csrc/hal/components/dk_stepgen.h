@@ -121,6 +121,12 @@ typedef struct dk_stepgen_hal {
     dk_stepgen *channels;
     dk_stepgen_params *params;
     dk_stepgen_pins *pins;
+    /* make-pulses has checked n_channels, channels, pins and the pins it uses (enable,
+       step, dir): it runs every base period, they change only when the HAL is wired,
+       so it checks them again only when this is 0, which whoever changes them sets
+       (src/deltakins/hal/stepgen.py does on every link and unlink of its pins; a
+       zeroed struct starts unchecked) */
+    _Bool pulse_pins_checked;
 } dk_stepgen_hal;
 
 /* stepgen.make-pulses (base thread), stepgen.update-freq and stepgen.capture-position

@@ -52,12 +52,17 @@ class StepDrivers:
                 self.comp.newparam(f"{i}.{name}", kind, RW, ffi.addressof(d, field))
             for name, kind, field in _COUNTERS:
                 self.comp.newparam(f"{i}.{name}", kind, RO, ffi.addressof(d, field))
+        # on_change works the lines' bits out again after a setp of step-pin or dir-pin
+        self.comp.changed = self._replan
         c = port.regs.port
         if c.on_change != ffi.NULL:
             raise HalError(f"stepdriver: {port.pre} already has drivers behind it")
         c.on_change = ffi.addressof(lib, "dk_driver_on_change")
         c.on_change_arg = self.bank
         self.comp.ready()
+
+    def _replan(self) -> None:
+        self.bank.planned = False
 
     def summary(self, i: int) -> Dict[str, object]:
         d = self.drivers[i]

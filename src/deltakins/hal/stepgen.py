@@ -98,11 +98,16 @@ class Stepgen:
         self.pins = [self._pins(i) for i in range(n)]
         self.params = [self._params(i) for i in range(n)]
         c = self.comp
+        # make-pulses checks its pins' pointers again after a link or unlink
+        c.changed = self._repointed
         c.export_c("make-pulses", "dk_stepgen_make_pulses_funct", self.state)
         c.export_c("update-freq", "dk_stepgen_update_freq_funct", self.state)
         c.export_c("capture-position", "dk_stepgen_capture_position_funct", self.state)
         c.ready()
         hal.add_fault_source(self.faults)
+
+    def _repointed(self) -> None:
+        self.state.pulse_pins_checked = False
 
     def _pins(self, i: int) -> dict:
         slots = self.cpins + i
