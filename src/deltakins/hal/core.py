@@ -283,14 +283,11 @@ class Param(_Valued):
             _check_pointer(f"parameter {name}", cell, CTYPES[kind])
         self._cell = new_cell(kind) if cell is None else cell
 
-    @property
-    def value(self) -> Value:
-        return self._cell[0]
-
-    @value.setter
-    def value(self, v: Value) -> None:
+    def _set_value(self, v: Value) -> None:
         _put(self._cell, self.type, v, self.name)
-        _changed(self.owner)
+        _changed(self.owner)  # a C component may work from it (hal_parport's plan)
+
+    value = _Valued.value.setter(_set_value)
 
 
 def _changed(owner: "Component") -> None:
