@@ -220,8 +220,9 @@ def _changing_run(replan_every_tick):
     parameters change between stretches: invert and -reset set and cleared, pins
     netted and unlinked, an unlinked pin set, the inputs changed.  With
     replan_every_tick, a Python function first in the thread has the port work its
-    lines out again from its fields every tick (the straightforward computation);
-    without, the port keeps its plan until a link, unlink or setp."""
+    lines out again from its fields every tick, every out pin read (the
+    straightforward computation); without, the port keeps its plan, with the values
+    of the pins on no signal, until a link, unlink or setp."""
     from deltakins._hal import lib
     from deltakins.hal.core import Component
     cmd = Halcmd(out=lambda s: None)
@@ -242,7 +243,11 @@ def _changing_run(replan_every_tick):
     (p,) = hal.parports
     if replan_every_tick:
         comp = Component(hal, "replan")
-        comp.export("tick", lambda period: setattr(p.regs.port, "planned", False))
+
+        def tick(period):
+            p.regs.port.fixed = 0  # every out pin read, whether on a signal or not
+            p.regs.port.planned = False
+        comp.export("tick", tick)
         comp.ready()
         hal.addf("replan.tick", "base", 1)
     changes = [
@@ -251,6 +256,8 @@ def _changing_run(replan_every_tick):
         ["setp parport.0.pin-03-out-reset 0", "setp parport.0.pin-16-out 1"],
         ["net d1 stepgen.1.dir => parport.0.pin-17-out", "setp parport.0.pin-17-out-invert 1"],
         ["unlinkp parport.0.pin-03-out", "setp parport.0.pin-03-out 1"],
+        ["setp parport.0.pin-03-out-reset 1", "setp parport.0.pin-01-out 1"],
+        ["setp parport.0.pin-03-out 0"],
         ["setp parport.0.pin-05-out-reset 0", "setp parport.0.pin-02-out-invert 0",
          "setp parport.0.pin-14-out-reset 1", "setp parport.0.pin-14-out 1"],
         ["unlinkp parport.0.pin-05-out", "net s1 parport.0.pin-09-out",

@@ -42,26 +42,39 @@ int dk_parport_plan(dk_parport *port)
     if (port == NULL)
         return -DK_BAD_ARGUMENT;
     /* a line's level is its HAL value xor its invert parameter, then the hardware's
-       own inversion: one xor of the word with 'flip' after the pins are gathered (a
-       line without a pin is 0 before the hardware's inversion) */
-    uint32_t flip = port->hw_flip;
-    int n = 0;
+       own inversion: one xor of the word with a mask after the pins are gathered (a
+       line without a pin is 0 before the hardware's inversion); a fixed line's value
+       is in the mask too (for reset, a fixed -reset line's is not: it is 'false') */
+    uint32_t flip = port->hw_flip, fixed_reset = 0;
+    int n = 0, any_reset = 0;
     for (int pass = 0; pass < 2; pass++) {
         /* the lines without -reset first: reset reads only those, the first n_kept */
         for (int b = 0; b < DK_PARPORT_LINES; b++) {
-            if (port->out[b] == NULL || port->reset[b] != (pass == 1))
+            const _Bool *pin = port->out[b];
+            if (pin == NULL || port->reset[b] != (pass == 1))
                 continue;
-            port->line_pin[n] = port->out[b];
-            port->line_bit[n] = (uint8_t)b;
-            n++;
+            uint32_t bit = (uint32_t)1 << b;
+            any_reset |= pass;
             if (port->invert[b])
-                flip ^= (uint32_t)1 << b;
+                flip ^= bit;
+            if ((port->fixed & bit) == 0) {
+                port->line_pin[n] = pin;
+                port->line_bit[n] = (uint8_t)b;
+                n++;
+            } else if (*pin) {
+                if (pass == 0)
+                    flip ^= bit;
+                else
+                    fixed_reset |= bit;
+            }
         }
         if (pass == 0)
             port->n_kept = n;
     }
     port->n_out = n;
-    port->flip = flip;
+    port->any_reset = any_reset;
+    port->flip_reset = flip;
+    port->flip_write = flip ^ fixed_reset;
     port->n_regs = ((port->registers & DK_PARPORT_DATA) != 0)
                    + ((port->registers & DK_PARPORT_CONTROL) != 0);
     int k = 0;
@@ -81,15 +94,15 @@ int dk_parport_plan(dk_parport *port)
     return DK_OK;
 }
 
-/* The registers' word from the first n of the plan's lines: all of them for write;
-   for reset the n_kept without -reset, the others at their HAL 'false' (a 0 here,
-   their invert parameter in 'flip'). */
-static uint32_t word(const dk_parport *port, int n)
+/* The registers' word from the first n of the plan's lines, then flipped: all of
+   them and flip_write for write; for reset the n_kept without -reset and flip_reset
+   (the others at their HAL 'false': a 0 here, their invert parameter in the mask). */
+static uint32_t word(const dk_parport *port, int n, uint32_t flip)
 {
     uint32_t w = 0;
     for (int i = 0; i < n; i++)
         w |= (uint32_t)*port->line_pin[i] << port->line_bit[i];
-    return w ^ port->flip;
+    return w ^ flip;
 }
 
 /* What is behind the connector hears of a change once per function call (a write of
@@ -141,7 +154,7 @@ int dk_parport_write_funct(void *arg, int64_t now_ns, int64_t period_ns)
         return -DK_BAD_ARGUMENT;
     if (!port->planned)
         dk_parport_plan(port);
-    int rc = store_word(port, word(port, port->n_out), now_ns);
+    int rc = store_word(port, word(port, port->n_out, port->flip_write), now_ns);
     if (rc == DK_OK) {
         port->last_write_ns = now_ns;
         port->wrote = 1;
@@ -160,9 +173,9 @@ int dk_parport_reset_funct(void *arg, int64_t now_ns, int64_t period_ns)
         return DK_OK;
     if (!port->planned)
         dk_parport_plan(port);
-    if (port->n_kept == port->n_out)
+    if (!port->any_reset)
         return DK_OK;  /* no out line has its -reset set */
-    return store_word(port, word(port, port->n_kept),
+    return store_word(port, word(port, port->n_kept, port->flip_reset),
                       port->last_write_ns + (int64_t)port->reset_time);
 }
 

@@ -53,11 +53,18 @@ typedef struct dk_parport {
        (src/deltakins/hal/parport.py does on every link, unlink and setp of the port's
        pins and parameters; a zeroed port starts unplanned). */
     _Bool planned;
-    int32_t n_out;            /* output lines with a pin (out[b] not NULL) */
+    /* word bits of the out lines whose pin is on no signal, set by the HAL (0: none
+       known): such a pin's value changes only by a setp, which clears 'planned', so
+       the plan takes its value then, not every base period */
+    uint32_t fixed;
+    int32_t n_out;            /* output lines read every period: a pin, not fixed */
     int32_t n_kept;           /* the first n_kept of them have no -reset */
+    int32_t any_reset;        /* an out line (read or fixed) has its -reset set */
     const _Bool *line_pin[DK_PARPORT_LINES];  /* their pins, the -reset lines last */
     uint8_t line_bit[DK_PARPORT_LINES];       /* their word bits */
-    uint32_t flip;            /* the bits flipped after the pins: invert, then hw_flip */
+    /* the bits flipped after the pins are gathered: invert, hw_flip and the fixed
+       lines' levels (for reset, those with -reset at their HAL 'false') */
+    uint32_t flip_write, flip_reset;
     int32_t n_regs;           /* registers a store writes (0-2) */
     int32_t n_inputs;         /* in and in-not pins */
     _Bool *input_pin[2 * DK_PARPORT_PINS];

@@ -254,6 +254,8 @@ class Pin(_Valued):
         if self.signal is not None and self.dir == IN:
             return  # a linked input reads its signal; writing it changes nothing
         _put(self._cell, self.type, v, self.name)
+        if self.signal is None:
+            _changed(self.owner)  # a pin on no signal: the owner may hold its value
 
     @property
     def _value(self) -> Value:
@@ -263,6 +265,7 @@ class Pin(_Valued):
     @_value.setter
     def _value(self, v: Value) -> None:
         _put(self._own, self.type, v, self.name)
+        _changed(self.owner)
 
     def _point(self, cell) -> None:
         self._cell = cell
@@ -291,9 +294,9 @@ class Param(_Valued):
 
 
 def _changed(owner: "Component") -> None:
-    """A C component's pin was repointed or one of its parameters set: its
-    ``changed`` hook (when it has one) refreshes what it works out from them once
-    rather than every tick (hal_parport's plan of lines)."""
+    """A C component's pin was repointed, a pin on no signal set, or one of its
+    parameters set: its ``changed`` hook (when it has one) refreshes what it works out
+    from them once rather than every tick (hal_parport's plan of lines)."""
     hook = getattr(owner, "changed", None)
     if hook is not None:
         hook()
@@ -720,13 +723,13 @@ class Hal:
         if sig is None:
             return
         pin._own[0] = sig._cell[0]  # LinuxCNC keeps the value the pin had through the signal
+        pin.signal = None  # (before _point: the owner's hook sees the pin on no signal)
         pin._point(pin._own)
         if sig.writer is pin:
             sig.writer = None
         for group in (sig.readers, sig.bidirs):
             if pin in group:
                 group.remove(pin)
-        pin.signal = None
         self.wiring += 1
 
     def net(self, sig_name: str, pins: List[str]) -> None:

@@ -273,7 +273,12 @@ class Parport:
 
 def _replan(ports: List[Parport]) -> None:
     for p in ports:
-        p.regs.port.planned = False
+        c = p.regs.port
+        # the out lines whose pin is on no signal: the plan takes their values (a
+        # setp of one comes back here)
+        c.fixed = sum(1 << _word_bit(pin) for pin in p.out_pins
+                      if p.pins[f"{pin}-out"].signal is None)
+        c.planned = False
 
 
 def _word_bit(pin: int) -> int:
@@ -297,6 +302,7 @@ def load_parport(hal: Hal, cfg: str) -> List[Parport]:
     # the C functions work out their lines once (dk_parport_plan), again after a link,
     # unlink or setp of any port's pins and parameters
     comp.changed = lambda: _replan(ports)
+    _replan(ports)
     comp.export("parport.read-all", lambda period: [p.read() for p in ports] and None)
     comp.export("parport.write-all", lambda period: [p.write() for p in ports] and None)
     comp.ready()
