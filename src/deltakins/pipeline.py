@@ -348,21 +348,35 @@ def _verified_items(machine: Machine, items: Iterable, report: Report,
 def _least_time(machine: Machine, item: Union[Line, Arc]) -> float:
     """A lower bound on the move's duration: its length at the fastest the tool (or,
     for a move of the extra axes alone, those axes together) may go."""
-    with np.errstate(over="ignore"):
-        rotary = isinstance(item, Line) and float(np.linalg.norm((item.end - item.start)[:3])) == 0.0
-    # the extra axes' travel (its norm, the move's length) at most at the norm of their
-    # joints' top speeds
-    extra = np.asarray(machine.limits.joint_velocity, float)[3:]
-    fastest = float(np.linalg.norm(extra)) if rotary else machine.limits.linear_velocity
+    # no xyz travel: every square of its differences is 0 (what their norm being 0
+    # comes to, in floats, overflow and NaN included)
+    rotary = isinstance(item, Line) and _no_xyz_travel(item)
+    if rotary:
+        # the extra axes' travel (its norm, the move's length) at most at the norm of
+        # their joints' top speeds
+        extra = np.asarray(machine.limits.joint_velocity, float)[3:]
+        fastest = float(np.linalg.norm(extra))
+    else:
+        fastest = machine.limits.linear_velocity
     if not getattr(item, "rapid", False):
         fastest = min(fastest, item.feed) if item.feed > 0 else 0.0
-    with np.errstate(over="ignore"):
+    if "length" in item.__dict__:  # (computed already: no overflow to keep quiet)
         length = item.length
+    else:
+        with np.errstate(over="ignore"):
+            length = item.length
     if not math.isfinite(length):
         return 0.0  # beyond any workspace: the geometric check says so, not the clock
     if fastest <= 0:
         return math.inf if length > 0 else 0.0
     return length / fastest
+
+
+def _no_xyz_travel(item: Line) -> bool:
+    """Whether the line's x y z differences all square to 0 (their norm is 0)."""
+    (x0, y0, z0), (x1, y1, z1) = item.start[:3].tolist(), item.end[:3].tolist()
+    dx, dy, dz = x1 - x0, y1 - y0, z1 - z0
+    return dx * dx + dy * dy + dz * dz == 0.0
 
 
 def _fmt_time(seconds: float) -> str:

@@ -28,7 +28,7 @@ from typing import Optional, Tuple, Union
 
 import numpy as np
 
-from .segments import Arc, Line, Source, path_key
+from .segments import Arc, Line, Source, path_key, with_source
 
 TANGENT = 1e-3                    # rad: junctions turning less than this need no blend
 REVERSAL = math.radians(178.0)    # rad: a sharper turn cannot be blended (LinuxCNC's 2 deg)
@@ -191,7 +191,31 @@ def corner(prev: Move, item: Move, tolerance: float,
     item trimmed); (prev, None, item) where no blend is needed; None where the machine
     must stop between them.  ``tolerance``: G64 P (mm, 0 for none).  ``cuts``: the
     blends' sizes found so far, by the corner's paths (a corner the program repeats
-    is searched once; see _shrunk)."""
+    is searched once; see _shrunk), and the corners joined (by both moves' paths,
+    rapids and feeds, and the tolerance: a corner the program repeats is joined once,
+    its pieces given again at the moves' own lines)."""
+    if cuts is None:
+        return _corner(prev, item, tolerance, cuts)
+    key = ("corner", path_key(prev), prev.rapid, prev.feed, path_key(item), item.rapid,
+           item.feed, tolerance)
+    found = cuts.get(key, cuts)
+    if found is cuts:
+        found = _corner(prev, item, tolerance, cuts)
+        if len(cuts) >= MAX_CUTS:
+            cuts.pop(next(iter(cuts)))
+        cuts[key] = found
+        return found
+    if found is None:
+        return None
+    first, blend, second = found
+    if blend is None:
+        return prev, None, item
+    return (with_source(first, prev.source), with_source(blend, item.source),
+            with_source(second, item.source))
+
+
+def _corner(prev: Move, item: Move, tolerance: float,
+            cuts: Optional[dict] = None) -> Optional[Corner]:
     if xyz_length(prev) == 0.0 or xyz_length(item) == 0.0:
         return None
     v1, v2 = velocity(prev, prev.length), velocity(item, 0.0)

@@ -127,11 +127,28 @@ def bits(values) -> tuple:
 
 def path_key(move: Union[Line, Arc]) -> tuple:
     """A move's path exactly (its numbers' bits), without its feed or source: what a
-    check of the path depends on."""
+    check of the path depends on.  Made once a move (kept with it, as its length is:
+    a move's numbers do not change)."""
+    found = move.__dict__.get("_path_key")
+    if found is not None:
+        return found
     if isinstance(move, Line):
-        return ("line", bits(move.start), bits(move.end))
-    return ("arc", bits(move.start), bits(move.end), bits(move.center), bits(move.normal),
-            move.sweep, move.r0, move.r1, move.axial)
+        key = ("line", bits(move.start), bits(move.end))
+    else:
+        key = ("arc", bits(move.start), bits(move.end), bits(move.center), bits(move.normal),
+               move.sweep, move.r0, move.r1, move.axial)
+    move.__dict__["_path_key"] = key
+    return key
+
+
+def with_source(move, source: "Source"):
+    """A copy of a move (a Line, an Arc, a blend) at another source line: the same
+    numbers (the same arrays: no one changes a move's), what it has computed of
+    itself (its length, its path key) kept."""
+    copy = object.__new__(type(move))
+    copy.__dict__.update(move.__dict__)
+    copy.__dict__["source"] = source
+    return copy
 
 
 @dataclass(frozen=True)

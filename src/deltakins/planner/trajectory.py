@@ -105,18 +105,33 @@ class Chain:
         self.pieces = pieces
         self.ends = np.cumsum([p.length for p in pieces])
         self.length = float(self.ends[-1]) if pieces else 0.0
+        self.starts = np.concatenate([[0.0], self.ends[:-1]])
 
     def locate(self, s: np.ndarray) -> np.ndarray:
-        return np.clip(np.searchsorted(self.ends, s, side="left"), 0, len(self.pieces) - 1)
+        idx = np.searchsorted(self.ends, s, side="left")
+        # (np.clip's answer, without its wrapper)
+        return np.minimum(idx, len(self.pieces) - 1, out=idx) if idx.ndim else \
+            np.clip(idx, 0, len(self.pieces) - 1)
 
-    def at(self, s) -> np.ndarray:
+    def at(self, s, idx: Optional[np.ndarray] = None) -> np.ndarray:
+        """Points at arc lengths s; ``idx``: their pieces (locate(s)), where known."""
         s = np.asarray(s, dtype=float)
-        idx = self.locate(s)
+        if idx is None:
+            idx = self.locate(s)
         out = np.empty(s.shape + (len(self.pieces[0].start),))
-        starts = np.concatenate([[0.0], self.ends[:-1]])
+        starts = self.starts
         # the pieces present, ascending (np.unique's answer; np.unique imports numpy.ma,
         # 10 ms of a short run's start-up)
-        for k in np.flatnonzero(np.bincount(idx.ravel(), minlength=len(self.pieces))):
+        counts = np.bincount(idx.ravel(), minlength=len(self.pieces))
+        present = np.flatnonzero(counts).tolist()
+        if s.ndim == 1 and (len(present) == 1 or bool((idx[1:] >= idx[:-1]).all())):
+            # s ascending (a profile's samples): each piece's points are a stretch of them
+            ends = np.cumsum(counts).tolist()
+            for k in present:
+                lo, hi = ends[k] - int(counts[k]), ends[k]
+                out[lo:hi] = self.pieces[k].at(s[lo:hi] - starts[k])
+            return out
+        for k in present:
             sel = idx == k
             out[sel] = self.pieces[k].at(s[sel] - starts[k])
         return out
@@ -201,9 +216,9 @@ class Planner:
         piece_lines = np.array([p.source.line for p in pieces], dtype=np.int64)
         piece_files = np.array([p.source.file for p in pieces], dtype=object)
         for times, pos, first, last in self._grid(s, x, t, rests, start_time):
-            pts = chain.at(pos)
-            th = self.robot.inverse(pts)
             owners = chain.locate(pos)
+            pts = chain.at(pos, owners)
+            th = self.robot.inverse(pts)
             lines = piece_lines[owners]
             files = piece_files[owners].tolist()
             last_sample = float(times[-1])
@@ -220,7 +235,7 @@ class Planner:
         # each piece on its own grid, its derivatives from its own geometry: at a
         # junction the grid has the point twice, once with each side's curvature, so
         # that a jump in curvature (a line into a blend) is seen from both sides
-        starts = np.concatenate([[0.0], chain.ends[:-1]])
+        starts = chain.starts
         grids = [np.linspace(0.0, piece.length, self._grid_points(piece)) for piece in pieces]
         # from and to rest the speed ramps within a fraction of a grid step: finer steps
         # there, else the profile (one acceleration a step) ramps over the whole step
