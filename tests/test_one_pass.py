@@ -72,7 +72,10 @@ def test_a_repeated_chain_is_planned_exactly_as_afresh(tmp_path, dwell):
                [(e.time, e.kind, e.source, e.detail) for e in b.events]
     # it was worked out once: far fewer profiles and corners kept than planned
     assert len(planner.profiles._kept) < len(kept) / 3
-    assert 0 < len(planner.profiles.cuts) <= 8
+    # (cuts holds the blends' sizes searched and the corners joined, each corner once)
+    cuts = planner.profiles.cuts
+    corners = [k for k in cuts if k[0] == "corner"]
+    assert 0 < len(cuts) - len(corners) <= 8 and 0 < len(corners) <= 8
 
 
 def test_repeated_moves_are_reported_at_each_of_their_lines(tmp_path):

@@ -390,10 +390,11 @@ def check_block_timing(cfg: CheckConfig, limits, b, previous, report: Report) ->
         files = list(previous.files[-2:]) + list(files)
     if len(t) < 3:
         return
-    dt = np.diff(t)
+    # (np.diff's and np.column_stack's answers, without their wrappers)
+    dt = t[1:] - t[:-1]
     keep = dt > 1e-12
-    th = np.column_stack([joints[:, :3], points[:, 3:]])
-    vel = np.diff(th, axis=0)[keep] / dt[keep][:, None]
+    th = np.concatenate((joints[:, :3], points[:, 3:]), axis=1)
+    vel = (th[1:] - th[:-1])[keep] / dt[keep][:, None]
     rows = np.nonzero(keep)[0] + 1  # the sample each velocity ends at
     over = np.abs(vel) / vmax - 1.02
     if (over > 0).any():
@@ -403,7 +404,7 @@ def check_block_timing(cfg: CheckConfig, limits, b, previous, report: Report) ->
                    f"joint {j} speed {abs(vel[k, j]):.1f} {unit(j)}/s exceeds [JOINT_{j}]MAX_VELOCITY "
                    f"= {vmax[j]:g}", points[r])
     if len(vel) > 2:
-        acc = np.diff(vel, axis=0) / dt[keep][1:, None]
+        acc = (vel[1:] - vel[:-1]) / dt[keep][1:, None]
         first = 0 if lead else 1
         last = len(acc) if b.continues else len(acc) - 1
         over = np.abs(acc[first:last]) / amax - 1.05

@@ -105,11 +105,17 @@ def _watch(hal: Hal, comp: Component) -> None:
     def snapshot() -> None:
         state["start"] = [(n, p, p.value) for n, p in comp.pins.items()
                           if not n.endswith(_OUTPUTS)]
+        state["pins"] = [p for _, p, _ in state["start"]]
+        state["values"] = [v for _, _, v in state["start"]]
 
     def changed():
-        # asked after every stretch of a run: the (pin, value) pairs, no lookups by name
+        # asked after every stretch of a run: the (pin, value) pairs, no lookups by name;
+        # all the values at once first (a list compares as its values do: == each, a
+        # fresh float never the same object as the one kept, so a NaN differs)
         if "start" not in state or "fault" in state:
             return [state["fault"]] if "fault" in state else []
+        if [pin._cell[0] for pin in state["pins"]] == state["values"]:
+            return []
         for name, pin, value in state["start"]:
             now = pin.value
             if now != value:

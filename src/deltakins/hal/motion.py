@@ -128,6 +128,10 @@ WAIT_MODES = {0: "immediate", 1: "rise", 2: "fall", 3: "high", 4: "low"}
 COOLANTS = {"mist": "iocontrol.0.coolant-mist", "flood": "iocontrol.0.coolant-flood"}
 # a timeout this long or longer is none (the HAL's time limit ends it): 2**62 ns, 146 years
 _FOREVER_NS = 2**62
+#: motion's aborts that are faults of the HAL (a value not finite, an event or input it
+#: cannot act on)
+_HAL_FAULTS = frozenset((lib.DK_MOTION_NONFINITE_FB, lib.DK_MOTION_BAD_SAMPLE,
+                         lib.DK_MOTION_BAD_EVENT, lib.DK_MOTION_BAD_INPUT))
 
 Chunk = Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]
 
@@ -495,8 +499,7 @@ class Motion:
     def _faults(self) -> List[Tuple[int, str]]:
         """The abort as a fault of the HAL, when it is one (a value not finite, an
         event or input motion cannot act on)."""
-        if self._c.abort in (lib.DK_MOTION_NONFINITE_FB, lib.DK_MOTION_BAD_SAMPLE,
-                             lib.DK_MOTION_BAD_EVENT, lib.DK_MOTION_BAD_INPUT):
+        if self._c.abort in _HAL_FAULTS:
             return [(int(round(self._c.abort_time * 1e9)), self.aborted)]
         return []
 

@@ -198,10 +198,13 @@ class Planner:
         if commit is not None and commit < len(pieces):
             end = sum(lengths[:commit])
         s, x = s[:end], x[:end]
-        try:
-            t = duration(s, x)
-        except ValueError as exc:
-            raise PlanError(pieces[0].source, f"the move cannot be timed: {exc}") from None
+        t = self.profiles.time(key, end)  # (the profile's times to ``end``, found before)
+        if t is None:
+            try:
+                t = duration(s, x)
+            except ValueError as exc:
+                raise PlanError(pieces[0].source, f"the move cannot be timed: {exc}") from None
+            self.profiles.put_time(key, end, t)
         self._within_time(chain, pieces, s, t)
         rests = commit is None or commit >= len(pieces)
         start_time, last_sample = self.time, None
@@ -494,6 +497,7 @@ class Profiles:
 
     def __init__(self):
         self._kept: dict = {}
+        self._times: dict = {}  # key: {end: the profile's times to grid point end}
         self._points = 0
         self.cuts: dict = {}  # the corners' blend sizes (blend.corner's cuts)
 
@@ -505,22 +509,44 @@ class Profiles:
         if size > self.MAX_POINTS:
             return
         while self._kept and self._points + size > self.MAX_POINTS:
-            self._points -= len(self._kept.pop(next(iter(self._kept)))[0])
+            old = next(iter(self._kept))
+            self._points -= len(self._kept.pop(old)[0])
+            self._points -= sum(len(t) for t in self._times.pop(old, {}).values())
         self._kept[key] = profile
         self._points += size
+
+    def time(self, key, end: int) -> Optional[np.ndarray]:
+        """The times (topp.duration) of a kept profile's first ``end`` grid points, where
+        found before."""
+        found = self._times.get(key)
+        return None if found is None else found.get(end)
+
+    def put_time(self, key, end: int, t: np.ndarray) -> None:
+        """Keep the times of a kept profile (they go with it; counted as its points are)."""
+        if key not in self._kept or self._points + len(t) > self.MAX_POINTS:
+            return
+        self._times.setdefault(key, {})[end] = t
+        self._points += len(t)
 
 
 def _piece_key(piece: Piece) -> tuple:
     """Everything a piece's grid and profile depend on, exactly (its numbers' bits):
-    its kind, geometry and feed, not its source line."""
+    its kind, geometry and feed, not its source line.  Made once a piece (kept with it:
+    a piece's numbers do not change)."""
+    found = piece.__dict__.get("_piece_key")
+    if found is not None:
+        return found
     if isinstance(piece, (Line, Arc)):
-        return (path_key(piece), piece.rapid, piece.feed)
-    curve = piece.curve
-    shape = (("cubic", bits(curve.c)) if isinstance(curve, Cubic) else
-             ("circle", bits(curve.centre), bits(curve.u), bits(curve.v), curve.radius,
-              curve.angle))
-    return ("blend", shape, tuple(bits(a) for a in piece._a), piece.turn, piece.feed,
-            piece.rapid, piece.varying)
+        key = (path_key(piece), piece.rapid, piece.feed)
+    else:
+        curve = piece.curve
+        shape = (("cubic", bits(curve.c)) if isinstance(curve, Cubic) else
+                 ("circle", bits(curve.centre), bits(curve.u), bits(curve.v), curve.radius,
+                  curve.angle))
+        key = ("blend", shape, tuple(bits(a) for a in piece._a), piece.turn, piece.feed,
+               piece.rapid, piece.varying)
+    piece.__dict__["_piece_key"] = key
+    return key
 
 
 #: grid steps at a chain's end at rest: halved down to this share of the ramp distance
