@@ -28,7 +28,7 @@ from typing import Optional, Tuple, Union
 
 import numpy as np
 
-from .segments import Arc, Line, Source, path_key, with_source
+from .segments import Arc, Line, Source, norm, path_key, with_source
 
 TANGENT = 1e-3                    # rad: junctions turning less than this need no blend
 REVERSAL = math.radians(178.0)    # rad: a sharper turn cannot be blended (LinuxCNC's 2 deg)
@@ -133,7 +133,7 @@ class Blend:
 def xyz_length(move: Move) -> float:
     if isinstance(move, Line):
         with np.errstate(over="ignore"):  # ends 1e300 mm apart: inf, refused by the planner
-            return float(np.linalg.norm((move.end - move.start)[:3]))
+            return norm((move.end - move.start)[:3])
     return move.length
 
 

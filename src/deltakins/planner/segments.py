@@ -265,8 +265,10 @@ class _NaiveCam:
             if not (length2 > 0.0 and math.isfinite(length2)):
                 return False
             queued = np.array([p[:3] for p, _ in self.points]) - self.start[:3]
-            along = np.clip(queued @ chord / length2, 0.0, 1.0)
-            gaps = np.linalg.norm(queued - along[:, None] * chord, axis=1)
+            # (np.clip's and np.linalg.norm's answers, without their wrappers)
+            along = np.minimum(np.maximum(queued @ chord / length2, 0.0), 1.0)
+            off = queued - along[:, None] * chord
+            gaps = np.sqrt(np.add.reduce(off * off, axis=1))
             return bool(gaps.max() <= tolerance)
 
     def add(self, start: np.ndarray, point: np.ndarray, feed: float, source: Source,
@@ -567,7 +569,13 @@ def move_length(d: np.ndarray) -> float:
     without one the UVW distance; without either the ABC travel."""
     with np.errstate(over="ignore"):  # ends 1e300 mm apart: inf, which the check refuses
         for part in (d[:3], d[6:9], d[3:6]):
-            length = float(np.linalg.norm(part)) if len(part) else 0.0
+            length = norm(part) if len(part) else 0.0
             if length > 0.0:
                 return length
     return 0.0
+
+
+def norm(v: np.ndarray) -> float:
+    """np.linalg.norm of a 1-d float64 array, as it computes it (the square root of
+    v.dot(v)), without its wrapper."""
+    return math.sqrt(v.dot(v))
