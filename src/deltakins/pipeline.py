@@ -32,7 +32,7 @@ from .config import ConfigError, Ini, joint_count, mm_per_unit, point_width
 from .kinematics import Delta
 from .planner import Arc, Block, Dwell, Line, Planner, PlanError, Wait, limits_from_ini, segments
 from .planner.trajectory import Profiles
-from .planner.segments import Analog, Coolant, Output
+from .planner.segments import Analog, Coolant, Output, no_xyz_travel
 from .planner.topp import Limits
 
 HOME = "home"
@@ -350,7 +350,7 @@ def _least_time(machine: Machine, item: Union[Line, Arc]) -> float:
     for a move of the extra axes alone, those axes together) may go."""
     # no xyz travel: every square of its differences is 0 (what their norm being 0
     # comes to, in floats, overflow and NaN included)
-    rotary = isinstance(item, Line) and _no_xyz_travel(item)
+    rotary = isinstance(item, Line) and no_xyz_travel(item)
     if rotary:
         # the extra axes' travel (its norm, the move's length) at most at the norm of
         # their joints' top speeds
@@ -370,13 +370,6 @@ def _least_time(machine: Machine, item: Union[Line, Arc]) -> float:
     if fastest <= 0:
         return math.inf if length > 0 else 0.0
     return length / fastest
-
-
-def _no_xyz_travel(item: Line) -> bool:
-    """Whether the line's x y z differences all square to 0 (their norm is 0)."""
-    (x0, y0, z0), (x1, y1, z1) = item.start[:3].tolist(), item.end[:3].tolist()
-    dx, dy, dz = x1 - x0, y1 - y0, z1 - z0
-    return dx * dx + dy * dy + dz * dz == 0.0
 
 
 def _fmt_time(seconds: float) -> str:

@@ -575,6 +575,15 @@ def move_length(d: np.ndarray) -> float:
     return 0.0
 
 
+def no_xyz_travel(move) -> bool:
+    """Whether a move's (or a blend's) x y z differences all square to 0: what the norm
+    of its xyz travel being 0 comes to in floats (its overflow and NaNs included: inf
+    and NaN are not 0), without numpy's calls (Python's floats overflow quietly)."""
+    (x0, y0, z0), (x1, y1, z1) = move.start[:3].tolist(), move.end[:3].tolist()
+    dx, dy, dz = x1 - x0, y1 - y0, z1 - z0
+    return dx * dx + dy * dy + dz * dz == 0.0
+
+
 def norm(v: np.ndarray) -> float:
     """np.linalg.norm of a 1-d float64 array, as it computes it (the square root of
     v.dot(v)), without its wrapper."""

@@ -140,9 +140,13 @@ def sample(s: np.ndarray, x: np.ndarray, period: float, t: Optional[np.ndarray] 
 def position_at(s: np.ndarray, x: np.ndarray, t: np.ndarray, times: np.ndarray) -> np.ndarray:
     """s at the given times of a profile whose knots s are reached at times t (constant
     acceleration between knots), clamped to the profile's ends."""
-    k = np.clip(np.searchsorted(t, times, side="right") - 1, 0, len(s) - 2)
-    v0 = np.sqrt(np.maximum(x[k], 0.0))
-    ds = s[k + 1] - s[k]
-    u = np.where(ds > 0, (x[k + 1] - x[k]) / (2 * np.where(ds > 0, ds, 1.0)), 0.0)
+    # (np.clip's answer, without its wrapper; each gather once)
+    k = np.minimum(np.maximum(t.searchsorted(times, side="right") - 1, 0), len(s) - 2)
+    k1 = k + 1
+    xk, sk, sk1 = x[k], s[k], s[k1]
+    v0 = np.sqrt(np.maximum(xk, 0.0))
+    ds = sk1 - sk
+    moving = ds > 0
+    u = np.where(moving, (x[k1] - xk) / (2 * np.where(moving, ds, 1.0)), 0.0)
     tau = np.maximum(times - t[k], 0.0)
-    return np.minimum(s[k] + v0 * tau + 0.5 * u * tau * tau, s[k + 1])
+    return np.minimum(sk + v0 * tau + 0.5 * u * tau * tau, sk1)

@@ -46,7 +46,7 @@ from ..kinematics import Delta
 from .blend import Blend, Cubic, corner
 from .plan import STEP_PER_SPACING, joint_paths
 from .segments import (Analog, Arc, Barrier, Coolant, Dwell, Line, Output, PathMode, Source,
-                       Spindle, Stop, Wait, bits, path_key)
+                       Spindle, Stop, Wait, bits, no_xyz_travel, path_key)
 from .topp import Constraints, Limits, duration, path_constraints, position_at, topp
 
 MAX_CHAIN = 64          # moves planned together at most (the look-ahead window)
@@ -297,7 +297,7 @@ class Planner:
         axes = self.limits.axis_acceleration
         if not math.isfinite(acc) and axes is not None:  # [AXIS_X..Z]: the slowest's
             acc = float(np.min(np.asarray(axes[:3], float)))
-        if not math.isfinite(acc) or _no_xyz_travel(piece):
+        if not math.isfinite(acc) or no_xyz_travel(piece):
             acc = float(np.max(np.asarray(self.limits.joint_acceleration, float)))
         if not (math.isfinite(acc) and acc > 0 and math.isfinite(cap)):
             return 0.0
@@ -527,14 +527,6 @@ class Profiles:
             return
         self._times.setdefault(key, {})[end] = t
         self._points += len(t)
-
-
-def _no_xyz_travel(piece: Piece) -> bool:
-    """Whether the piece's x y z differences all square to 0 (the norm of its travel is
-    0; a planned piece's ends are finite)."""
-    (x0, y0, z0), (x1, y1, z1) = piece.start[:3].tolist(), piece.end[:3].tolist()
-    dx, dy, dz = x1 - x0, y1 - y0, z1 - z0
-    return dx * dx + dy * dy + dz * dz == 0.0
 
 
 def _piece_key(piece: Piece) -> tuple:
