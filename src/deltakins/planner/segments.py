@@ -127,11 +127,28 @@ def bits(values) -> tuple:
 
 def path_key(move: Union[Line, Arc]) -> tuple:
     """A move's path exactly (its numbers' bits), without its feed or source: what a
-    check of the path depends on."""
+    check of the path depends on.  Made once a move (kept with it, as its length is:
+    a move's numbers do not change)."""
+    found = move.__dict__.get("_path_key")
+    if found is not None:
+        return found
     if isinstance(move, Line):
-        return ("line", bits(move.start), bits(move.end))
-    return ("arc", bits(move.start), bits(move.end), bits(move.center), bits(move.normal),
-            move.sweep, move.r0, move.r1, move.axial)
+        key = ("line", bits(move.start), bits(move.end))
+    else:
+        key = ("arc", bits(move.start), bits(move.end), bits(move.center), bits(move.normal),
+               move.sweep, move.r0, move.r1, move.axial)
+    move.__dict__["_path_key"] = key
+    return key
+
+
+def with_source(move, source: "Source"):
+    """A copy of a move (a Line, an Arc, a blend) at another source line: the same
+    numbers (the same arrays: no one changes a move's), what it has computed of
+    itself (its length, its path key) kept."""
+    copy = object.__new__(type(move))
+    copy.__dict__.update(move.__dict__)
+    copy.__dict__["source"] = source
+    return copy
 
 
 @dataclass(frozen=True)
@@ -248,8 +265,10 @@ class _NaiveCam:
             if not (length2 > 0.0 and math.isfinite(length2)):
                 return False
             queued = np.array([p[:3] for p, _ in self.points]) - self.start[:3]
-            along = np.clip(queued @ chord / length2, 0.0, 1.0)
-            gaps = np.linalg.norm(queued - along[:, None] * chord, axis=1)
+            # (np.clip's and np.linalg.norm's answers, without their wrappers)
+            along = np.minimum(np.maximum(queued @ chord / length2, 0.0), 1.0)
+            off = queued - along[:, None] * chord
+            gaps = np.sqrt(np.add.reduce(off * off, axis=1))
             return bool(gaps.max() <= tolerance)
 
     def add(self, start: np.ndarray, point: np.ndarray, feed: float, source: Source,
@@ -550,7 +569,22 @@ def move_length(d: np.ndarray) -> float:
     without one the UVW distance; without either the ABC travel."""
     with np.errstate(over="ignore"):  # ends 1e300 mm apart: inf, which the check refuses
         for part in (d[:3], d[6:9], d[3:6]):
-            length = float(np.linalg.norm(part)) if len(part) else 0.0
+            length = norm(part) if len(part) else 0.0
             if length > 0.0:
                 return length
     return 0.0
+
+
+def no_xyz_travel(move) -> bool:
+    """Whether a move's (or a blend's) x y z differences all square to 0: what the norm
+    of its xyz travel being 0 comes to in floats (its overflow and NaNs included: inf
+    and NaN are not 0), without numpy's calls (Python's floats overflow quietly)."""
+    (x0, y0, z0), (x1, y1, z1) = move.start[:3].tolist(), move.end[:3].tolist()
+    dx, dy, dz = x1 - x0, y1 - y0, z1 - z0
+    return dx * dx + dy * dy + dz * dz == 0.0
+
+
+def norm(v: np.ndarray) -> float:
+    """np.linalg.norm of a 1-d float64 array, as it computes it (the square root of
+    v.dot(v)), without its wrapper."""
+    return math.sqrt(v.dot(v))

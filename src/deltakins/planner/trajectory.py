@@ -46,7 +46,7 @@ from ..kinematics import Delta
 from .blend import Blend, Cubic, corner
 from .plan import STEP_PER_SPACING, joint_paths
 from .segments import (Analog, Arc, Barrier, Coolant, Dwell, Line, Output, PathMode, Source,
-                       Spindle, Stop, Wait, bits, path_key)
+                       Spindle, Stop, Wait, bits, no_xyz_travel, path_key)
 from .topp import Constraints, Limits, duration, path_constraints, position_at, topp
 
 MAX_CHAIN = 64          # moves planned together at most (the look-ahead window)
@@ -105,18 +105,33 @@ class Chain:
         self.pieces = pieces
         self.ends = np.cumsum([p.length for p in pieces])
         self.length = float(self.ends[-1]) if pieces else 0.0
+        self.starts = np.concatenate([[0.0], self.ends[:-1]])
 
     def locate(self, s: np.ndarray) -> np.ndarray:
-        return np.clip(np.searchsorted(self.ends, s, side="left"), 0, len(self.pieces) - 1)
+        idx = np.searchsorted(self.ends, s, side="left")
+        # (np.clip's answer, without its wrapper)
+        return np.minimum(idx, len(self.pieces) - 1, out=idx) if idx.ndim else \
+            np.clip(idx, 0, len(self.pieces) - 1)
 
-    def at(self, s) -> np.ndarray:
+    def at(self, s, idx: Optional[np.ndarray] = None) -> np.ndarray:
+        """Points at arc lengths s; ``idx``: their pieces (locate(s)), where known."""
         s = np.asarray(s, dtype=float)
-        idx = self.locate(s)
+        if idx is None:
+            idx = self.locate(s)
         out = np.empty(s.shape + (len(self.pieces[0].start),))
-        starts = np.concatenate([[0.0], self.ends[:-1]])
+        starts = self.starts
         # the pieces present, ascending (np.unique's answer; np.unique imports numpy.ma,
         # 10 ms of a short run's start-up)
-        for k in np.flatnonzero(np.bincount(idx.ravel(), minlength=len(self.pieces))):
+        counts = np.bincount(idx.ravel(), minlength=len(self.pieces))
+        present = np.flatnonzero(counts).tolist()
+        if s.ndim == 1 and (len(present) == 1 or bool((idx[1:] >= idx[:-1]).all())):
+            # s ascending (a profile's samples): each piece's points are a stretch of them
+            ends = np.cumsum(counts).tolist()
+            for k in present:
+                lo, hi = ends[k] - int(counts[k]), ends[k]
+                out[lo:hi] = self.pieces[k].at(s[lo:hi] - starts[k])
+            return out
+        for k in present:
             sel = idx == k
             out[sel] = self.pieces[k].at(s[sel] - starts[k])
         return out
@@ -183,10 +198,13 @@ class Planner:
         if commit is not None and commit < len(pieces):
             end = sum(lengths[:commit])
         s, x = s[:end], x[:end]
-        try:
-            t = duration(s, x)
-        except ValueError as exc:
-            raise PlanError(pieces[0].source, f"the move cannot be timed: {exc}") from None
+        t = self.profiles.time(key, end)  # (the profile's times to ``end``, found before)
+        if t is None:
+            try:
+                t = duration(s, x)
+            except ValueError as exc:
+                raise PlanError(pieces[0].source, f"the move cannot be timed: {exc}") from None
+            self.profiles.put_time(key, end, t)
         self._within_time(chain, pieces, s, t)
         rests = commit is None or commit >= len(pieces)
         start_time, last_sample = self.time, None
@@ -201,9 +219,9 @@ class Planner:
         piece_lines = np.array([p.source.line for p in pieces], dtype=np.int64)
         piece_files = np.array([p.source.file for p in pieces], dtype=object)
         for times, pos, first, last in self._grid(s, x, t, rests, start_time):
-            pts = chain.at(pos)
-            th = self.robot.inverse(pts)
             owners = chain.locate(pos)
+            pts = chain.at(pos, owners)
+            th = self.robot.inverse(pts)
             lines = piece_lines[owners]
             files = piece_files[owners].tolist()
             last_sample = float(times[-1])
@@ -220,7 +238,7 @@ class Planner:
         # each piece on its own grid, its derivatives from its own geometry: at a
         # junction the grid has the point twice, once with each side's curvature, so
         # that a jump in curvature (a line into a blend) is seen from both sides
-        starts = np.concatenate([[0.0], chain.ends[:-1]])
+        starts = chain.starts
         grids = [np.linspace(0.0, piece.length, self._grid_points(piece)) for piece in pieces]
         # from and to rest the speed ramps within a fraction of a grid step: finer steps
         # there, else the profile (one acceleration a step) ramps over the whole step
@@ -279,7 +297,7 @@ class Planner:
         axes = self.limits.axis_acceleration
         if not math.isfinite(acc) and axes is not None:  # [AXIS_X..Z]: the slowest's
             acc = float(np.min(np.asarray(axes[:3], float)))
-        if not math.isfinite(acc) or float(np.linalg.norm((piece.end - piece.start)[:3])) == 0.0:
+        if not math.isfinite(acc) or no_xyz_travel(piece):
             acc = float(np.max(np.asarray(self.limits.joint_acceleration, float)))
         if not (math.isfinite(acc) and acc > 0 and math.isfinite(cap)):
             return 0.0
@@ -479,6 +497,7 @@ class Profiles:
 
     def __init__(self):
         self._kept: dict = {}
+        self._times: dict = {}  # key: {end: the profile's times to grid point end}
         self._points = 0
         self.cuts: dict = {}  # the corners' blend sizes (blend.corner's cuts)
 
@@ -490,22 +509,44 @@ class Profiles:
         if size > self.MAX_POINTS:
             return
         while self._kept and self._points + size > self.MAX_POINTS:
-            self._points -= len(self._kept.pop(next(iter(self._kept)))[0])
+            old = next(iter(self._kept))
+            self._points -= len(self._kept.pop(old)[0])
+            self._points -= sum(len(t) for t in self._times.pop(old, {}).values())
         self._kept[key] = profile
         self._points += size
+
+    def time(self, key, end: int) -> Optional[np.ndarray]:
+        """The times (topp.duration) of a kept profile's first ``end`` grid points, where
+        found before."""
+        found = self._times.get(key)
+        return None if found is None else found.get(end)
+
+    def put_time(self, key, end: int, t: np.ndarray) -> None:
+        """Keep the times of a kept profile (they go with it; counted as its points are)."""
+        if key not in self._kept or self._points + len(t) > self.MAX_POINTS:
+            return
+        self._times.setdefault(key, {})[end] = t
+        self._points += len(t)
 
 
 def _piece_key(piece: Piece) -> tuple:
     """Everything a piece's grid and profile depend on, exactly (its numbers' bits):
-    its kind, geometry and feed, not its source line."""
+    its kind, geometry and feed, not its source line.  Made once a piece (kept with it:
+    a piece's numbers do not change)."""
+    found = piece.__dict__.get("_piece_key")
+    if found is not None:
+        return found
     if isinstance(piece, (Line, Arc)):
-        return (path_key(piece), piece.rapid, piece.feed)
-    curve = piece.curve
-    shape = (("cubic", bits(curve.c)) if isinstance(curve, Cubic) else
-             ("circle", bits(curve.centre), bits(curve.u), bits(curve.v), curve.radius,
-              curve.angle))
-    return ("blend", shape, tuple(bits(a) for a in piece._a), piece.turn, piece.feed,
-            piece.rapid, piece.varying)
+        key = (path_key(piece), piece.rapid, piece.feed)
+    else:
+        curve = piece.curve
+        shape = (("cubic", bits(curve.c)) if isinstance(curve, Cubic) else
+                 ("circle", bits(curve.centre), bits(curve.u), bits(curve.v), curve.radius,
+                  curve.angle))
+        key = ("blend", shape, tuple(bits(a) for a in piece._a), piece.turn, piece.feed,
+               piece.rapid, piece.varying)
+    piece.__dict__["_piece_key"] = key
+    return key
 
 
 #: grid steps at a chain's end at rest: halved down to this share of the ramp distance
