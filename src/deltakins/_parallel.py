@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import os
 import threading
-from concurrent.futures import ThreadPoolExecutor, wait
 from typing import Callable, List, Optional
 
 from . import limits
@@ -31,6 +30,10 @@ class _Pool:
 
     def __init__(self, threads: int):
         self.threads = threads
+        # (imported here: concurrent.futures brings logging, which a run without a
+        # large batch never needs)
+        from concurrent.futures import ThreadPoolExecutor
+
         # the calling thread works on one range itself: the pool needs one thread fewer
         self.executor = ThreadPoolExecutor(max_workers=max(1, threads - 1),
                                            thread_name_prefix="deltakins")
@@ -157,6 +160,8 @@ def _wait_all(futures) -> None:
     signal handler raises meanwhile (raised again afterwards): the workers write into
     the caller's arrays, which must outlive them (unwound early, the caller's frame
     would free them under the C code: a segfault)."""
+    from concurrent.futures import wait
+
     interrupted: Optional[BaseException] = None
     while True:
         try:
