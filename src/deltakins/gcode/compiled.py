@@ -207,21 +207,12 @@ class _Parser(LineReader):
                 return name
         raise _Reject()
 
-    def expression(self):
-        self.i += 1  # '['
-        values = [self.real_value()]
-        ops: List[Tuple[str, int]] = []
-        while True:
-            if self.peek() == "]":
-                self.i += 1
-                while ops:
-                    values[-2:] = [("bin", ops.pop()[0], values[-2], values[-1])]
-                return ("br", values[0])
-            op = self.operator()
-            while ops and ops[-1][1] >= op[1]:
-                values[-2:] = [("bin", ops.pop()[0], values[-2], values[-1])]
-            ops.append(op)
-            values.append(self.real_value())
+    # the reader's expression, building a tree
+    def combine(self, op, a, b):
+        return ("bin", op, a, b)
+
+    def bracketed(self, value):
+        return ("br", value)
 
     def condition(self, text: str):
         """An O-word's condition or value: one bracketed expression and nothing else

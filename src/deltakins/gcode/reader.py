@@ -332,17 +332,26 @@ class LineReader:
         self.i += 1  # '['
         values = [self.real_value()]
         ops: List[Tuple[str, int]] = []
+        combine = self.combine
         while True:
             if self.peek() == "]":
                 self.i += 1
                 while ops:
-                    values[-2:] = [binary(ops.pop()[0], values[-2], values[-1])]
-                return finite(values[0])
+                    values[-2:] = [combine(ops.pop()[0], values[-2], values[-1])]
+                return self.bracketed(values[0])
             op = self.operator()
             while ops and ops[-1][1] >= op[1]:
-                values[-2:] = [binary(ops.pop()[0], values[-2], values[-1])]
+                values[-2:] = [combine(ops.pop()[0], values[-2], values[-1])]
             ops.append(op)
             values.append(self.real_value())
+
+    # what an operation and a closed bracket make: here their value (the compiled
+    # lines' parser, gcode/compiled.py, makes a tree of the same precedence instead)
+    def combine(self, op: str, a: float, b: float) -> float:
+        return binary(op, a, b)
+
+    def bracketed(self, value: float) -> float:
+        return finite(value)
 
     def operator(self) -> Tuple[str, int]:
         if self.i >= len(self.s):
