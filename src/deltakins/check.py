@@ -27,7 +27,7 @@ from .config import ConfigError, Ini, joint_count, machine_units, mm_per_unit, p
 from ._kins import lib
 from .kinematics import Delta
 from .planner import Arc, Line
-from .planner.segments import path_key
+from .planner.segments import path_key, remember
 
 AXES = "XYZABCUVW"  # a point's coordinates, in order
 
@@ -361,9 +361,7 @@ class MoveChecks:
             check_move(self.cfg, item, own)
             found = [(kind, badness, v.message, v.point) for (_, _, kind), (badness, v)
                      in own.worst.items()]
-            if len(self._found) >= self.MAX_MOVES:
-                self._found.pop(next(iter(self._found)))
-            self._found[key] = found
+            remember(self._found, key, found, self.MAX_MOVES)
         for kind, badness, message, point in found:
             report.add(item.source.file, item.source.line, kind, badness, message, point)
 

@@ -28,7 +28,7 @@ from typing import Optional, Tuple, Union
 
 import numpy as np
 
-from .segments import Arc, Line, Source, norm, path_key, with_source
+from .segments import Arc, Line, Source, norm, path_key, remember, with_source
 
 TANGENT = 1e-3                    # rad: junctions turning less than this need no blend
 REVERSAL = math.radians(178.0)    # rad: a sharper turn cannot be blended (LinuxCNC's 2 deg)
@@ -201,9 +201,7 @@ def corner(prev: Move, item: Move, tolerance: float,
     found = cuts.get(key, cuts)
     if found is cuts:
         found = _corner(prev, item, tolerance, cuts)
-        if len(cuts) >= MAX_CUTS:
-            cuts.pop(next(iter(cuts)))
-        cuts[key] = found
+        remember(cuts, key, found, MAX_CUTS)
         return found
     if found is None:
         return None
@@ -290,9 +288,7 @@ def _shrunk(prev: Move, item: Move, d: float, tolerance: float, shape,
                                                trim(item, False, found))
     joined = _search(prev, item, d, tolerance, shape, xyz)
     if key is not None:
-        if len(cuts) >= MAX_CUTS:
-            cuts.pop(next(iter(cuts)))
-        cuts[key] = None if joined is None else joined[3]
+        remember(cuts, key, None if joined is None else joined[3], MAX_CUTS)
     return None if joined is None else joined[:3]
 
 

@@ -141,6 +141,14 @@ def path_key(move: Union[Line, Arc]) -> tuple:
     return key
 
 
+def remember(cache: dict, key, value, limit: int) -> None:
+    """Keep ``key -> value`` in a cache of at most ``limit`` entries, the oldest going
+    first (what a program repeats comes back soon; memory stays bounded)."""
+    if len(cache) >= limit:
+        cache.pop(next(iter(cache)))
+    cache[key] = value
+
+
 def with_source(move, source: "Source"):
     """A copy of a move (a Line, an Arc, a blend) at another source line: the same
     numbers (the same arrays: no one changes a move's), what it has computed of
