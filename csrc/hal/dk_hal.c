@@ -48,6 +48,34 @@ int dk_hal_run(const dk_hal_call *calls, ptrdiff_t n_calls, ptrdiff_t n_ticks,
     return dk_hal_run_from(calls, n_calls, n_ticks, 0, first_ns, period_ns, failed);
 }
 
+/* Whether every call of the thread can say when it is quiet. */
+static int can_pass(const dk_hal_thread *t)
+{
+    if (t->no_passing || t->n_calls == 0)
+        return 0;
+    for (ptrdiff_t c = 0; c < t->n_calls; c++) {
+        if (t->calls[c].quiet == NULL || t->calls[c].pass_ticks == NULL)
+            return 0;
+    }
+    return 1;
+}
+
+/* How many of the ticks from now (at most 'most') every call says are quiet; they are
+   passed (each call's pass, in the thread's order) and their number returned. */
+static ptrdiff_t pass_quiet(const dk_hal_call *calls, ptrdiff_t n_calls, int64_t now,
+                            int64_t period, ptrdiff_t most)
+{
+    ptrdiff_t n = most;
+    for (ptrdiff_t c = 0; c < n_calls && n > 0; c++) {
+        ptrdiff_t q = calls[c].quiet(calls[c].arg, now, period, n);
+        if (q < n)
+            n = q > 0 ? q : 0;
+    }
+    for (ptrdiff_t c = 0; c < n_calls && n > 0; c++)
+        calls[c].pass_ticks(calls[c].arg, now, period, n);
+    return n;
+}
+
 /* The thread whose tick comes next: the earliest, the faster (lower index) first at a
    shared instant; -1 when none is due by end_ns. */
 static ptrdiff_t next_thread(const dk_hal_thread *threads, ptrdiff_t n, int64_t end_ns)
@@ -115,7 +143,19 @@ int dk_hal_run_threads(dk_hal_thread *threads, ptrdiff_t n_threads, int64_t end_
         const dk_hal_call *calls = t->calls;
         ptrdiff_t n_calls = t->n_calls;
         int64_t period = t->period_ns, now = t->next_ns;
+        int passing = can_pass(t);
         do {
+            if (passing && from == 0) {
+                /* (a quiet tick cannot fail: its calls would change nothing) */
+                ptrdiff_t n = pass_quiet(calls, n_calls, now, period,
+                                         (ptrdiff_t)((limit - now) / period + 1));
+                if (n > 0) {
+                    t->ticks += n;
+                    t->passed += n;
+                    now += (int64_t)n * period;
+                    continue;
+                }
+            }
             for (ptrdiff_t c = from; c < n_calls; c++) {
                 int rc = calls[c].funct(calls[c].arg, now, period);
                 if (rc < 0) {

@@ -18,9 +18,22 @@
    through the pointers in *arg.  Bit pins are _Bool, float pins double. */
 typedef int (*dk_hal_funct)(void *arg, int64_t now_ns, int64_t period_ns);
 
+/* A function may also say how many of its next ticks are quiet (at most 'most'):
+   ticks that, with its input pins as they are now, would write to every pin and
+   register the value it holds already and change its own state only in a way 'pass'
+   applies for n ticks at once (stepgen's accumulator adding n increments).  When
+   every call of a thread has both and all are quiet, dk_hal_run_threads passes that
+   many ticks in one step: a base thread between two steps (most of its ticks) costs
+   almost nothing, with the results of running them.  NULL: never quiet. */
+typedef ptrdiff_t (*dk_hal_quiet)(void *arg, int64_t now_ns, int64_t period_ns,
+                                  ptrdiff_t most);
+typedef void (*dk_hal_pass)(void *arg, int64_t now_ns, int64_t period_ns, ptrdiff_t n);
+
 typedef struct dk_hal_call {
     dk_hal_funct funct;
     void *arg;
+    dk_hal_quiet quiet;       /* both or neither */
+    dk_hal_pass pass_ticks;
 } dk_hal_call;
 
 /* n_ticks ticks of a thread: tick t at first_ns + t * period_ns calls every function
@@ -44,6 +57,8 @@ int dk_hal_run_from(const dk_hal_call *calls, ptrdiff_t n_calls, ptrdiff_t n_tic
    run stops with *failed_thread, *failed_call; that tick stays due (next_ns, ticks
    unchanged, the calls before the failed one have run), and when its cause is fixed
    the run goes on with resume_thread, resume_call = those two (-1: a fresh start).
+   Quiet ticks (dk_hal_quiet) of a thread whose calls all have quiet and pass are
+   passed at once unless its no_passing is set.
    Returns DK_OK, -DK_BAD_ARGUMENT, or the failed call's status. */
 typedef struct dk_hal_thread {
     const dk_hal_call *calls;
@@ -51,6 +66,8 @@ typedef struct dk_hal_thread {
     int64_t period_ns;
     int64_t next_ns;
     int64_t ticks;
+    int64_t passed;           /* of those ticks, the quiet ones passed at once */
+    _Bool no_passing;         /* 1: every tick runs its calls (the reference) */
 } dk_hal_thread;
 
 int dk_hal_run_threads(dk_hal_thread *threads, ptrdiff_t n_threads, int64_t end_ns,

@@ -179,6 +179,89 @@ int dk_parport_reset_funct(void *arg, int64_t now_ns, int64_t period_ns)
                       port->last_write_ns + (int64_t)port->reset_time);
 }
 
+/* -- quiet ticks ---------------------------------------------------------------------- */
+
+/* Whether storing word w would change no register (each written before) and the log
+   has the room a store checks for. */
+static int holds_word(const dk_parport *port, uint32_t w)
+{
+    if (!room(port, port->n_regs))
+        return 0;
+    if ((port->registers & DK_PARPORT_DATA)
+        && ((port->written & DK_PARPORT_DATA) == 0 || port->data != (uint8_t)(w & 0xFF)))
+        return 0;
+    if ((port->registers & DK_PARPORT_CONTROL)
+        && ((port->written & DK_PARPORT_CONTROL) == 0
+            || port->control != (uint8_t)((w >> 8) & CONTROL_BITS)))
+        return 0;
+    return 1;
+}
+
+ptrdiff_t dk_parport_read_quiet(void *arg, int64_t now_ns, int64_t period_ns, ptrdiff_t most)
+{
+    const dk_parport *port = arg;
+    (void)now_ns;
+    (void)period_ns;
+    if (port == NULL || !port->planned)
+        return 0;  /* the function's tick plans first */
+    for (int i = 0, n = port->n_inputs; i < n; i++) {
+        if (*port->input_pin[i] != (port->levels[port->input_level[i]] ^ port->input_not[i]))
+            return 0;
+    }
+    return most;
+}
+
+ptrdiff_t dk_parport_write_quiet(void *arg, int64_t now_ns, int64_t period_ns, ptrdiff_t most)
+{
+    const dk_parport *port = arg;
+    (void)now_ns;
+    (void)period_ns;
+    if (port == NULL || !port->planned)
+        return 0;
+    return holds_word(port, word(port, port->n_out, port->flip_write)) ? most : 0;
+}
+
+ptrdiff_t dk_parport_reset_quiet(void *arg, int64_t now_ns, int64_t period_ns, ptrdiff_t most)
+{
+    const dk_parport *port = arg;
+    (void)now_ns;
+    (void)period_ns;
+    if (port == NULL || !port->planned)
+        return 0;
+    if (!port->any_reset)
+        return most;
+    /* (whether write has run yet or not: in a quiet tick it runs before) */
+    return holds_word(port, word(port, port->n_kept, port->flip_reset)) ? most : 0;
+}
+
+void dk_parport_read_pass(void *arg, int64_t now_ns, int64_t period_ns, ptrdiff_t n)
+{
+    (void)arg;
+    (void)now_ns;
+    (void)period_ns;
+    (void)n;  /* the pins hold their levels already */
+}
+
+void dk_parport_write_pass(void *arg, int64_t now_ns, int64_t period_ns, ptrdiff_t n)
+{
+    dk_parport *port = arg;
+    if (port == NULL || n <= 0)
+        return;
+    port->write_count += (int64_t)n * port->n_regs;
+    port->last_write_ns = now_ns + (int64_t)(n - 1) * period_ns;
+    port->wrote = 1;
+}
+
+void dk_parport_reset_pass(void *arg, int64_t now_ns, int64_t period_ns, ptrdiff_t n)
+{
+    dk_parport *port = arg;
+    (void)now_ns;
+    (void)period_ns;
+    if (port == NULL || n <= 0 || !port->wrote || !port->any_reset)
+        return;
+    port->write_count += (int64_t)n * port->n_regs;
+}
+
 int dk_parport_store(dk_parport *port, int64_t time_ns, int offset, uint32_t value)
 {
     if (port == NULL || (offset != DATA_OFFSET && offset != CONTROL_OFFSET) || !room(port, 1))

@@ -78,6 +78,16 @@ typedef struct dk_parport {
 int dk_parport_read_funct(void *arg, int64_t now_ns, int64_t period_ns);
 int dk_parport_write_funct(void *arg, int64_t now_ns, int64_t period_ns);
 int dk_parport_reset_funct(void *arg, int64_t now_ns, int64_t period_ns);
+/* Their quiet ticks (dk_hal_quiet, dk_hal_pass): read's when every input pin holds
+   its level already; write's and reset's when the registers hold the word they would
+   store (and the log has room for it, as a tick would need).  Passing them counts
+   their register writes; nothing is logged, nothing behind the connector hears. */
+ptrdiff_t dk_parport_read_quiet(void *arg, int64_t now_ns, int64_t period_ns, ptrdiff_t most);
+ptrdiff_t dk_parport_write_quiet(void *arg, int64_t now_ns, int64_t period_ns, ptrdiff_t most);
+ptrdiff_t dk_parport_reset_quiet(void *arg, int64_t now_ns, int64_t period_ns, ptrdiff_t most);
+void dk_parport_read_pass(void *arg, int64_t now_ns, int64_t period_ns, ptrdiff_t n);
+void dk_parport_write_pass(void *arg, int64_t now_ns, int64_t period_ns, ptrdiff_t n);
+void dk_parport_reset_pass(void *arg, int64_t now_ns, int64_t period_ns, ptrdiff_t n);
 /* Work out the port's plan now (the functions do when 'planned' is 0); DK_OK or
    -DK_BAD_ARGUMENT (port NULL). */
 int dk_parport_plan(dk_parport *port);

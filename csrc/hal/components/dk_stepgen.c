@@ -413,6 +413,70 @@ int dk_stepgen_make_pulses_funct(void *arg, int64_t now_ns, int64_t period_ns)
     return DK_OK;
 }
 
+/* The ticks before channel sg's next step, at most 'most', when every one of them
+   would leave its pins (step, dir: as *step, *dir hold now) and its state as they are
+   but for the accumulator; 0 when the next tick may do more. */
+static ptrdiff_t quiet_ticks(const dk_stepgen *sg, int enable, _Bool step, _Bool dir,
+                             ptrdiff_t most)
+{
+    if ((sg->timer_step | sg->timer_dir | sg->timer_reverse | sg->timer_setup) != 0
+        || sg->hold_dds)
+        return 0;
+    int64_t a = sg->addval;
+    if ((a > 0 && sg->curr_dir != 1) || (a < 0 && sg->curr_dir != -1))
+        return 0;  /* follow_direction would change dir */
+    /* the pins the tick would write: no step, dir by curr_dir, as pulse_period */
+    dk_stepgen out = *sg;
+    out.step = 0;
+    out.dir = sg->curr_dir < 0;
+    if (sg->step_type != 0)
+        other_outputs(&out);
+    if (out.step != sg->step || out.dir != sg->dir || out.step != step || out.dir != dir)
+        return 0;
+    if (!enable)
+        return most;  /* the accumulator waits: nothing moves */
+    if (a != sg->target_addval || sg->rawcount != wrap_s32(whole_counts(sg->accum)))
+        return 0;
+    if (a == 0)
+        return most;
+    if (a >= ONE_COUNT || a <= -ONE_COUNT)
+        return 0;  /* (more than a count a tick: not a rate stepgen makes) */
+    /* a step is the tick at which accum crosses a multiple of ONE_COUNT */
+    int64_t floor_at = whole_counts(sg->accum) * ONE_COUNT;
+    int64_t before = a > 0 ? (floor_at + ONE_COUNT - sg->accum - 1) / a
+                           : (sg->accum - floor_at) / -a;
+    return before < most ? (ptrdiff_t)before : most;
+}
+
+ptrdiff_t dk_stepgen_make_pulses_quiet(void *arg, int64_t now_ns, int64_t period_ns,
+                                       ptrdiff_t most)
+{
+    const dk_stepgen_hal *s = arg;
+    (void)now_ns;
+    if (s == NULL || !s->pulse_pins_checked || period_ns <= 0 || most <= 0)
+        return 0;  /* the function's own tick checks (and fails) */
+    for (ptrdiff_t c = 0, n = s->n_channels; c < n && most > 0; c++) {
+        const dk_stepgen_pins *p = &s->pins[c];
+        most = quiet_ticks(&s->channels[c], *p->enable, *p->step, *p->dir, most);
+    }
+    return most;
+}
+
+void dk_stepgen_make_pulses_pass(void *arg, int64_t now_ns, int64_t period_ns, ptrdiff_t n)
+{
+    dk_stepgen_hal *s = arg;
+    (void)now_ns;
+    if (s == NULL || n <= 0)
+        return;
+    for (ptrdiff_t c = 0; c < s->n_channels; c++) {
+        dk_stepgen *sg = &s->channels[c];
+        sg->base_period_ns = period_ns;
+        sg->enable = *s->pins[c].enable;
+        if (sg->enable)
+            sg->accum += (int64_t)n * sg->addval;
+    }
+}
+
 /* Whether the stepgen holds: a channel has faulted. */
 static int holding(const dk_stepgen_hal *s)
 {

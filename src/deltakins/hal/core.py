@@ -311,7 +311,8 @@ class Function:
     returns True when it has: the thread then goes on from that tick and call, as if
     the call had not failed (the C function must fail before changing anything)."""
 
-    __slots__ = ("name", "run", "owner", "thread", "c_call", "prepare", "explain", "retry")
+    __slots__ = ("name", "run", "owner", "thread", "c_call", "prepare", "explain", "retry",
+                 "c_quiet")
 
     def __init__(self, name: str, run: Callable[[int], None], owner: "Component",
                  c_call=None, prepare: Optional[Callable[[int], None]] = None,
@@ -320,6 +321,7 @@ class Function:
         self.name, self.run, self.owner = name, run, owner
         self.thread: Optional["Thread"] = None
         self.c_call, self.prepare, self.explain, self.retry = c_call, prepare, explain, retry
+        self.c_quiet = None  # (dk_hal_quiet, dk_hal_pass) of a C function that has them
 
     def failure(self, status: int) -> HalError:
         """The error a C function's failed call is, in its own words where it has them."""
@@ -337,6 +339,8 @@ class _CRun:
         self.calls = ffi.new("dk_hal_call[]", len(functions))
         for call, f in zip(self.calls, functions):
             call.funct, call.arg = f.c_call
+            if f.c_quiet is not None:
+                call.quiet, call.pass_ticks = f.c_quiet
         self.failed = ffi.new("ptrdiff_t *")
 
     def run(self, hal: Optional["Hal"], first_ns: int, k: int, period: int) -> int:
@@ -497,13 +501,17 @@ class Component:
 
     def export_c(self, short: str, funct: str, arg, prepare: Optional[Callable[[int], None]] = None,
                  explain: Optional[Callable[[int], str]] = None,
-                 retry: Optional[Callable[[int], bool]] = None) -> Function:
+                 retry: Optional[Callable[[int], bool]] = None, quiet: bool = False) -> Function:
         """A C function of csrc/ (``funct``, a dk_hal_funct of the library) on ``arg``
         (a pointer to the component's struct, kept alive by the component); prepare,
-        explain and retry as Function's."""
+        explain and retry as Function's.  ``quiet``: the library has its dk_hal_quiet
+        and dk_hal_pass too, named with _quiet and _pass for _funct."""
         name = self._function_name(short)
         c_call = (ffi.addressof(lib, funct), ffi.cast("void *", arg))
         f = Function(name, lambda period: None, self, c_call, prepare, explain, retry)
+        if quiet:
+            stem = funct[:-len("_funct")]
+            f.c_quiet = (ffi.addressof(lib, stem + "_quiet"), ffi.addressof(lib, stem + "_pass"))
         one = _CRun([f])
         f.run = lambda period: one.run(self.hal, self.hal.time_ns, 1, period) and None
         return self._add(f)
@@ -567,6 +575,8 @@ class Hal:
         self.running = False
         self.time_ns = 0
         self.batch = True  # False: every tick on its own (the reference for batching)
+        # False: a batch runs its quiet ticks too (the reference for passing them)
+        self.passing = True
         self.wiring = 0  # counts links and unlinks (for caches of what is wired to what)
         self.users: list = []  # user components (hal.user.UserComponent), loadusr order
         self._c_threads = None  # (threads and functions, dk_hal_thread table, runs, failed)
@@ -940,7 +950,7 @@ class Hal:
             self._c_threads = (key, table, runs, ffi.new("ptrdiff_t[2]"))
         _, table, runs, failed = self._c_threads
         for row, t, when in zip(table, threads, due):
-            row.next_ns, row.ticks = when, t.ticks
+            row.next_ns, row.ticks, row.no_passing = when, t.ticks, not self.passing
             k = max((end - when) // t.period + 1, 0)  # its ticks in this stretch
             for f in t.functions:
                 if f.prepare is not None:

@@ -235,12 +235,12 @@ class Parport:
         comp.newparam(f"{pre}.reset-time", U32, RW, ffi.addressof(c, "reset_time"))
         self.params = comp.params
         self.pre = pre
-        comp.export_c(f"{pre}.read", "dk_parport_read_funct", c)
+        comp.export_c(f"{pre}.read", "dk_parport_read_funct", c, quiet=True)
         # write and reset each log up to two register writes a tick
         comp.export_c(f"{pre}.write", "dk_parport_write_funct", c,
-                      prepare=self._room, explain=self._why)
+                      prepare=self._room, explain=self._why, quiet=True)
         comp.export_c(f"{pre}.reset", "dk_parport_reset_funct", c,
-                      prepare=self._room, explain=self._why)
+                      prepare=self._room, explain=self._why, quiet=True)
 
     def _room(self, ticks: int) -> None:
         self.regs.reserve(4 * ticks)

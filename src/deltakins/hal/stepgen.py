@@ -100,7 +100,7 @@ class Stepgen:
         c = self.comp
         # make-pulses checks its pins' pointers again after a link or unlink
         c.changed = self._repointed
-        c.export_c("make-pulses", "dk_stepgen_make_pulses_funct", self.state)
+        c.export_c("make-pulses", "dk_stepgen_make_pulses_funct", self.state, quiet=True)
         c.export_c("update-freq", "dk_stepgen_update_freq_funct", self.state)
         c.export_c("capture-position", "dk_stepgen_capture_position_funct", self.state)
         c.ready()
