@@ -150,3 +150,28 @@ def test_a_named_subcommand_builds_only_its_parser(monkeypatch):
     monkeypatch.setattr(cli._Parser, "__init__", note)
     cli._parse(["run", "x.ngc"])
     assert len(built) == 2  # deltakins and deltakins run, not the other subcommands
+
+
+@pytest.mark.parametrize("preset, numpy_first, expected", [
+    (None, False, "1"),      # the command line's default: one BLAS thread
+    ("3", False, "3"),       # the user's choice stands
+    (None, True, "None"),    # numpy already in (a script calling main): too late, untouched
+])
+def test_the_command_line_runs_blas_on_one_thread_unless_told(preset, numpy_first, expected):
+    import os
+    env = {k: v for k, v in os.environ.items() if k != "OPENBLAS_NUM_THREADS"}
+    if preset is not None:
+        env["OPENBLAS_NUM_THREADS"] = preset
+    # the process's threads once numpy's BLAS has started its own (Linux's count)
+    code = ("import os, sys\n" + ("import numpy\n" if numpy_first else "")
+            + "from deltakins.cli import main\n"
+            "main(['fk', '0', '0', '0'])\n"
+            "threads = open('/proc/self/status').read().split('Threads:')[1].split()[0]\n"
+            "print(os.environ.get('OPENBLAS_NUM_THREADS'), threads)\n")
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                         text=True, timeout=60)
+    assert out.returncode == 0, out.stderr
+    variable, threads = out.stdout.split()[-2:]
+    assert variable == expected
+    if expected == "1":
+        assert threads == "1"  # no BLAS thread besides the main one

@@ -779,9 +779,20 @@ def _kept(args) -> str:
     return "; ".join(parts) if parts else "nothing was written"
 
 
+def _one_blas_thread() -> None:
+    """numpy's BLAS on one thread, unless the environment says otherwise or numpy is
+    in already (a script calling main): deltakins' matrices are small (3x3 Jacobians,
+    calibration's few hundred rows), far below where a second BLAS thread pays, and
+    OpenBLAS's idle threads spin after each call, taking the core a run's HAL and
+    viewer threads share (measured: 7 % of a run's wall time on 2 cores)."""
+    if "numpy" not in sys.modules:
+        os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+
 def main(argv: Optional[List[str]] = None) -> int:
     # Leading negative numbers ("deltakins ik 0 0 -900") are values, not options.
     args = _parse(sys.argv[1:] if argv is None else list(argv))
+    _one_blas_thread()
     import signal
     import threading
 
