@@ -79,14 +79,16 @@ NOT_SETTLED = (".dir", ".step", ".frequency")
 
 # LinuxCNC's timing parameters, written back rounded to the base period that
 # make-pulses last measured: under load the servo thread can still tick first, and
-# they are then rounded to a guess (a start-up race of LinuxCNC's, not a behaviour)
-TIMING = (".steplen", ".stepspace", ".dirsetup", ".dirhold")
+# they are then rounded to a guess (a start-up race of LinuxCNC's, not a behaviour);
+# a base tick that came late (60 us on a loaded machine) rounds them, and clamps maxvel
+# (to the ceiling of that period, 8.33 for 20), for good
+TIMING = (".steplen", ".stepspace", ".dirsetup", ".dirhold", ".maxvel")
 
 
 @needs_halrun
 def test_settled_values_match_halrun(tmp_path):
     ours = table(run_ours(SETTLE))
-    for attempt in range(3):  # a session that lost LinuxCNC's start-up race is run again
+    for attempt in range(4):  # a session that lost LinuxCNC's start-up race is run again
         theirs = table(run_halrun(tmp_path, SETTLE))
         assert "stepgen.1.counts" in theirs
         keep = {k: v for k, v in theirs.items() if not k.endswith(NOT_SETTLED)}

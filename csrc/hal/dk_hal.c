@@ -61,17 +61,23 @@ static int can_pass(const dk_hal_thread *t)
 }
 
 /* How many of the ticks from now (at most 'most') every call says are quiet; they are
-   passed (each call's pass, in the thread's order) and their number returned. */
+   passed (each call's pass, in the thread's order) and their number returned.  When
+   none is, *busy gets how many ticks will not be quiet (as the first call that is not
+   said). */
 static ptrdiff_t pass_quiet(const dk_hal_call *calls, ptrdiff_t n_calls, int64_t now,
-                            int64_t period, ptrdiff_t most)
+                            int64_t period, ptrdiff_t most, ptrdiff_t *busy)
 {
     ptrdiff_t n = most;
-    for (ptrdiff_t c = 0; c < n_calls && n > 0; c++) {
+    for (ptrdiff_t c = 0; c < n_calls; c++) {
         ptrdiff_t q = calls[c].quiet(calls[c].arg, now, period, n);
+        if (q <= 0) {
+            *busy = q < 0 ? -q : 1;
+            return 0;
+        }
         if (q < n)
-            n = q > 0 ? q : 0;
+            n = q;
     }
-    for (ptrdiff_t c = 0; c < n_calls && n > 0; c++)
+    for (ptrdiff_t c = 0; c < n_calls; c++)
         calls[c].pass_ticks(calls[c].arg, now, period, n);
     return n;
 }
@@ -144,11 +150,12 @@ int dk_hal_run_threads(dk_hal_thread *threads, ptrdiff_t n_threads, int64_t end_
         ptrdiff_t n_calls = t->n_calls;
         int64_t period = t->period_ns, now = t->next_ns;
         int passing = can_pass(t);
+        ptrdiff_t busy = 0;  /* ticks to run before asking whether they are quiet */
         do {
-            if (passing && from == 0) {
+            if (passing && from == 0 && --busy <= 0) {
                 /* (a quiet tick cannot fail: its calls would change nothing) */
                 ptrdiff_t n = pass_quiet(calls, n_calls, now, period,
-                                         (ptrdiff_t)((limit - now) / period + 1));
+                                         (ptrdiff_t)((limit - now) / period + 1), &busy);
                 if (n > 0) {
                     t->ticks += n;
                     t->passed += n;

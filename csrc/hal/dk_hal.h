@@ -24,7 +24,9 @@ typedef int (*dk_hal_funct)(void *arg, int64_t now_ns, int64_t period_ns);
    applies for n ticks at once (stepgen's accumulator adding n increments).  When
    every call of a thread has both and all are quiet, dk_hal_run_threads passes that
    many ticks in one step: a base thread between two steps (most of its ticks) costs
-   almost nothing, with the results of running them.  NULL: never quiet. */
+   almost nothing, with the results of running them.  NULL: never quiet.  A call
+   that is not quiet returns 0, or -k when it knows that none of its next k ticks can
+   be (its timers run that long): the thread asks again only after them. */
 typedef ptrdiff_t (*dk_hal_quiet)(void *arg, int64_t now_ns, int64_t period_ns,
                                   ptrdiff_t most);
 typedef void (*dk_hal_pass)(void *arg, int64_t now_ns, int64_t period_ns, ptrdiff_t n);

@@ -413,15 +413,41 @@ int dk_stepgen_make_pulses_funct(void *arg, int64_t now_ns, int64_t period_ns)
     return DK_OK;
 }
 
+/* The ticks a channel cannot be quiet for: its timers run (a step, a reversal), or it
+   ramps addval to its target (deltalim a tick); 0 when neither. */
+static ptrdiff_t busy_ticks(const dk_stepgen *sg, int enable)
+{
+    int32_t t = sg->timer_step;
+    if (sg->timer_dir > t)
+        t = sg->timer_dir;
+    if (sg->timer_reverse > t)
+        t = sg->timer_reverse;
+    if (sg->timer_setup > t)
+        t = sg->timer_setup;
+    if (t > 0 || sg->hold_dds)
+        return t > 0 ? t : 1;
+    int64_t gap = sg->target_addval - sg->addval;
+    if (!enable || gap == 0)
+        return 0;
+    if (gap < 0)
+        gap = -gap;
+    int64_t lim = sg->deltalim;
+    /* (a ramp of more ticks than a base thread runs between two servo ticks is as good
+       as endless: update-freq sets a new target then) */
+    int64_t ramp = lim > 0 ? (gap - 1) / lim + 1 : 1;
+    return ramp < 1000000 ? (ptrdiff_t)ramp : 1000000;
+}
+
 /* The ticks before channel sg's next step, at most 'most', when every one of them
    would leave its pins (step, dir: as *step, *dir hold now) and its state as they are
-   but for the accumulator; 0 when the next tick may do more. */
+   but for the accumulator; 0 when the next tick may do more, -k when none of the next
+   k can be quiet. */
 static ptrdiff_t quiet_ticks(const dk_stepgen *sg, int enable, _Bool step, _Bool dir,
                              ptrdiff_t most)
 {
-    if ((sg->timer_step | sg->timer_dir | sg->timer_reverse | sg->timer_setup) != 0
-        || sg->hold_dds)
-        return 0;
+    ptrdiff_t busy = busy_ticks(sg, enable);
+    if (busy > 0)
+        return -busy;
     int64_t a = sg->addval;
     if ((a > 0 && sg->curr_dir != 1) || (a < 0 && sg->curr_dir != -1))
         return 0;  /* follow_direction would change dir */
@@ -435,7 +461,7 @@ static ptrdiff_t quiet_ticks(const dk_stepgen *sg, int enable, _Bool step, _Bool
         return 0;
     if (!enable)
         return most;  /* the accumulator waits: nothing moves */
-    if (a != sg->target_addval || sg->rawcount != wrap_s32(whole_counts(sg->accum)))
+    if (sg->rawcount != wrap_s32(whole_counts(sg->accum)))
         return 0;
     if (a == 0)
         return most;
@@ -459,7 +485,7 @@ ptrdiff_t dk_stepgen_make_pulses_quiet(void *arg, int64_t now_ns, int64_t period
         const dk_stepgen_pins *p = &s->pins[c];
         most = quiet_ticks(&s->channels[c], *p->enable, *p->step, *p->dir, most);
     }
-    return most;
+    return most;  /* (0 or -k from the first channel that is not quiet) */
 }
 
 void dk_stepgen_make_pulses_pass(void *arg, int64_t now_ns, int64_t period_ns, ptrdiff_t n)
