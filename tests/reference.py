@@ -126,3 +126,41 @@ def elbow_side(ref, xyz, theta):
         t = np.radians(theta[:, i] + c.offset)
         out.append((A * np.sin(t) - B * np.cos(t)) / np.hypot(A, B))
     return np.stack(out, axis=1)
+
+
+# -- obstacles: the check's former numpy form of dk_obstacle.c -------------------------
+
+def _slab(a, d, lo, hi):
+    with np.errstate(divide="ignore", invalid="ignore"):
+        u, v = (lo - a) / d, (hi - a) / d
+    parallel = d == 0
+    inside = (a >= lo) & (a <= hi)
+    t0 = np.where(parallel, np.where(inside, -np.inf, np.inf), np.minimum(u, v))
+    t1 = np.where(parallel, np.where(inside, np.inf, -np.inf), np.maximum(u, v))
+    return t0, t1
+
+
+def segments_hit(kind, lo, hi, a, b, margin):
+    """Which segments a -> b (..., 3) come within margin of a box [lo, hi], or of a
+    cylinder lo = (cx, cy, z_min), hi = (radius, 0, z_max), in whole-array numpy."""
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    d = b - a
+    if kind == "box":
+        t0, t1 = _slab(a, d, np.asarray(lo) - margin, np.asarray(hi) + margin)
+        enter, leave = t0.max(axis=-1), t1.min(axis=-1)
+        return (enter <= leave) & (leave >= 0.0) & (enter <= 1.0)
+    cx, cy, z0 = lo
+    radius, _, z1 = hi
+    t0, t1 = _slab(a[..., 2:], d[..., 2:], np.array([z0 - margin]), np.array([z1 + margin]))
+    enter, leave = np.maximum(t0[..., 0], 0.0), np.minimum(t1[..., 0], 1.0)
+    inside_z = enter <= leave
+    c = np.array([cx, cy])
+    enter, leave = np.where(inside_z, enter, 0.0), np.where(inside_z, leave, 0.0)
+    pa = a[..., :2] + enter[..., None] * d[..., :2] - c
+    pb = a[..., :2] + leave[..., None] * d[..., :2] - c
+    e = pb - pa
+    ee = np.einsum("...i,...i->...", e, e)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        s = np.where(ee > 0, np.clip(-np.einsum("...i,...i->...", pa, e) / ee, 0.0, 1.0), 0.0)
+    nearest = pa + s[..., None] * e
+    return inside_z & (np.hypot(nearest[..., 0], nearest[..., 1]) <= radius + margin)

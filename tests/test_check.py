@@ -4,6 +4,7 @@ import subprocess
 import sys
 
 import numpy as np
+import pytest
 
 from conftest import ROOT
 
@@ -162,6 +163,81 @@ def test_a_link_through_a_thin_obstacle_is_caught_whatever_its_length():
     d = np.array([[50.0, 0.0, 0.0], [50.0, 4.0, 0.0], [50.0, 0.0, 150.0], [1.0, 0.0, 90.0]])
     assert post.hits(c, d, 0.0).tolist() == [True, False, False, True]
     assert post.hits(c, d, 1.5).tolist() == [True, True, False, True]
+
+
+def grazing_segments(rng, n, lo, hi):
+    """Random segments, a third of them parallel to an axis (d = 0 in the slab test),
+    some starting or ending exactly on a face of [lo, hi] grown by 5 (the margin)."""
+    a = rng.uniform(-250, 250, (n, 3))
+    b = rng.uniform(-250, 250, (n, 3))
+    axis = rng.integers(0, 3, n)
+    parallel = rng.random(n) < 0.33
+    b[parallel, axis[parallel]] = a[parallel, axis[parallel]]
+    on_face = rng.random(n) < 0.2
+    face = np.where(rng.random(n) < 0.5, np.asarray(lo)[axis] - 5.0, np.asarray(hi)[axis] + 5.0)
+    a[on_face, axis[on_face]] = face[on_face]
+    return a, b
+
+
+def test_the_c_obstacle_test_decides_as_the_numpy_form():
+    """dk_obstacle.c against the check's former numpy form (tests/reference.py), every
+    decision the same, grazing and axis-parallel segments included."""
+    from deltakins.check import Obstacle
+    from reference import segments_hit
+    rng = np.random.default_rng(11)
+    shapes = [("box", [-100.0, -60.0, -30.0], [80.0, 90.0, 20.0]),
+              ("box", [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]),          # a point
+              ("cylinder", [20.0, -10.0, -50.0], [40.0, 0.0, 70.0]),
+              ("cylinder", [0.0, 0.0, 5.0], [0.0, 0.0, 5.0])]      # a line, a point
+    for kind, lo, hi in shapes:
+        ob = Obstacle(kind, kind, np.array(lo), np.array(hi))
+        a, b = grazing_segments(rng, 20000, lo if kind == "box" else [lo[0], lo[1], lo[2]],
+                                hi if kind == "box" else [hi[0], hi[0], hi[2]])
+        for margin in (0.0, 5.0, 120.0):
+            ours = ob.hits(a, b, margin)
+            assert ours.shape == (20000,)
+            assert np.array_equal(ours, segments_hit(kind, lo, hi, a, b, margin)), (kind, margin)
+        # any shape of leading axes: the check's (N, 7, 3) bodies
+        assert np.array_equal(ob.hits(a.reshape(100, 200, 3), b.reshape(100, 200, 3), 5.0),
+                              segments_hit(kind, lo, hi, a, b, 5.0).reshape(100, 200))
+
+
+@pytest.mark.parametrize("bad, box_refused, cylinder_refused", [
+    ("nan_point", True, True), ("inf_point", True, True), ("negative_margin", True, True),
+    ("nan_margin", True, True), ("inverted_box", True, True),  # also z_min > z_max
+    ("negative_radius", False, True)])
+def test_the_obstacle_test_refuses_what_is_not_a_segment_or_an_obstacle(bad, box_refused,
+                                                                        cylinder_refused):
+    from deltakins._kins import ffi, lib
+    a, b = np.zeros((2, 3)), np.ones((2, 3))
+    lo, hi, margin, radius = np.array([-1.0, -1.0, -1.0]), np.array([1.0, 1.0, 1.0]), 1.0, 2.0
+    if bad == "nan_point":
+        a[1, 2] = np.nan
+    elif bad == "inf_point":
+        b[0, 0] = -np.inf
+    elif bad == "negative_margin":
+        margin = -0.5
+    elif bad == "nan_margin":
+        margin = np.nan
+    elif bad == "inverted_box":
+        lo[1] = 3.0
+    elif bad == "negative_radius":
+        radius = -1.0
+    pa, pb = ffi.from_buffer("double[]", a), ffi.from_buffer("double[]", b)
+    for refused, call in (
+            (box_refused, lambda out: lib.dk_segments_hit_box(
+                pa, pb, 2, ffi.from_buffer("double[]", lo), ffi.from_buffer("double[]", hi),
+                margin, out)),
+            (cylinder_refused, lambda out: lib.dk_segments_hit_cylinder(
+                pa, pb, 2, 0.0, 0.0, lo[1], hi[1], radius, margin, out))):
+        hit = np.full(2, 7, dtype=np.uint8)
+        rc = call(ffi.from_buffer("uint8_t[]", hit))
+        assert (rc == -lib.DK_BAD_ARGUMENT) == refused
+        assert (hit.tolist() == [7, 7]) == refused  # nothing written on a refusal
+    out = ffi.from_buffer("uint8_t[]", np.zeros(2, dtype=np.uint8))
+    for n, first in ((2, ffi.NULL), (-1, pa)):
+        assert lib.dk_segments_hit_box(first, pb, n, ffi.from_buffer("double[]", hi),
+                                       ffi.from_buffer("double[]", hi), 1.0, out) == -lib.DK_BAD_ARGUMENT
 
 
 def test_exact_segments_agree_with_dense_sampling():

@@ -27,10 +27,12 @@ KINEMATICS_HEADERS = ["dk_status.h", "kins/dk_kins.h", "kins/dk_chain.h", "kins/
 #: text is its cdef (in order), its sources, its flags
 EXTENSIONS = {
     # the kinematics and what is computed over them point by point: Jacobians,
-    # singularities, passive joints, the workspace scan
-    "_kins": {"headers": ["dk_status.h", "kins/dk_kins.h", "workspace/dk_workspace.h"],
+    # singularities, passive joints, the workspace scan, segments against obstacles
+    "_kins": {"headers": ["dk_status.h", "kins/dk_kins.h", "workspace/dk_workspace.h",
+                          "workspace/dk_obstacle.h"],
               "sources": KINEMATICS_SOURCES + ["kins/dk_analysis.c",
-                                               "workspace/dk_workspace.c"],
+                                               "workspace/dk_workspace.c",
+                                               "workspace/dk_obstacle.c"],
               "flags": FAST},
     # the G-code interpreter's fast path (its arithmetic is rs274's)
     "_gcode": {"headers": ["dk_status.h", "gcode/dk_gcode.h", "gcode/dk_canon_text.h"],

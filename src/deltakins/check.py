@@ -24,7 +24,7 @@ from typing import Dict, List, Optional, Sequence, Tuple, Union
 import numpy as np
 
 from .config import ConfigError, Ini, joint_count, machine_units, mm_per_unit, point_width
-from ._kins import lib
+from ._kins import ffi, lib
 from .kinematics import Delta
 from .planner import Arc, Line
 from .planner.segments import path_key, remember
@@ -68,42 +68,26 @@ class Obstacle:
         (the whole segment, not samples along it: a thin table cannot slip between
         them).  The obstacle grown by margin is the box with its sides moved out by
         margin, the cylinder with radius and ends grown by it: a little more than the
-        true clearance at a box's edges and corners, never less."""
-        d = b - a
+        true clearance at a box's edges and corners, never less (in C:
+        csrc/workspace/dk_obstacle.c)."""
+        a, b = np.broadcast_arrays(np.asarray(a, dtype=float), np.asarray(b, dtype=float))
+        shape = a.shape[:-1]
+        a = np.ascontiguousarray(a.reshape(-1, 3))
+        b = np.ascontiguousarray(b.reshape(-1, 3))
+        hit = np.zeros(len(a), dtype=np.uint8)
+        pa, pb, out = ffi.from_buffer("double[]", a), ffi.from_buffer("double[]", b), \
+            ffi.from_buffer("uint8_t[]", hit)
         if self.kind == "box":
-            lo, hi = self.lo - margin, self.hi + margin
-            t0, t1 = _slab(a, d, lo, hi)                 # (..., 3) each
-            enter, leave = t0.max(axis=-1), t1.min(axis=-1)
-            return (enter <= leave) & (leave >= 0.0) & (enter <= 1.0)
-        cx, cy, z0 = self.lo
-        radius, _, z1 = self.hi
-        t0, t1 = _slab(a[..., 2:], d[..., 2:], np.array([z0 - margin]), np.array([z1 + margin]))
-        enter, leave = np.maximum(t0[..., 0], 0.0), np.minimum(t1[..., 0], 1.0)
-        inside_z = enter <= leave
-        # the part of the segment within the z range, seen from above: its distance to
-        # the axis is the distance from the centre to a 2D segment
-        c = np.array([cx, cy])
-        enter, leave = np.where(inside_z, enter, 0.0), np.where(inside_z, leave, 0.0)
-        pa = a[..., :2] + enter[..., None] * d[..., :2] - c
-        pb = a[..., :2] + leave[..., None] * d[..., :2] - c
-        e = pb - pa
-        ee = np.einsum("...i,...i->...", e, e)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            s = np.where(ee > 0, np.clip(-np.einsum("...i,...i->...", pa, e) / ee, 0.0, 1.0), 0.0)
-        nearest = pa + s[..., None] * e
-        return inside_z & (np.hypot(nearest[..., 0], nearest[..., 1]) <= radius + margin)
-
-
-def _slab(a: np.ndarray, d: np.ndarray, lo: np.ndarray, hi: np.ndarray):
-    """Per axis, the parameters t where a + t d enters and leaves [lo, hi] (-inf, inf
-    when d = 0 and a is inside; inf, -inf when outside)."""
-    with np.errstate(divide="ignore", invalid="ignore"):
-        u, v = (lo - a) / d, (hi - a) / d
-    parallel = d == 0
-    inside = (a >= lo) & (a <= hi)
-    t0 = np.where(parallel, np.where(inside, -np.inf, np.inf), np.minimum(u, v))
-    t1 = np.where(parallel, np.where(inside, np.inf, -np.inf), np.maximum(u, v))
-    return t0, t1
+            lo, hi = (np.ascontiguousarray(v, dtype=float) for v in (self.lo, self.hi))
+            rc = lib.dk_segments_hit_box(pa, pb, len(a), ffi.from_buffer("double[]", lo),
+                                         ffi.from_buffer("double[]", hi), margin, out)
+        else:
+            (cx, cy, z0), (radius, _, z1) = (map(float, v) for v in (self.lo, self.hi))
+            rc = lib.dk_segments_hit_cylinder(pa, pb, len(a), cx, cy, z0, z1, radius, margin, out)
+        if rc < 0:
+            raise ValueError(f"[{self.name}]: segments or obstacle not finite, or a bad "
+                             f"margin ({margin!r})")
+        return hit.reshape(shape).astype(bool)
 
 
 def _vector(ini: Ini, section: str, key: str, n: int) -> np.ndarray:
