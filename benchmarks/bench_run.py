@@ -8,7 +8,8 @@ pick and at place: the everyday delta workload), on configs/sim.ini (the virtual
 robot) and configs/parport.ini (stepgen, the emulated port and the drivers in a
 20 us base thread), and on parport.ini with ``--vcd``: the simulated seconds of
 motion per wall second of the whole command (Python's start-up, imports, the config,
-the check, the plan, the HAL, the summary), best of REPEATS.
+the check, the plan, the HAL, the summary), best of REPEATS rounds (each round runs
+every cell once, so that a slow spell of the machine does not cost one cell all its runs).
 
 The processes run with Python's bytecode cache on (PYTHONDONTWRITEBYTECODE unset), as
 an installed package has it (pip compiles it at install); one untimed run first fills
@@ -72,22 +73,31 @@ def motion_seconds(stdout: str) -> float:
     return float(head.split(": ", 1)[1].split(" s of motion")[0])
 
 
-def best_run(program: Path, config: Path, repeats: int, extra=()) -> tuple:
-    """(motion s, best wall s) of ``deltakins run`` in a fresh process."""
-    walls, motion = [], None
-    for _ in range(repeats):
-        wall, out = fresh([sys.executable, "-m", "deltakins", "run", str(program),
-                           "--config", str(config), *extra])
-        walls.append(wall)
-        motion = motion_seconds(out)
-    return motion, min(walls)
+def one_run(program: Path, config: Path, extra=()) -> tuple:
+    """(motion s, wall s) of ``deltakins run`` in a fresh process."""
+    wall, out = fresh([sys.executable, "-m", "deltakins", "run", str(program),
+                       "--config", str(config), *extra])
+    return motion_seconds(out), wall
 
 
-def floor(repeats: int) -> float:
+def floor_run() -> float:
     """The least a fresh `deltakins run` costs before its program: Python, numpy and
-    deltakins' command line imported (best of ``repeats``)."""
-    return min(fresh([sys.executable, "-c", "import numpy, deltakins.cli"])[0]
-               for _ in range(max(repeats, 3)))
+    deltakins' command line imported."""
+    return fresh([sys.executable, "-c", "import numpy, deltakins.cli"])[0]
+
+
+def best_of_rounds(jobs: list, repeats: int) -> tuple:
+    """(floor s, {job: (motion s, best wall s)}): every job, and the floor, once a round,
+    ``repeats`` rounds: a slow spell of the machine costs every cell one of its runs,
+    not one cell all of them."""
+    best: dict = {}
+    floors = []
+    for _ in range(repeats):
+        floors.append(floor_run())
+        for job in jobs:
+            motion, wall = one_run(*job)
+            best[job] = (motion, min(wall, best.get(job, (0.0, wall))[1]))
+    return min(floors), best
 
 
 def programs(tmp: Path, quick: bool) -> list:
@@ -108,26 +118,24 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as d:
         tmp = Path(d)
         runs = programs(tmp, args.quick)
-        best_run(runs[0], CONFIGS["sim.ini"], 1)  # (the bytecode cache filled, untimed)
-        base = floor(repeats)
-        print(f"deltakins run, a fresh process each, best of {repeats}; {platform.machine()}, "
-              f"{os.cpu_count()} cores, Python {platform.python_version()}")
+        one_run(runs[0], CONFIGS["sim.ini"])  # (the bytecode cache filled, untimed)
+        vcd = tmp / "run.vcd"
+        jobs = [(program, config, ()) for program in runs for config in CONFIGS.values()]
+        jobs += [(program, CONFIGS["parport.ini"], ("--vcd", str(vcd))) for program in runs]
+        base, best = best_of_rounds(jobs, repeats)
+        assert vcd.stat().st_size > 0, "the --vcd run wrote no waveform"
+        print(f"deltakins run, a fresh process each, best of {repeats} rounds; "
+              f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}")
         print(f"reference: a fresh process importing numpy and deltakins.cli: {base * 1e3:.0f} ms")
         print()
         print("| program | motion | sim.ini | parport.ini | parport.ini --vcd |")
         print("| --- | --- | --- | --- | --- |")
         for program in runs:
-            cells = []
-            motion = None
-            for name, config in CONFIGS.items():
-                motion, wall = best_run(program, config, repeats)
-                cells.append((motion / wall, motion / max(wall - base, 1e-9)))
-            vcd = tmp / "run.vcd"
-            motion, wall = best_run(program, CONFIGS["parport.ini"], repeats,
-                                    ("--vcd", str(vcd)))
-            assert vcd.stat().st_size > 0, "the --vcd run wrote no waveform"
-            cells.append((motion / wall, motion / max(wall - base, 1e-9)))
-            row = " | ".join(f"{whole:.0f}x ({past:.0f}x)" for whole, past in cells)
+            cells = [best[(program, config, ())] for config in CONFIGS.values()]
+            cells.append(best[(program, CONFIGS["parport.ini"], ("--vcd", str(vcd)))])
+            motion = cells[0][0]
+            row = " | ".join(f"{m / wall:.0f}x ({m / max(wall - base, 1e-9):.0f}x)"
+                             for m, wall in cells)
             print(f"| {program.name} | {motion:.1f} s | {row} |")
         print()
         print("each cell: simulated s of motion per wall s of the whole command, and in "
