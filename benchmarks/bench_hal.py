@@ -36,6 +36,10 @@ PARPORT = ROOT / "configs" / "parport.ini"
 PROGRAM = ROOT / "gcode" / "pick_and_place.ngc"
 
 
+#: rounds of the parport HAL with and without passing quiet ticks (best of each)
+ROUNDS = 5
+
+
 def planned_blocks(ini: Ini, period: float):
     robot = Delta.from_ini(ini)
     start = home_point(ini, robot)
@@ -108,15 +112,33 @@ def main() -> None:
         print(f"    {'run_program end to end, ' + program.name:<42} {sp.duration / w_pp:8.1f} x real "
               f"time   ({w_pp:.3f} s wall for {sp.duration:.3f} s, {w_pp / sp.samples * 1e6:6.1f} us "
               "per servo period)")
-    hal_pp, motion_pp = wire(pp_ini, iter(planned_blocks(pp_ini, period)))
-    hal_pp.start()
-    t0 = time.perf_counter()
-    while not motion_pp.done:
-        hal_pp.advance(1000 * period)
-    w = time.perf_counter() - t0
-    n = hal_pp.threads["servo-thread"].ticks
-    print(f"    {'HAL of parport.hal, Hal.advance, pre-planned':<42} {n * period / w:8.1f} x real time"
-          f"   ({w:.3f} s wall, {w / n * 1e6:6.1f} us per servo period)")
+    # the HAL alone, with its quiet base ticks passed at once and (the reference, same
+    # results) every base tick run: alternately, best of ROUNDS each
+    results, walls, passed_share = {}, {False: [], True: []}, {}
+    for _ in range(1 if args.quick else ROUNDS):
+        for passing in (False, True):
+            hal_pp, motion_pp = wire(pp_ini, iter(planned_blocks(pp_ini, period)))
+            hal_pp.passing = passing
+            hal_pp.start()
+            t0 = time.perf_counter()
+            while not motion_pp.done:
+                hal_pp.advance(1000 * period)
+            walls[passing].append(time.perf_counter() - t0)
+            n = hal_pp.threads["servo-thread"].ticks
+            base = hal_pp.threads["base-thread"]
+            passed_share[passing] = (sum(row.passed for row in hal_pp._c_threads[1]), base.ticks)
+            results[passing] = [int(p.value) for name, p in sorted(hal_pp.pins.items())
+                                if name.endswith(".counts")]
+            hal_pp.close()
+    for passing in (False, True):
+        w = min(walls[passing])
+        passed, ticks = passed_share[passing]
+        name = ("HAL of parport.hal, pre-planned" if passing
+                else "reference: every base tick run")
+        print(f"    {name:<42} {n * period / w:8.1f} x real time   ({w:.3f} s wall, "
+              f"{w / n * 1e6:6.1f} us per servo period; {passed / ticks:.0%} of "
+              f"{ticks} base ticks passed)")
+    assert results[True] == results[False], "passing quiet ticks changed the step counts"
 
     lat = Hal()
     lat.newthread("base-thread", base_ns)
