@@ -256,17 +256,35 @@ static void follow_direction(dk_stepgen *sg)
     sg->curr_dir = dir;
 }
 
+/* Quadrature's pins: A B = 10, 11, 01, 00 for states 0..3. */
+static void quadrature(int32_t state, uint8_t *a, uint8_t *b)
+{
+    uint32_t s = (uint32_t)state;
+    *a = (uint8_t)((s >> 1) ^ 1u);
+    *b = (uint8_t)(((s + 1u) >> 1) & 1u);
+}
+
 /* The output pins of types 1 and 2, from those of type 0 (step, dir) and the state. */
 static void other_outputs(dk_stepgen *sg)
 {
     if (sg->step_type == 1) {  /* up/down: the step pulse on the pin of its direction */
         sg->dir &= sg->step;
         sg->step &= !sg->dir;
-    } else {  /* quadrature: A B = 10, 11, 01, 00 for states 0..3 */
-        uint32_t s = (uint32_t)sg->state;
-        sg->step = (uint8_t)((s >> 1) ^ 1u);
-        sg->dir = (uint8_t)(((s + 1u) >> 1) & 1u);
+    } else {
+        quadrature(sg->state, &sg->step, &sg->dir);
     }
+}
+
+/* The output pins while no pulse is under way: step/dir low and the direction, up/down
+   both low, quadrature by the state. */
+static void idle_outputs(const dk_stepgen *sg, uint8_t *step, uint8_t *dir)
+{
+    if (sg->step_type == 2) {
+        quadrature(sg->state, step, dir);
+        return;
+    }
+    *step = 0;
+    *dir = sg->step_type == 0 && sg->curr_dir < 0;
 }
 
 /* One base period of one channel. */
@@ -280,10 +298,7 @@ static void pulse_period(dk_stepgen *sg)
     if (sg->enable && (sg->timer_step | sg->timer_dir | sg->timer_reverse | sg->timer_setup) == 0
         && !sg->hold_dds && sg->addval == 0 && sg->target_addval == 0 && sg->deltalim >= 0) {
         sg->rawcount = wrap_s32(whole_counts(sg->accum));
-        sg->step = 0;
-        sg->dir = sg->curr_dir < 0;
-        if (sg->step_type != 0)
-            other_outputs(sg);
+        idle_outputs(sg, &sg->step, &sg->dir);
         return;
     }
     if (sg->timer_step > 0)
@@ -451,13 +466,10 @@ static ptrdiff_t quiet_ticks(const dk_stepgen *sg, int enable, _Bool step, _Bool
     int64_t a = sg->addval;
     if ((a > 0 && sg->curr_dir != 1) || (a < 0 && sg->curr_dir != -1))
         return 0;  /* follow_direction would change dir */
-    /* the pins the tick would write: no step, dir by curr_dir, as pulse_period */
-    dk_stepgen out = *sg;
-    out.step = 0;
-    out.dir = sg->curr_dir < 0;
-    if (sg->step_type != 0)
-        other_outputs(&out);
-    if (out.step != sg->step || out.dir != sg->dir || out.step != step || out.dir != dir)
+    /* the pins the tick would write */
+    uint8_t idle_step, idle_dir;
+    idle_outputs(sg, &idle_step, &idle_dir);
+    if (idle_step != sg->step || idle_dir != sg->dir || idle_step != step || idle_dir != dir)
         return 0;
     if (!enable)
         return most;  /* the accumulator waits: nothing moves */
