@@ -8,71 +8,63 @@
 
 #include "dk_topp.h"
 
+/* Whether lo > hi by no more than rounding (relative to their size). */
+static int within_rounding(double lo, double hi)
+{
+    return lo - hi <= 1e-9 * (fabs(lo) + fabs(hi)) + 1e-12;
+}
+
 /* min and max of x over {a u + b x <= c (m rows), 0 <= x <= xmax,
-   lo <= x + 2 delta u <= hi}; 0 if empty. */
+   lo <= x + 2 delta u <= hi}; 0 if empty.  u is eliminated (Fourier-Motzkin): a row
+   with a > 0 bounds u from above, one with a < 0 from below, and each pair of the two
+   holds for some u exactly when one linear bound on x holds.  The range is the
+   intersection of those bounds: (rows above) x (rows below) steps, where enumerating
+   the polygon's vertices took (rows)^2 vertices tested against every row. */
 static int lp_bounds(const double *a, const double *b, const double *c, int m, double xmax,
                      double delta, double lo, double hi, double *xmin_out, double *xmax_out)
 {
-    double A[DK_TOPP_MAX_ROWS + 4], B[DK_TOPP_MAX_ROWS + 4], C[DK_TOPP_MAX_ROWS + 4];
-    int rows = 0;
-    for (int k = 0; k < m; k++) {
-        if (a[k] == 0.0 && b[k] == 0.0) {  /* a row that binds nothing here: 0 <= c */
-            if (!(c[k] >= 0.0))
+    double ua[DK_TOPP_MAX_ROWS + 1], uc[DK_TOPP_MAX_ROWS + 1], ub[DK_TOPP_MAX_ROWS + 1];
+    double da[DK_TOPP_MAX_ROWS + 1], dc[DK_TOPP_MAX_ROWS + 1], db[DK_TOPP_MAX_ROWS + 1];
+    int nu = 0, nd = 0;
+    double x_lo = 0.0, x_hi = xmax;
+    for (int k = 0; k < m + 2; k++) {
+        /* the m rows, then the two of the next stage's range: lo <= x + 2 delta u <= hi */
+        double ak = k < m ? a[k] : (k == m ? 2 * delta : -2 * delta);
+        double bk = k < m ? b[k] : (k == m ? 1.0 : -1.0);
+        double ck = k < m ? c[k] : (k == m ? hi : -lo);
+        if (ak > 0.0) {
+            ua[nu] = ak; ub[nu] = bk; uc[nu] = ck; nu++;
+        } else if (ak < 0.0) {
+            da[nd] = ak; db[nd] = bk; dc[nd] = ck; nd++;
+        } else if (bk > 0.0) {      /* a row on x alone */
+            if (ck / bk < x_hi) x_hi = ck / bk;
+        } else if (bk < 0.0) {
+            if (ck / bk > x_lo) x_lo = ck / bk;
+        } else if (!(ck >= 0.0)) {  /* a row that binds nothing here must hold: 0 <= c */
+            return 0;
+        }
+    }
+    for (int i = 0; i < nd; i++) {
+        for (int j = 0; j < nu; j++) {
+            /* (c_i - b_i x) / a_i <= u <= (c_j - b_j x) / a_j: coef x <= rhs */
+            double coef = ua[j] * db[i] - da[i] * ub[j];
+            double rhs = ua[j] * dc[i] - da[i] * uc[j];
+            if (coef > 0.0) {
+                if (rhs / coef < x_hi) x_hi = rhs / coef;
+            } else if (coef < 0.0) {
+                if (rhs / coef > x_lo) x_lo = rhs / coef;
+            } else if (!within_rounding(0.0, rhs)) {  /* parallel, and apart */
                 return 0;
-            continue;
-        }
-        A[rows] = a[k];
-        B[rows] = b[k];
-        C[rows] = c[k];
-        rows++;
-    }
-    A[rows] = 0.0;          B[rows] = 1.0;      C[rows] = xmax;
-    A[rows + 1] = 0.0;      B[rows + 1] = -1.0; C[rows + 1] = 0.0;
-    A[rows + 2] = 2 * delta; B[rows + 2] = 1.0;  C[rows + 2] = hi;
-    A[rows + 3] = -2 * delta; B[rows + 3] = -1.0; C[rows + 3] = -lo;
-    rows += 4;
-    int found = 0;
-    double best_lo = INFINITY, best_hi = -INFINITY;
-    /* the rows in the order they are tested: a row that cut off a vertex goes first,
-       as it likely cuts off the next ones too (the test is the conjunction of all
-       rows, so the order changes the time, never the answer) */
-    int order[DK_TOPP_MAX_ROWS + 4];
-    for (int k = 0; k < rows; k++)
-        order[k] = k;
-    for (int i = 0; i < rows; i++) {
-        for (int j = i + 1; j < rows; j++) {
-            double det = A[i] * B[j] - A[j] * B[i];
-            if (!(fabs(det) > 1e-12))
-                continue;
-            double u = (C[i] * B[j] - C[j] * B[i]) / det;
-            double x = (A[i] * C[j] - A[j] * C[i]) / det;
-            /* a vertex inside the range found already cannot change it: not tested */
-            if (found && x >= best_lo && x <= best_hi)
-                continue;
-            int ok = 1;
-            for (int t = 0; t < rows; t++) {
-                int k = order[t];
-                double au = A[k] * u, bx = B[k] * x;
-                double slack = au + bx - C[k];
-                /* relative to the terms' size: a vertex on a constraint is on it */
-                ok = slack <= 1e-9 * (fabs(au) + fabs(bx) + fabs(C[k])) + 1e-12;
-                if (!ok) {
-                    order[t] = order[0];
-                    order[0] = k;
-                    break;
-                }
-            }
-            if (ok) {
-                found = 1;
-                if (x < best_lo) best_lo = x;
-                if (x > best_hi) best_hi = x;
             }
         }
     }
-    if (!found)
-        return 0;
-    *xmin_out = best_lo > 0.0 ? best_lo : 0.0;
-    *xmax_out = best_hi > 0.0 ? best_hi : 0.0;
+    if (!(x_lo <= x_hi)) {
+        if (!within_rounding(x_lo, x_hi))  /* (NaN included) */
+            return 0;
+        x_lo = x_hi;  /* one speed, found from both sides to rounding */
+    }
+    *xmin_out = x_lo > 0.0 ? x_lo : 0.0;
+    *xmax_out = x_hi > 0.0 ? x_hi : 0.0;
     return 1;
 }
 

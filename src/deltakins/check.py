@@ -18,7 +18,6 @@ worst point, as ``FILE:LINE: message``:
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from typing import Dict, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
@@ -28,6 +27,7 @@ from ._kins import ffi, lib
 from .kinematics import Delta
 from .planner import Arc, Line
 from .planner.segments import path_key, remember
+from .records import record
 
 AXES = "XYZABCUVW"  # a point's coordinates, in order
 
@@ -35,7 +35,7 @@ STEP = 1.0  # mm between checked points along a move
 CHUNK = 100_000  # points checked at once at most
 
 
-@dataclass(frozen=True)
+@record(frozen=True)
 class Violation:
     file: str
     line: int
@@ -47,7 +47,7 @@ class Violation:
         return f"{self.file}:{self.line}: {self.message}"
 
 
-@dataclass(frozen=True)
+@record(frozen=True)
 class Obstacle:
     name: str
     kind: str                  # "box" or "cylinder"
@@ -127,7 +127,7 @@ def obstacles_from_ini(ini: Ini) -> List[Obstacle]:
     return out
 
 
-@dataclass
+@record
 class CheckConfig:
     robot: Delta
     joint_min: np.ndarray

@@ -17,10 +17,11 @@ from __future__ import annotations
 import math
 import os
 import re
-from dataclasses import dataclass, field
+from dataclasses import field
 from typing import Dict, Iterator, List, Optional, Tuple
 
 from . import files, limits
+from .records import record
 
 #: LinuxCNC's inifile.cc: at most this many lines joined by trailing backslashes.
 MAX_EXTEND_LINES = 20
@@ -38,7 +39,7 @@ class ConfigError(ValueError):
         super().__init__(f"{where}: {message}")
 
 
-@dataclass
+@record
 class Ini:
     """A parsed INI file: ``ini.get("KINS", "R")``, ``ini.getall("HAL", "HALFILE")``."""
 

@@ -38,11 +38,11 @@ from __future__ import annotations
 
 import math
 import re
-from dataclasses import dataclass
 from typing import Callable, Dict, List, Optional, Sequence, Tuple
 
 from . import limits
 from .config import ConfigError
+from .records import record
 
 #: The C model's bound on lengths and radii, mm (csrc/kins/dk_chain.h DK_MAX_LENGTH).
 MAX_LENGTH = 1e9
@@ -87,7 +87,7 @@ def _number(text: str) -> float:
     return value
 
 
-@dataclass(frozen=True)
+@record(frozen=True)
 class Real:
     """A finite number in [lo, hi] (an end ``open`` excludes it); ``nonzero``."""
     lo: Optional[float] = None
@@ -114,7 +114,7 @@ class Real:
         return (" and ".join(b for b in (low, high) if b) or "finite") + unit
 
 
-@dataclass(frozen=True)
+@record(frozen=True)
 class Integer:
     """Decimal digits, in [lo, hi]; ``or_zero``: 0 also (meaning none)."""
     lo: int
@@ -138,7 +138,7 @@ class Integer:
         return f"0 ({self.or_zero}) or {span}" if self.or_zero else span
 
 
-@dataclass(frozen=True)
+@record(frozen=True)
 class Choice:
     """One of ``options`` (``case``: case-sensitive); ``first_word``: only the first
     word is checked (module arguments may follow)."""
@@ -158,7 +158,7 @@ class Choice:
         return names[0] if len(names) == 1 else ", ".join(names[:-1]) + " or " + names[-1]
 
 
-@dataclass(frozen=True)
+@record(frozen=True)
 class Kinematics:
     """[KINS]KINEMATICS: the module's name and its arguments, each one deltakins acts
     on: rotarydeltakins has none (LinuxCNC's takes none either); deltakins takes
@@ -184,7 +184,7 @@ class Kinematics:
         return "'rotarydeltakins' or 'deltakins'"
 
 
-@dataclass(frozen=True)
+@record(frozen=True)
 class Units:
     """LinuxCNC's machine units: a name with the given scale, or a number equal to it."""
     names: Tuple[str, ...]
@@ -226,7 +226,7 @@ def linear_unit(text: str) -> str:
               "or 1/25.4): deltakins' machines are metric or inch")
 
 
-@dataclass(frozen=True)
+@record(frozen=True)
 class LinearUnits:
     """[TRAJ]LINEAR_UNITS: mm or inch, as LinuxCNC names them (see linear_unit)."""
 
@@ -237,7 +237,7 @@ class LinearUnits:
         return "mm, metric, in, inch or imperial"
 
 
-@dataclass(frozen=True)
+@record(frozen=True)
 class Coordinates:
     """LinuxCNC's [TRAJ]COORDINATES for a delta: the axes a program may name, X Y Z
     (the tool point) and the extra axes A (the tool's rotation), B C U V W (joints 4-8,
@@ -259,7 +259,7 @@ class Coordinates:
         return "X Y Z and any of A B C U V W"
 
 
-@dataclass(frozen=True)
+@record(frozen=True)
 class Text:
     """Any non-empty text (a name, a path)."""
 
@@ -270,7 +270,7 @@ class Text:
         return "any text, not empty"
 
 
-@dataclass(frozen=True)
+@record(frozen=True)
 class Folders:
     """A ':'-separated list of folders, as LinuxCNC's SUBROUTINE_PATH (an empty entry,
     '::', is skipped, as LinuxCNC's strtok skips it)."""
@@ -288,7 +288,7 @@ class Folders:
         return f"folders separated by ':', at most {self.most}"
 
 
-@dataclass(frozen=True)
+@record(frozen=True)
 class Vector:
     """``n`` finite numbers, separated by spaces or commas, each within ``Real``."""
     n: int
@@ -312,7 +312,7 @@ class Vector:
 
 # -- keys and sections ---------------------------------------------------------------------
 
-@dataclass(frozen=True)
+@record(frozen=True)
 class Key:
     """A key: its kind of value, what it means to the code that reads it, and why the
     rule is what it is (where it is not obvious).  ``many``: it may repeat, every
@@ -345,7 +345,7 @@ class Values:
 Rule = Callable[[Values], None]
 
 
-@dataclass(frozen=True)
+@record(frozen=True)
 class Section:
     """The keys of a section (or of every section whose name matches), the rules
     across them, and whether other keys are refused (``closed``)."""

@@ -22,7 +22,7 @@ from __future__ import annotations
 import enum
 import numbers
 import os
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, fields
 from typing import NamedTuple, Optional, Sequence, Tuple
 
 import numpy as np
@@ -30,6 +30,7 @@ import numpy as np
 from ._kins import ffi, lib
 from ._parallel import run_split
 from .config import ConfigError, Ini
+from .records import record
 
 __all__ = [
     "Chain", "Delta", "WorkspaceError", "SingularPoseError", "PoseKind",
@@ -111,7 +112,7 @@ class PassiveAngles(NamedTuple):
     elbow: np.ndarray  # (..., 3) deg: upper arm to forearm in the arm plane
 
 
-@dataclass(frozen=True)
+@record(frozen=True)
 class Chain:
     """One chain of the exact (minimal-parameter) model.  mm and degrees.
 

@@ -21,7 +21,7 @@ from __future__ import annotations
 import math
 import os
 import re
-from dataclasses import dataclass, field
+from dataclasses import field
 from typing import Iterable, Iterator, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
@@ -34,11 +34,12 @@ from .planner import Arc, Block, Dwell, Line, Planner, PlanError, Wait, limits_f
 from .planner.trajectory import Profiles
 from .planner.segments import Analog, Coolant, Output, no_xyz_travel
 from .planner.topp import Limits
+from .records import record
 
 HOME = "home"
 
 
-@dataclass
+@record
 class Machine:
     """A config, read once: what every stage of the pipeline needs of it."""
 
@@ -111,7 +112,7 @@ class Machine:
                        profiles=self._profiles[1] if limits is None else None)
 
 
-@dataclass(frozen=True)
+@record(frozen=True)
 class MachineIO:
     """The HAL's I/O as a program sees it: motion's digital and analog pins (motmod's
     num_dio, num_aio) and whether LinuxCNC's io (the coolant pins) is loaded."""
@@ -227,7 +228,7 @@ class Program:
         return [self.path, *self.interpreter.files_read]
 
 
-@dataclass
+@record
 class Verified:
     """What :func:`verify` found: the violations, and the planned trajectory where it
     was kept (None: not kept, or it could not be planned)."""

@@ -7,7 +7,7 @@ of what was commanded and what came back, and a summary.
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass, field
+from dataclasses import field
 from typing import List, Optional
 
 import numpy as np
@@ -21,11 +21,12 @@ from .hal.motion import Motion
 from .kinematics import Delta
 from .pipeline import Machine, Unverified, home_point, plan, verify
 from .trace import TraceStream
+from .records import record
 
 __all__ = ["Refused", "RunSummary", "ferror_limits", "halfiles", "home_point", "run_program", "wire"]
 
 
-@dataclass
+@record
 class RunSummary:
     duration: float                 # s of motion
     samples: int

@@ -5,7 +5,6 @@ the waveform on the port (VCD, GTKWave's save file) and what the drivers counted
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from typing import List, Optional, Sequence, Tuple
 
 import numpy as np
@@ -13,9 +12,10 @@ import numpy as np
 from .config import ConfigError, Ini
 from .hal.core import Hal
 from .hal.parport import CONTROL_INVERTED, CONTROL_PINS, DATA_PINS
+from .records import record
 
 
-@dataclass
+@record
 class StepChannel:
     """One joint's step/dir chain: its stepgen channel and the port pins it drives."""
     joint: int
@@ -286,7 +286,7 @@ def write_gtkw(path: str, vcd_path: str, channels: List[StepChannel], pins: Sequ
 
 # -- what the drivers counted --------------------------------------------------------------
 
-@dataclass
+@record
 class JointSteps:
     joint: int
     steps: int              # the driver's count (or the stepgen's, without drivers)

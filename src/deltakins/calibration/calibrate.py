@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import field
 from typing import Dict, List, Optional, Tuple
 
 import numpy as np
@@ -23,6 +23,7 @@ from . import observability as obs
 from . import params as P
 from .measurements import require_seed_frame
 from .measurements import CalibrationError, Measurements
+from ..records import record
 
 #: fewer poses than this cannot give the 24 identifiable parameters with any redundancy
 MIN_POSES = 12
@@ -38,7 +39,7 @@ RESOLUTION = 1e-3
 MAX_OUTLIER_FRACTION = 0.2
 
 
-@dataclass
+@record
 class Calibration:
     robot: Delta                  # the calibrated exact model
     start: Delta                  # the model it started from (the config's)

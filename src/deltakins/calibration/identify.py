@@ -15,18 +15,18 @@ poses with numpy.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from typing import Optional
 
 import numpy as np
 
 from ..kinematics import Delta
 from . import params as P
+from ..records import record
 
 _DEG = math.pi / 180.0
 
 
-@dataclass
+@record
 class Geometry:
     """The chain vectors of q, (3, 3) each (row i: chain i), and per-chain scalars (3,)."""
 
@@ -131,7 +131,7 @@ def jacobian_fd(q, theta: np.ndarray, like: Delta, step: float = 1e-6) -> np.nda
     return np.stack(cols, axis=-1)
 
 
-@dataclass
+@record
 class Fit:
     q: np.ndarray             # (33,) the estimate (fixed entries at their start values)
     free: np.ndarray          # (33,) bool

@@ -22,13 +22,14 @@ import csv
 import io
 import math
 import os
-from dataclasses import dataclass, field
+from dataclasses import field
 from typing import List, Optional, Sequence
 
 import numpy as np
 
 from .. import limits
 from ..files import InputFileError, read_text
+from ..records import record
 
 COLUMNS = ("j0", "j1", "j2", "x", "y", "z")
 
@@ -56,7 +57,7 @@ def require_seed_frame(robot, path=None) -> None:
                                "KINEMATICS = deltakins conventions=seed", path)
 
 
-@dataclass
+@record
 class Measurements:
     joints: np.ndarray            # (N, 3) deg, commanded
     points: np.ndarray            # (N, 3) mm, measured, base frame

@@ -18,12 +18,12 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
 from . import params as P
+from ..records import record
 
 #: singular values below this fraction of the largest are zero (structural: rounding
 #: leaves them ~1e-16; the weakest identifiable direction of a good data set is ~1e-3)
@@ -34,7 +34,7 @@ PREFERENCE = ("platform_height", "platform_angle", "platform_radius", "base_heig
               "base_angle", "base_radius", "axis_yaw", "axis_tilt", "theta_offset", "l2", "l1")
 
 
-@dataclass
+@record
 class Analysis:
     singular_values: np.ndarray   # descending, of the scaled Jacobian
     rank: int
@@ -56,7 +56,7 @@ def analyse(J: np.ndarray, scale: np.ndarray, tol: float = RANK_TOL) -> Analysis
     return Analysis(s_full, rank, cond, Vt[rank:].T, Vt)
 
 
-@dataclass
+@record
 class Merge:
     fixed: List[int]                          # parameter indices fixed (kept at start)
     into: Dict[int, List[Tuple[int, float]]]  # fixed -> [(free index, coefficient)]

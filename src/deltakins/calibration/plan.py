@@ -16,7 +16,7 @@ from __future__ import annotations
 import math
 import os
 import tempfile
-from dataclasses import dataclass, field
+from dataclasses import field
 from typing import Dict, List, Optional, Sequence
 
 import numpy as np
@@ -26,6 +26,7 @@ from . import observability as obs
 from . import params as P
 from . import poses as PS
 from .calibrate import structure
+from ..records import record
 
 #: candidates drawn per pose asked for (at least CANDIDATES_MIN)
 CANDIDATES_PER_POSE = 10
@@ -36,7 +37,7 @@ class PlanError(ValueError):
     """The config's limits leave too few valid poses for the plan asked for."""
 
 
-@dataclass
+@record
 class Plan:
     program: str                      # the G-code text
     joints: np.ndarray                # (N, 3) deg, in the program's order

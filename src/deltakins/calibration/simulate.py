@@ -8,7 +8,6 @@ the true forward kinematics plus normal noise of ``noise`` mm per coordinate.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Optional
 
 import numpy as np
@@ -16,6 +15,7 @@ import numpy as np
 from ..kinematics import Delta
 from . import params as P
 from .measurements import Measurements
+from ..records import record
 
 
 def perturb(robot: Delta, error_mm: float = 0.5, error_deg: float = 0.3,
@@ -28,7 +28,7 @@ def perturb(robot: Delta, error_mm: float = 0.5, error_deg: float = 0.3,
     return P.robot(q + rng.normal(0.0, 1.0, P.N_PARAMS) * size, robot)
 
 
-@dataclass
+@record
 class Simulated:
     true: Delta                   # the "real" robot
     controller: Delta             # the model that computed the commands

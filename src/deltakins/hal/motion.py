@@ -82,7 +82,6 @@ from __future__ import annotations
 import collections
 import math
 import numbers
-from dataclasses import dataclass
 from typing import Callable, Deque, Dict, Iterator, List, NamedTuple, Optional, Tuple
 
 import numpy as np
@@ -90,6 +89,7 @@ import numpy as np
 from .._hal import ffi, lib
 from .core import (BIT, FLOAT, IN, IO, OUT, S32, Component, Hal, HalError, c_integer,
                    show_number)
+from ..records import record
 
 AXES = ("x", "y", "z", "a", "b", "c", "u", "v", "w")  # axis.L.* (LinuxCNC's nine)
 DEFAULT_DIO = DEFAULT_AIO = 4  # motmod's num_dio, num_aio when not given
@@ -138,7 +138,7 @@ Chunk = Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]
 
 # -- motmod's module arguments ------------------------------------------------------------
 
-@dataclass(frozen=True)
+@record(frozen=True)
 class MotmodArgs:
     """``loadrt motmod``'s arguments, read and checked as LinuxCNC's motmod does."""
     num_joints: Optional[int] = None   # None: the caller's default
@@ -219,7 +219,7 @@ class Switch(NamedTuple):
     event: object
 
 
-@dataclass
+@record
 class WaitRecord:
     """A wait (M66) as it went: its event, when it started (s), how long it held the
     program (s, whole servo periods) and its result (#5399), once it is over."""

@@ -16,15 +16,16 @@ import gc
 import math
 import os
 import time
-from dataclasses import dataclass, field
+from dataclasses import field
 from typing import Callable, Dict, Optional
 
 import numpy as np
 
 from .core import Hal, HalError
+from ..records import record
 
 
-@dataclass
+@record
 class ThreadStats:
     name: str
     period: int                 # ns
@@ -49,7 +50,7 @@ class ThreadStats:
         return float(self.jitter.max()) / 1e3 if self.ticks else 0.0
 
 
-@dataclass
+@record
 class PacerStats:
     threads: Dict[str, ThreadStats] = field(default_factory=dict)
     fifo: bool = False          # SCHED_FIFO was granted

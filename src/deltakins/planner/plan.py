@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from typing import Union
 
 import numpy as np
@@ -10,6 +9,7 @@ import numpy as np
 from ..kinematics import Delta
 from .segments import Arc, Line
 from .topp import Limits, duration, path_constraints, topp
+from ..records import record
 
 STEP = 0.01  # mm: central-difference step for the joint path's derivatives
 # (the step is this fraction of the planner's grid spacing, so that an inch machine,
@@ -17,7 +17,7 @@ STEP = 0.01  # mm: central-difference step for the joint path's derivatives
 STEP_PER_SPACING = STEP / 2.0
 
 
-@dataclass
+@record
 class Profile:
     segment: Union[Line, Arc]
     s: np.ndarray        # (N,) arc length, mm (deg for a pure A move)

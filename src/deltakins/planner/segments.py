@@ -33,13 +33,14 @@ on to the task) ends the line first.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import field
 from functools import cached_property
 from typing import Iterable, Iterator, List, Optional, Tuple, Union
 
 import numpy as np
 
 from ..gcode.canon import Canon
+from ..records import record
 
 MM_PER_INCH = 25.4
 AXES = "xyzabcuvw"  # a point's coordinates in order, as far as its width W goes
@@ -47,13 +48,13 @@ WIDTH = 4           # W when nothing says otherwise: x y z a
 _LINEAR = np.array([True, True, True, False, False, False, True, True, True])  # mm (inch)
 
 
-@dataclass(frozen=True)
+@record(frozen=True)
 class Source:
     file: str
     line: int
 
 
-@dataclass(frozen=True)
+@record(frozen=True)
 class Line:
     start: np.ndarray       # (W,) x y z mm, then the extra axes (see the module doc)
     end: np.ndarray         # (W,)
@@ -74,7 +75,7 @@ class Line:
         return self.start + frac[..., None] * (self.end - self.start)
 
 
-@dataclass(frozen=True)
+@record(frozen=True)
 class Arc:
     start: np.ndarray       # (W,)
     end: np.ndarray         # (W,)
@@ -159,13 +160,13 @@ def with_source(move, source: "Source"):
     return copy
 
 
-@dataclass(frozen=True)
+@record(frozen=True)
 class Dwell:
     seconds: float
     source: Source
 
 
-@dataclass(frozen=True)
+@record(frozen=True)
 class Output:
     synchronized: bool      # M62/M63: switches at the start of the next move
     index: int
@@ -173,7 +174,7 @@ class Output:
     source: Source
 
 
-@dataclass(frozen=True)
+@record(frozen=True)
 class Analog:
     synchronized: bool      # M67: set at the start of the next move; M68 at once
     index: int
@@ -181,7 +182,7 @@ class Analog:
     source: Source
 
 
-@dataclass(frozen=True)
+@record(frozen=True)
 class Spindle:
     direction: int          # 1 clockwise (M3), -1 counterclockwise (M4), 0 stopped (M5)
     speed: float            # rpm, as the last S word set it
@@ -189,14 +190,14 @@ class Spindle:
     source: Source
 
 
-@dataclass(frozen=True)
+@record(frozen=True)
 class Coolant:
     which: str              # "mist" (M7) or "flood" (M8); M9 turns both off
     on: bool
     source: Source
 
 
-@dataclass(frozen=True)
+@record(frozen=True)
 class Barrier:
     """A command LinuxCNC's task carries out only once motion has ended (an offset or
     coordinate-system change): the moves before it and after it are not blended
@@ -205,7 +206,7 @@ class Barrier:
     source: Source
 
 
-@dataclass(frozen=True)
+@record(frozen=True)
 class Wait:
     index: int
     analog: bool
@@ -214,13 +215,13 @@ class Wait:
     source: Source
 
 
-@dataclass(frozen=True)
+@record(frozen=True)
 class Stop:
     kind: str               # "stop" (M0, M60), "optional" (M1), "end" (M2, M30)
     source: Source
 
 
-@dataclass(frozen=True)
+@record(frozen=True)
 class PathMode:
     mode: str               # "exact_path" (G61), "exact_stop" (G61.1), "blend" (G64)
     tolerance: float        # mm, G64 P (0: as fast as possible, LinuxCNC's G64)
@@ -231,7 +232,7 @@ class PathMode:
 Item = Union[Line, Arc, Dwell, Output, Analog, Spindle, Coolant, Wait, Stop, Barrier, PathMode]
 
 
-@dataclass
+@record
 class _State:
     per_unit: float = 1.0   # machine units per program unit (G20/G21 on the machine's)
     g5x: np.ndarray = field(default_factory=lambda: np.zeros(WIDTH))

@@ -19,17 +19,17 @@ speed within those sets: time-optimal for the grid.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from typing import Optional, Sequence
 
 import numpy as np
 
 from .._planner import ffi, lib
+from ..records import record
 
 POLYGON = 16  # sides of the tool-acceleration polygon (inscribed: at most 2 % conservative)
 
 
-@dataclass(frozen=True)
+@record(frozen=True)
 class Limits:
     """Limits for the planner: joints in deg, deg/s, deg/s^2 (the 4th joint is the A
     axis); the tool in mm/s, mm/s^2."""
@@ -44,7 +44,7 @@ class Limits:
     axis_acceleration: Optional[Sequence[float]] = None
 
 
-@dataclass
+@record
 class Constraints:
     """Per grid point: rows a u + b x <= c, and an upper bound on x."""
 

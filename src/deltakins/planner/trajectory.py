@@ -37,7 +37,7 @@ TASK_LATENCY after the machine comes to rest.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import field
 from typing import Iterable, Iterator, List, Optional, Tuple, Union
 
 import numpy as np
@@ -48,6 +48,7 @@ from .plan import STEP_PER_SPACING, joint_paths
 from .segments import (Analog, Arc, Barrier, Coolant, Dwell, Line, Output, PathMode, Source,
                        Spindle, Stop, Wait, bits, no_xyz_travel, path_key)
 from .topp import Constraints, Limits, duration, path_constraints, position_at, topp
+from ..records import record
 
 MAX_CHAIN = 64          # moves planned together at most (the look-ahead window)
 BLOCK_SAMPLES = 65536   # servo samples in one block at most: long moves and dwells come
@@ -70,7 +71,7 @@ class PlanError(ValueError):
         super().__init__(f"{source.file}:{source.line}: {message}")
 
 
-@dataclass
+@record
 class Event:
     time: float          # s, absolute, on the planner's clock
     kind: str            # see the module doc
@@ -78,7 +79,7 @@ class Event:
     detail: tuple = ()
 
 
-@dataclass
+@record
 class Block:
     """Servo samples of one chain (or one dwell): t (k,), points (k, W), joints (k, W)
     (W the machine's width: x y z / joints 0-2, then the extra axes, see .segments),
@@ -606,7 +607,7 @@ def _held_to_the_interval_end(s: np.ndarray, cons: Constraints, curved: np.ndarr
                        np.concatenate([cons.c, c], axis=1), cons.x_max)
 
 
-@dataclass
+@record
 class _Stream:
     """What :meth:`Planner.run` holds between items: the chain being built, the events
     due at its pieces' starts, the synchronised outputs waiting for the next move."""

@@ -37,7 +37,7 @@ from __future__ import annotations
 
 import math
 import os
-from dataclasses import dataclass, fields
+from dataclasses import fields
 from typing import Dict, List, Optional, Union
 
 import numpy as np
@@ -45,6 +45,7 @@ import numpy as np
 from ..check import Obstacle, obstacles_from_ini
 from ..config import ConfigError, Ini
 from ..kinematics import Delta
+from ..records import record
 
 __all__ = [
     "RobotGeometry", "robot_geometry", "parallelogram_width", "joint_axes",
@@ -86,7 +87,7 @@ def joint_axes(robot: Delta) -> np.ndarray:
     return axes / np.linalg.norm(axes, axis=-1, keepdims=True)
 
 
-@dataclass
+@record
 class RobotGeometry:
     """The robot's parts over T samples (mm, base frame {B}).
 
@@ -259,7 +260,7 @@ def robot_geometry(robot: Delta, thetas, a=None, width: float = DEFAULT_PARALLEL
 # -- obstacles ----------------------------------------------------------------------
 
 
-@dataclass(frozen=True)
+@record(frozen=True)
 class BoxShape:
     """An axis-aligned box: ``center`` (3,) and ``half_size`` (3,), mm."""
 
@@ -276,7 +277,7 @@ class BoxShape:
         return self.center + self.half_size
 
 
-@dataclass(frozen=True)
+@record(frozen=True)
 class CylinderShape:
     """A vertical cylinder: ``center`` (3,) the middle of its axis, ``radius``, and its
     z range ``z_min`` .. ``z_max``, mm."""

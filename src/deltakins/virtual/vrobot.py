@@ -27,8 +27,6 @@ import time
 
 import hal
 
-from .recorder import Seen, forward_events
-
 PINS = 13  # the sampler's columns after the sample number
 
 
@@ -43,7 +41,9 @@ def main(argv=None) -> None:
     rrd, viewer = options.get("rrd"), bool(options.get("viewer"))
     if not (rrd or viewer) or "ini" not in options:
         return  # nothing to show or record: a component that only exists
-    from .recorder import Recorder
+    # (imported here: a run that shows and records nothing does not pay for the viewer's
+    # geometry at start-up)
+    from .recorder import Recorder, Seen, forward_events
     recorder = Recorder(options["ini"], rrd=rrd, viewer=viewer, say=options.get("say", print),
                         rrd_name=options.get("rrd_name"), robot=options.get("robot"))
     options["recorder"] = recorder  # the run adds what only it knows (an abort) at the end
@@ -62,6 +62,8 @@ def main(argv=None) -> None:
 
 
 def _forward(fifo, recorder, seen) -> None:
+    from .recorder import forward_events
+
     forward_events(recorder, getattr(hal.runtime, "motion", None), seen)
     times_ns, rows = fifo.read(times=True)
     if len(rows) == 0:

@@ -29,7 +29,7 @@ usable workspace, the figure industrial deltas are specified by (e.g. Ø1130 x 2
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, field
 from typing import Dict, Optional, Tuple
 
 import numpy as np
@@ -37,11 +37,12 @@ import numpy as np
 from ..kinematics import Delta
 from .scan import (Limits, WorkspaceScan,
                    ray_exit)
+from ..records import record
 
 __all__ = ["Cylinder", "largest_cylinder", "usable_by_kinematics", "why_not_usable"]
 
 
-@dataclass(frozen=True)
+@record(frozen=True)
 class Cylinder:
     """An upright cylinder on the z axis (mm)."""
 

@@ -107,7 +107,7 @@ import math
 import os
 import re
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import field, replace
 from typing import Callable, Dict, List, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
@@ -116,6 +116,7 @@ from ..kinematics import DEFAULT_GEOMETRY, Delta
 from .cylinder import Cylinder, largest_cylinder, usable_by_kinematics, why_not_usable
 from .. import limits as resource
 from .scan import COARSEST, Limits, WorkspaceScan, evaluate, ray_exit, scan
+from ..records import record
 
 __all__ = ["Requirement", "Bounds", "Assessment", "Verification", "DesignResult", "CRITERIA",
            "assess", "verify", "design", "design_report", "write_ini", "plot_design",
@@ -152,7 +153,7 @@ ROUND_MM = 0.1
 
 # -- the requirement and the bounds -------------------------------------------------------
 
-@dataclass(frozen=True)
+@record(frozen=True)
 class Requirement:
     """The regular workspace asked for (mm) and the optional further constraints."""
 
@@ -194,7 +195,7 @@ class Requirement:
         return out + (", " + ", ".join(extra) if extra else "")
 
 
-@dataclass(frozen=True)
+@record(frozen=True)
 class Bounds:
     """Closed ranges (mm) of R, r, l1, l2; lo == hi fixes a length."""
 
@@ -271,7 +272,7 @@ def parse_bounds(text: Optional[str], r0: float, current: Optional[Mapping[str, 
 
 # -- one geometry's assessment ------------------------------------------------------------
 
-@dataclass
+@record
 class Assessment:
     """A geometry against the requirement (see the module doc for the definitions)."""
 
@@ -501,7 +502,7 @@ def _objective(criterion: str, L: float, gci: float, speed: float, scale: Option
 
 # -- verification -------------------------------------------------------------------------
 
-@dataclass
+@record
 class Verification:
     """The required cylinder at its place, checked with the kinematics' own functions;
     and (``full``) the design's largest cylinder that tall on a workspace scan."""
@@ -597,7 +598,7 @@ def verify(geometry: Mapping[str, float], limits: Limits, req: Requirement, z_bo
 
 # -- the search ---------------------------------------------------------------------------
 
-@dataclass
+@record
 class Record:
     phase: str            # "global" (coarse), "local" (fine), "final"
     geometry: Dict[str, float]
@@ -606,7 +607,7 @@ class Record:
     constraint: float
 
 
-@dataclass
+@record
 class DesignResult:
     requirement: Requirement
     criterion: str

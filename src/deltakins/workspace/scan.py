@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import field, replace
 from typing import Callable, Dict, List, NamedTuple, Optional, Sequence, Tuple
 
 import numpy as np
@@ -27,6 +27,7 @@ from .._kins import ffi, lib
 from .._parallel import run_split
 from ..config import ConfigError, Ini
 from ..kinematics import Delta
+from ..records import record
 
 __all__ = ["Limits", "Evaluation", "WorkspaceScan", "GridError", "evaluate", "scan", "plane",
            "REACHABLE", "JOINTS", "PASSIVE", "CONDITIONED", "USABLE", "WORKSPACE"]
@@ -45,7 +46,7 @@ _ELBOW = {"out": lib.DK_ELBOW_OUT, "in": lib.DK_ELBOW_IN}
 RAD_S = math.degrees(1.0)  # deg/s in one rad/s
 
 
-@dataclass(frozen=True)
+@record(frozen=True)
 class Limits:
     """What bounds the workspace: deg, deg/s, N m; an infinite bound is no bound.
 
@@ -292,7 +293,7 @@ def plane(robot: Delta, limits: Optional[Limits], u: np.ndarray, v: np.ndarray, 
 S = lib  # the stats column constants: S.DK_WS_STAT_...
 
 
-@dataclass
+@record
 class WorkspaceScan:
     """A voxel grid over the workspace: nodes at multiples of ``resolution`` (mm), the
     voxel of a node the cube of side ``resolution`` centred on it.

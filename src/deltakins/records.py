@@ -1,0 +1,174 @@
+"""Records: dataclasses made at a third of their start-up cost.
+
+``dataclasses.dataclass`` compiles each method it writes with its own ``exec``
+(``__init__``, ``__repr__``, ``__eq__``, and for a frozen class ``__setattr__``,
+``__delattr__`` and ``__hash__``): 0.4-1 ms a class on Python 3.11, about 25 ms of
+every command's start-up over the package's classes.  :func:`record` lets dataclasses
+read the fields (so that ``fields``, ``replace``, ``asdict`` and ``is_dataclass`` work
+as on any dataclass), compiles ``__init__`` alone (it runs for every segment and block,
+so it is written out as dataclasses writes it), and gives the other methods as
+functions shared by every record, reading the fields at call time.
+
+Supported: ``frozen``, defaults, ``field(default=, default_factory=, repr=, compare=,
+hash=, init=)``, ``__post_init__``, inheritance between records.  Anything else
+(``InitVar``, ``kw_only``, ``order``, ``slots``) is refused where the class is made.
+"""
+from __future__ import annotations
+
+import dataclasses
+import inspect
+from dataclasses import MISSING, FrozenInstanceError
+from operator import attrgetter
+
+__all__ = ["record"]
+
+
+class _Factory:
+    """The default an ``__init__`` shows for a field made by its default_factory."""
+
+    def __repr__(self) -> str:
+        return "<factory>"
+
+
+_FACTORY = _Factory()
+
+
+def record(cls=None, /, *, frozen: bool = False):
+    """``@record`` or ``@record(frozen=True)``: as ``@dataclass`` (see the module doc)."""
+    if cls is None:
+        return lambda c: _make(c, frozen)
+    return _make(cls, frozen)
+
+
+def _make(cls, frozen: bool):
+    own = dict(cls.__dict__)
+    _refuse_unsupported(cls, frozen)
+    cls = dataclasses.dataclass(cls, init=False, repr=False, eq=False)
+    fields = dataclasses.fields(cls)
+    if "__init__" not in own:
+        cls.__init__ = _init(cls, fields, frozen)
+    if "__repr__" not in own:
+        cls.__repr__ = _repr
+    cls.__record_repr__ = tuple(f.name for f in fields if f.repr)
+    compared = tuple(f.name for f in fields if f.compare)
+    cls.__record_key__ = _key(compared)
+    if "__eq__" not in own:
+        cls.__eq__ = _eq
+    _set_hash(cls, own, fields, frozen)
+    if frozen:
+        _freeze(cls, own, {f.name for f in fields})
+    cls.__record_frozen__ = frozen
+    if not own.get("__doc__"):
+        cls.__doc__ = cls.__name__ + str(inspect.signature(cls)).replace(" -> None", "")
+    return cls
+
+
+def _refuse_unsupported(cls, frozen: bool) -> None:
+    for base in cls.__mro__[1:]:
+        if "__record_frozen__" in base.__dict__ and base.__record_frozen__ != frozen:
+            raise TypeError(f"{cls.__qualname__}: a {'frozen' if frozen else 'mutable'} record "
+                            f"cannot inherit from the {'mutable' if frozen else 'frozen'} "
+                            f"{base.__qualname__}")
+        if dataclasses.is_dataclass(base) and "__record_frozen__" not in base.__dict__:
+            raise TypeError(f"{cls.__qualname__}: a record inherits from records only, "
+                            f"not from the dataclass {base.__qualname__}")
+    for name, kind in cls.__dict__.get("__annotations__", {}).items():
+        text = kind if isinstance(kind, str) else repr(kind)
+        if "InitVar" in text or "KW_ONLY" in text:
+            raise TypeError(f"{cls.__qualname__}.{name}: records have no InitVar or KW_ONLY")
+    if frozen and ("__setattr__" in cls.__dict__ or "__delattr__" in cls.__dict__):
+        raise TypeError(f"{cls.__qualname__}: a frozen record defines no __setattr__ or __delattr__")
+
+
+def _init(cls, fields, frozen: bool):
+    """``__init__``, written out as dataclasses writes it: one assignment a field."""
+    names = {"__record_cls__": cls, "__record_factory__": _FACTORY,
+             "__record_set__": object.__setattr__}
+    params, body, defaulted = ["self"], [], False
+    for f in fields:
+        if f.init:
+            if f.default is not MISSING:
+                names[f"__default_{f.name}__"] = f.default
+                params.append(f"{f.name}=__default_{f.name}__")
+            elif f.default_factory is not MISSING:
+                params.append(f"{f.name}=__record_factory__")
+            elif defaulted:
+                raise TypeError(f"non-default argument {f.name!r} follows default argument")
+            else:
+                params.append(f.name)
+            defaulted = defaulted or f.default is not MISSING or f.default_factory is not MISSING
+        if f.default_factory is not MISSING:
+            names[f"__factory_{f.name}__"] = f.default_factory
+            value = (f"__factory_{f.name}__() if {f.name} is __record_factory__ else {f.name}"
+                     if f.init else f"__factory_{f.name}__()")
+        elif f.init:
+            value = f.name
+        elif f.default is not MISSING:
+            names[f"__default_{f.name}__"] = f.default
+            value = f"__default_{f.name}__"
+        else:
+            continue
+        body.append(f"__record_set__(self, {f.name!r}, {value})" if frozen
+                    else f"self.{f.name} = {value}")
+    if hasattr(cls, "__post_init__"):
+        body.append("self.__post_init__()")
+    source = (f"def __init__({', '.join(params)}):\n    "
+              + ("\n    ".join(body) if body else "pass") + "\n")
+    exec(source, names)
+    init = names["__init__"]
+    init.__qualname__ = f"{cls.__qualname__}.__init__"
+    init.__module__ = cls.__module__
+    init.__annotations__ = {**{f.name: f.type for f in fields if f.init}, "return": None}
+    return init
+
+
+def _key(names: tuple):
+    """The compared fields as a tuple, as dataclasses' ``__eq__`` builds it."""
+    if len(names) >= 2:
+        return attrgetter(*names)
+    if len(names) == 1:
+        one = attrgetter(names[0])
+        return lambda self: (one(self),)
+    return lambda self: ()
+
+
+def _repr(self) -> str:
+    cls = self.__class__
+    return (f"{cls.__qualname__}("
+            + ", ".join(f"{n}={getattr(self, n)!r}" for n in cls.__record_repr__) + ")")
+
+
+def _eq(self, other):
+    if other.__class__ is self.__class__:
+        key = self.__class__.__record_key__
+        return key(self) == key(other)
+    return NotImplemented
+
+
+def _set_hash(cls, own: dict, fields, frozen: bool) -> None:
+    """dataclasses' rule for eq=True: a frozen record hashes its fields, a mutable one
+    is unhashable, unless the class writes its own ``__hash__``."""
+    explicit = "__hash__" in own and not (own["__hash__"] is None and "__eq__" in own)
+    if explicit:
+        return
+    if frozen:
+        key = _key(tuple(f.name for f in fields
+                         if (f.compare if f.hash is None else f.hash)))
+        cls.__hash__ = lambda self: hash(key(self))
+    else:
+        cls.__hash__ = None
+
+
+def _freeze(cls, own: dict, names: set) -> None:
+    def __setattr__(self, name, value):
+        if type(self) is cls or name in names:
+            raise FrozenInstanceError(f"cannot assign to field {name!r}")
+        super(cls, self).__setattr__(name, value)
+
+    def __delattr__(self, name):
+        if type(self) is cls or name in names:
+            raise FrozenInstanceError(f"cannot delete field {name!r}")
+        super(cls, self).__delattr__(name)
+
+    cls.__setattr__ = __setattr__
+    cls.__delattr__ = __delattr__
