@@ -107,20 +107,23 @@ def _lp_bounds_exhaustive(a, b, c, xmax, delta, lo, hi):
     return (max(min(xs), 0.0), max(max(xs), 0.0)) if xs else None
 
 
-@pytest.mark.parametrize("seed", range(6))
-def test_the_pruned_vertex_search_finds_the_exhaustive_bounds(seed):
-    """dk_topp's backward pass skips vertices that cannot widen the range found and
-    tests the row that last cut a vertex off first: the bounds are still those of
-    testing every vertex against every row (to rounding: the C may fuse products)."""
-    from deltakins.planner.topp import Constraints, topp
+@pytest.mark.parametrize("seed", range(8))
+def test_the_eliminated_bounds_are_the_exhaustive_bounds(seed):
+    """dk_topp's backward pass eliminates u (each row bounding u from above against
+    each bounding it from below): the bounds are those of testing every vertex of the
+    polygon against every row (to rounding), on grids with junctions (two points at
+    one s) and with rows on x alone from either side."""
     rng = np.random.default_rng(seed)
     n, m = 40, 10
     s = np.cumsum(rng.uniform(0.5, 2.0, n)) - 0.5
+    if seed % 2:
+        s[rng.choice(np.arange(1, n), 6, replace=False)] = 0.0
+        s = np.maximum.accumulate(s)  # repeated points: junctions (delta = 0)
     a = rng.normal(size=(n, m))
     b = rng.normal(size=(n, m))
     c = rng.uniform(0.5, 50.0, size=(n, m))
     a[:, 0] = b[:, 0] = 0.0  # a row that binds nothing
-    a[:, 1] = 0.0            # a row on x alone
+    a[:, 1] = 0.0            # a row on x alone (x <= c / b or x >= c / b)
     x_max = rng.uniform(50.0, 500.0, n)
     from deltakins._planner import ffi, lib
     lo, hi, x = np.empty(n), np.empty(n), np.empty(n)
