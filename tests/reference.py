@@ -164,3 +164,28 @@ def segments_hit(kind, lo, hi, a, b, margin):
         s = np.where(ee > 0, np.clip(-np.einsum("...i,...i->...", pa, e) / ee, 0.0, 1.0), 0.0)
     nearest = pa + s[..., None] * e
     return inside_z & (np.hypot(nearest[..., 0], nearest[..., 1]) <= radius + margin)
+
+
+def worst_rates(t, th, vmax, amax, skip_first, skip_last, v_margin=1.02, a_margin=1.05):
+    """The worst joint speed and acceleration of samples th (N, W) at times t, in
+    whole-array numpy (the check's former form): for each, (excess, |rate|, sample,
+    column), excess |rate| / limit - margin (-inf where there is none)."""
+    dt = t[1:] - t[:-1]
+    keep = dt > 1e-12
+    vel = (th[1:] - th[:-1])[keep] / dt[keep][:, None]
+    rows = np.nonzero(keep)[0] + 1  # the sample each speed ends at
+    none = (-np.inf, 0.0, -1, -1)
+
+    def worst(rate, limit, margin, samples):
+        if rate.size == 0:
+            return none
+        excess = np.abs(rate) / limit - margin
+        k, j = np.unravel_index(np.argmax(excess), excess.shape)
+        return float(excess[k, j]), float(abs(rate[k, j])), int(samples[k]), int(j)
+
+    speed = worst(vel, vmax, v_margin, rows)
+    if len(vel) <= 2:
+        return speed, none
+    acc = (vel[1:] - vel[:-1]) / dt[keep][1:, None]
+    last = len(acc) - skip_last
+    return speed, worst(acc[skip_first:last], amax, a_margin, rows[skip_first:last])

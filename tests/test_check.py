@@ -5,6 +5,7 @@ import sys
 
 import numpy as np
 import pytest
+from hypothesis import given, settings, strategies as st
 
 from conftest import ROOT
 
@@ -255,3 +256,77 @@ def test_exact_segments_agree_with_dense_sampling():
         assert np.all(exact >= dense)                 # never misses what the samples see
         assert (exact != dense).sum() <= 3            # and only grazing segments differ
         assert 300 < exact.sum() < 2900
+
+
+def _c_rates(t, th, vmax, amax, skip_first, skip_last):
+    from deltakins.check import _worst_rates
+
+    speed, accel = _worst_rates(t, th, vmax, amax, skip_first=skip_first, skip_last=skip_last)
+    return tuple((r.excess, r.value, r.sample, r.column) for r in (speed, accel))
+
+
+@settings(max_examples=300, deadline=None)
+@given(data=st.data(), n=st.integers(0, 40), w=st.integers(1, 9),
+       skip_first=st.integers(0, 1), skip_last=st.integers(0, 1))
+def test_the_c_rates_are_the_numpy_forms(data, n, w, skip_first, skip_last):
+    """The check's joint rates (csrc/planner/dk_rates.c) against their former numpy
+    form (reference.worst_rates): the same worst excess, value, sample and column to
+    the bit, with repeated times (one sample) and ties (the first kept)."""
+    from reference import worst_rates
+
+    steps = data.draw(st.lists(st.sampled_from([0.0, 1e-13, 0.001, 0.001, 0.0005]),
+                               min_size=n, max_size=n))
+    t = np.cumsum(np.array([0.0] + steps))[:n] if n else np.zeros(0)
+    values = st.floats(-1e3, 1e3, allow_nan=False) | st.sampled_from([0.0, 1.0, -1.0])
+    th = np.array(data.draw(st.lists(st.lists(values, min_size=w, max_size=w),
+                                     min_size=n, max_size=n))).reshape(n, w)
+    limit = st.floats(1e-3, 1e6) | st.just(float("inf"))
+    vmax = np.array(data.draw(st.lists(limit, min_size=w, max_size=w)))
+    amax = np.array(data.draw(st.lists(limit, min_size=w, max_size=w)))
+    assert _c_rates(t, th, vmax, amax, skip_first, skip_last) == \
+        worst_rates(t, th, vmax, amax, skip_first, skip_last)
+
+
+def test_a_rate_that_is_not_finite_is_the_worst():
+    """A planned sample that is not finite is a violation, not a figure left out (the
+    numpy form's argmax would have named it, its comparison not reported it)."""
+    t = np.arange(6) * 0.001
+    th = np.zeros((6, 3))
+    th[:, 1] = np.arange(6) * 0.5  # 500 deg/s: over a 100 deg/s limit
+    th[3, 2] = np.nan
+    speed, accel = _c_rates(t, th, np.full(3, 100.0), np.full(3, 1e9), 1, 1)
+    assert speed[0] == np.inf and speed[2:] == (3, 2)
+    assert accel[0] == np.inf and accel[3] == 2
+
+
+@pytest.mark.parametrize("change", ["columns", "zero limit", "nan limit", "negative limit",
+                                    "negative skip", "nan margin", "negative n"])
+def test_the_rates_refuse_what_is_not_a_block(change):
+    from deltakins._planner import ffi, lib
+
+    n, w = 5, 3
+    t, th = np.arange(n) * 0.001, np.zeros((n, w))
+    vmax, amax = np.full(w, 10.0), np.full(w, 10.0)
+    args = dict(n=n, w=w, skip=0, margin=1.02)
+    if change == "columns":
+        args["w"] = lib.DK_RATES_MAX_COLUMNS + 1
+        th = np.zeros((n, args["w"]))
+        vmax = amax = np.full(args["w"], 10.0)
+    elif change == "zero limit":
+        vmax[1] = 0.0
+    elif change == "nan limit":
+        amax[2] = np.nan
+    elif change == "negative limit":
+        vmax[0] = -1.0
+    elif change == "negative skip":
+        args["skip"] = -1
+    elif change == "nan margin":
+        args["margin"] = np.nan
+    elif change == "negative n":
+        args["n"] = -1
+    speed, accel = ffi.new("dk_rate_worst *"), ffi.new("dk_rate_worst *")
+    status = lib.dk_rates_worst(args["n"], ffi.from_buffer("double[]", t),
+                                ffi.from_buffer("double[]", th), args["w"],
+                                ffi.from_buffer("double[]", vmax), ffi.from_buffer("double[]", amax),
+                                args["margin"], 1.05, args["skip"], 0, speed, accel)
+    assert status == -lib.DK_BAD_ARGUMENT

@@ -275,14 +275,19 @@ def test_random_records_are_their_dataclasses(specs, frozen, values):
 
 
 def test_the_package_makes_records_not_dataclasses():
-    """Every class of the package is a record: a dataclass would cost every command's
-    start-up 0.4-1 ms (the module doc)."""
-    found = []
+    """Every class of the package is a record, with a docstring: a dataclass would cost
+    every command's start-up 0.4-1 ms, a record without a docstring the signature
+    dataclasses makes its docstring from (the module doc)."""
+    dataclasses_, docless = [], []
     for path in SRC.rglob("*.py"):
         for node in ast.walk(ast.parse(path.read_text())):
             if isinstance(node, ast.ClassDef):
                 for dec in node.decorator_list:
-                    name = dec.func if isinstance(dec, ast.Call) else dec
-                    if getattr(name, "id", getattr(name, "attr", None)) == "dataclass":
-                        found.append(f"{path.relative_to(SRC)}:{node.lineno} {node.name}")
-    assert found == []
+                    name = getattr(dec.func if isinstance(dec, ast.Call) else dec, "id", None) or \
+                        getattr(dec.func if isinstance(dec, ast.Call) else dec, "attr", None)
+                    where = f"{path.relative_to(SRC)}:{node.lineno} {node.name}"
+                    if name == "dataclass":
+                        dataclasses_.append(where)
+                    if name == "record" and not ast.get_docstring(node):
+                        docless.append(where)
+    assert dataclasses_ == [] and docless == []

@@ -27,19 +27,21 @@ KINEMATICS_HEADERS = ["dk_status.h", "kins/dk_kins.h", "kins/dk_chain.h", "kins/
 #: text is its cdef (in order), its sources, its flags
 EXTENSIONS = {
     # the kinematics and what is computed over them point by point: Jacobians,
-    # singularities, passive joints, the workspace scan, segments against obstacles
+    # singularities, passive joints, the workspace scan, segments against obstacles,
+    # the check's figures at a move's points
     "_kins": {"headers": ["dk_status.h", "kins/dk_kins.h", "workspace/dk_workspace.h",
-                          "workspace/dk_obstacle.h"],
+                          "workspace/dk_obstacle.h", "workspace/dk_check.h"],
               "sources": KINEMATICS_SOURCES + ["kins/dk_analysis.c",
                                                "workspace/dk_workspace.c",
-                                               "workspace/dk_obstacle.c"],
+                                               "workspace/dk_obstacle.c",
+                                               "workspace/dk_check.c"],
               "flags": FAST},
     # the G-code interpreter's fast path (its arithmetic is rs274's)
     "_gcode": {"headers": ["dk_status.h", "gcode/dk_gcode.h", "gcode/dk_canon_text.h"],
                "sources": ["gcode/dk_gcode.c", "gcode/dk_canon_text.c"], "flags": EXACT},
-    # the planner's time-optimal passes
-    "_planner": {"headers": ["dk_status.h", "planner/dk_topp.h"],
-                 "sources": ["planner/dk_topp.c"], "flags": FAST},
+    # the planner's time-optimal passes, the planned samples' joint rates
+    "_planner": {"headers": ["dk_status.h", "planner/dk_topp.h", "planner/dk_rates.h"],
+                 "sources": ["planner/dk_topp.c", "planner/dk_rates.c"], "flags": FAST},
     # the HAL's threads and its C components
     "_hal": {"headers": ["dk_status.h", "hal/dk_hal.h", "hal/components/dk_logic.h",
                          "hal/components/dk_stepgen.h", "hal/components/dk_parport.h",

@@ -37,6 +37,7 @@ CHUNK = 100_000  # points checked at once at most
 
 @record(frozen=True)
 class Violation:
+    """One finding of the check: where (file, line), what kind, the message, the tool point."""
     file: str
     line: int
     kind: str       # workspace, joint_limit, passive, singularity, collision, velocity, ...
@@ -49,6 +50,7 @@ class Violation:
 
 @record(frozen=True)
 class Obstacle:
+    """A keep-out volume of [OBSTACLE_n]: a box or an upright cylinder."""
     name: str
     kind: str                  # "box" or "cylinder"
     lo: np.ndarray             # box: min corner; cylinder: (cx, cy, z_min)
@@ -129,6 +131,7 @@ def obstacles_from_ini(ini: Ini) -> List[Obstacle]:
 
 @record
 class CheckConfig:
+    """What the geometric and timing checks read of a config, read once."""
     robot: Delta
     joint_min: np.ndarray
     joint_max: np.ndarray
@@ -208,11 +211,11 @@ def _fmt(p) -> str:
 
 def check_points(cfg: CheckConfig, pts: np.ndarray, file: str, line: int, report: Report) -> None:
     """The geometric checks at the tool points pts (N, W) of one move."""
-    robot = cfg.robot
-    theta, status = robot.inverse_status(pts)
-    out = status != 0
+    at = _figures(cfg, pts)
+    out = at.status != 0
     if out.any():
         k = int(np.argmax(out))
+        status = at.status
         chains = [i for i in range(3) if status[k] >> (8 + i) & 1]
         why = (f"chain{'s' if len(chains) > 1 else ''} {', '.join(map(str, chains))} cannot reach"
                if chains else "not a finite point" if (status[k] & 0xff) == lib.DK_NONFINITE
@@ -224,8 +227,8 @@ def check_points(cfg: CheckConfig, pts: np.ndarray, file: str, line: int, report
     ok = ~out
     if not ok.any():
         return
-    p, th = pts[ok], theta[ok]
-    th4 = np.column_stack([th[:, :3], p[:, 3:]])
+    p, th = pts[ok], at.theta[ok]
+    th4 = np.concatenate((th, p[:, 3:]), axis=1)
     for j in range(th4.shape[1]):
         over = th4[:, j] - cfg.joint_max[j]
         under = cfg.joint_min[j] - th4[:, j]
@@ -238,13 +241,12 @@ def check_points(cfg: CheckConfig, pts: np.ndarray, file: str, line: int, report
                 report.add(file, line, f"joint_limit_{j}", float(excess[k]),
                            f"joint {j} at {th4[k, j]:.3f} {unit(j, cfg.units)} is beyond {where} at {_fmt(p[k])} {cfg.units}",
                            p[k])
-    swing, elbow = robot.passive_angles(p)
-    sw = np.abs(swing).max(axis=1)
+    sw = at.swing[ok]
     if (sw > cfg.swing_limit).any():
         k = int(np.argmax(sw))
         report.add(file, line, "swing", float(sw[k]), f"passive swing {sw[k]:.2f} deg is beyond "
                    f"[KINS]SWING_LIMIT = {cfg.swing_limit:g} at {_fmt(p[k])} {cfg.units}", p[k])
-    lo, hi = elbow.min(axis=1), elbow.max(axis=1)
+    lo, hi = at.elbow_lo[ok], at.elbow_hi[ok]
     if (lo < cfg.elbow_min).any():
         k = int(np.argmin(lo))
         report.add(file, line, "elbow_min", float(-lo[k]), f"elbow angle {lo[k]:.2f} deg is below "
@@ -254,15 +256,49 @@ def check_points(cfg: CheckConfig, pts: np.ndarray, file: str, line: int, report
         report.add(file, line, "elbow_max", float(hi[k]), f"elbow angle {hi[k]:.2f} deg is above "
                    f"[KINS]ELBOW_MAX = {cfg.elbow_max:g} at {_fmt(p[k])} {cfg.units}", p[k])
     if cfg.min_conditioning > 0:
-        cond = robot.condition_number(p)
-        inv = 1.0 / cond
+        inv = 1.0 / at.cond[ok]
         if (inv < cfg.min_conditioning).any():
             k = int(np.argmin(inv))
             report.add(file, line, "singularity", float(-inv[k]), f"too close to a singularity: "
                        f"conditioning 1/cond(J) = {inv[k]:.4f} < [KINS]MIN_CONDITIONING = "
                        f"{cfg.min_conditioning:g} at {_fmt(p[k])} {cfg.units}", p[k])
     if cfg.obstacles:
-        _collisions(cfg, p, th, file, line, report)
+        _collisions(cfg, p, at.starts[ok], at.ends[ok], file, line, report)
+
+
+class _Figures:
+    """What csrc/workspace/dk_check.c gives at a move's points (dk_check.h)."""
+
+    __slots__ = ("theta", "status", "swing", "elbow_lo", "elbow_hi", "cond", "starts", "ends")
+
+    def __init__(self, n: int, conditioning: bool):
+        self.theta = np.empty((n, 3))
+        self.status = np.empty(n, np.int32)
+        self.swing, self.elbow_lo, self.elbow_hi = np.empty(n), np.empty(n), np.empty(n)
+        self.cond = np.empty(n) if conditioning else None
+        self.starts = np.empty((n, BODIES, 3))
+        self.ends = np.empty((n, BODIES, 3))
+
+
+#: the bodies of dk_check_points' segments, in its order
+BODY_NAMES = ["tool"] + [f"{part} {i}" for i in range(3) for part in ("upper arm", "forearm")]
+BODIES = len(BODY_NAMES)
+
+
+def _figures(cfg: CheckConfig, pts: np.ndarray) -> _Figures:
+    xyz = np.ascontiguousarray(pts[:, :3], dtype=np.float64)
+    n = len(xyz)
+    at = _Figures(n, cfg.min_conditioning > 0)
+
+    def out(a, kind="double[]"):
+        return ffi.NULL if a is None else ffi.from_buffer(kind, a)
+
+    bad = lib.dk_check_points(cfg.robot._model, n, out(xyz), lib.DK_ELBOW_OUT, out(at.theta),
+                              out(at.status, "int32_t[]"), out(at.swing), out(at.elbow_lo),
+                              out(at.elbow_hi), out(at.cond), out(at.starts), out(at.ends))
+    if bad < 0:
+        raise ValueError(f"dk_check_points refused {n} points")
+    return at
 
 
 def _axis_limits(cfg: CheckConfig, pts: np.ndarray, file: str, line: int,
@@ -283,21 +319,15 @@ def _axis_limits(cfg: CheckConfig, pts: np.ndarray, file: str, line: int,
                            f"= {bound:g} at {_fmt(pts[k])} {cfg.units}", pts[k])
 
 
-def _collisions(cfg: CheckConfig, p: np.ndarray, th: np.ndarray, file: str, line: int,
-                report: Report) -> None:
-    links = cfg.robot.links(p, th)
-    tool = p[:, :3]
-    platform = tool + np.array([0.0, 0.0, cfg.robot.lE])
-    n = len(p)
-    # every body as a segment (start, end), all at once: (N, 7, 3) each
-    names = ["tool"] + [f"{part} {i}" for i in range(3) for part in ("upper arm", "forearm")]
-    starts = np.stack([tool] + [a for i in range(3) for a in
-                                (np.broadcast_to(links.base[i], (n, 3)), links.elbow[:, i])], axis=1)
-    ends = np.stack([platform] + [b for i in range(3) for b in
-                                  (links.elbow[:, i], links.joint[:, i])], axis=1)
+def _collisions(cfg: CheckConfig, p: np.ndarray, starts: np.ndarray, ends: np.ndarray,
+                file: str, line: int, report: Report) -> None:
+    """The bodies (segments starts -> ends, (N, BODIES, 3)) against every obstacle."""
+    names = BODY_NAMES
     for ob in cfg.obstacles:  # one message per obstacle, naming every body that hits it
         hit_any = ob.hits(starts, ends, cfg.link_radius)  # (N, 7)
-        hits = [(names[b], hit_any[:, b]) for b in range(len(names)) if hit_any[:, b].any()]
+        if not hit_any.any():
+            continue
+        hits = [(names[b], hit_any[:, b]) for b in np.flatnonzero(hit_any.any(axis=0))]
         if hits:
             first = min(int(np.argmax(hit)) for _, hit in hits)
             who_names = [name for name, _ in hits]
@@ -372,30 +402,47 @@ def check_block_timing(cfg: CheckConfig, limits, b, previous, report: Report) ->
         files = list(previous.files[-2:]) + list(files)
     if len(t) < 3:
         return
-    # (np.diff's and np.column_stack's answers, without their wrappers)
-    dt = t[1:] - t[:-1]
-    keep = dt > 1e-12
     th = np.concatenate((joints[:, :3], points[:, 3:]), axis=1)
-    vel = (th[1:] - th[:-1])[keep] / dt[keep][:, None]
-    rows = np.nonzero(keep)[0] + 1  # the sample each velocity ends at
-    over = np.abs(vel) / vmax - 1.02
-    if (over > 0).any():
-        k, j = np.unravel_index(np.argmax(over), over.shape)
-        r = rows[k]
-        report.add(files[r], int(lines[r]), f"velocity_{j}", float(over[k, j]),
-                   f"joint {j} speed {abs(vel[k, j]):.1f} {unit(j)}/s exceeds [JOINT_{j}]MAX_VELOCITY "
+    speed, accel = _worst_rates(t, th, vmax, amax, skip_first=0 if lead else 1,
+                                skip_last=0 if b.continues else 1)
+    if speed.excess > 0:
+        r, j = speed.sample, speed.column
+        report.add(files[r], int(lines[r]), f"velocity_{j}", float(speed.excess),
+                   f"joint {j} speed {speed.value:.1f} {unit(j)}/s exceeds [JOINT_{j}]MAX_VELOCITY "
                    f"= {vmax[j]:g}", points[r])
-    if len(vel) > 2:
-        acc = (vel[1:] - vel[:-1]) / dt[keep][1:, None]
-        first = 0 if lead else 1
-        last = len(acc) if b.continues else len(acc) - 1
-        over = np.abs(acc[first:last]) / amax - 1.05
-        if over.size and (over > 0).any():
-            k, j = np.unravel_index(np.argmax(over), over.shape)
-            r = rows[k + first]
-            report.add(files[r], int(lines[r]), f"acceleration_{j}", float(over[k, j]),
-                       f"joint {j} acceleration {abs(acc[k + first, j]):.0f} {unit(j)}/s^2 exceeds "
-                       f"[JOINT_{j}]MAX_ACCELERATION = {amax[j]:g}", points[min(r + 1, len(points) - 1)])
+    if accel.excess > 0:
+        r, j = accel.sample, accel.column
+        report.add(files[r], int(lines[r]), f"acceleration_{j}", float(accel.excess),
+                   f"joint {j} acceleration {accel.value:.0f} {unit(j)}/s^2 exceeds "
+                   f"[JOINT_{j}]MAX_ACCELERATION = {amax[j]:g}", points[min(r + 1, len(points) - 1)])
+
+
+#: what the rates measured by finite differences of servo samples may be over the
+#: limits before the check reports them (the differences' own error): 2 %, 5 %
+SPEED_MARGIN, ACCEL_MARGIN = 1.02, 1.05
+
+
+def _worst_rates(t: np.ndarray, th: np.ndarray, vmax: np.ndarray, amax: np.ndarray, *,
+                 skip_first: int, skip_last: int):
+    """The worst joint speed and acceleration of samples th (N, W) at times t,
+    against vmax and amax (csrc/planner/dk_rates.c: one pass, no temporaries)."""
+    from ._planner import ffi, lib
+
+    t = np.ascontiguousarray(t, dtype=np.float64)
+    th = np.ascontiguousarray(th, dtype=np.float64)
+    w = th.shape[1]
+    vmax = np.ascontiguousarray(vmax[:w], dtype=np.float64)
+    amax = np.ascontiguousarray(amax[:w], dtype=np.float64)
+    speed, accel = ffi.new("dk_rate_worst *"), ffi.new("dk_rate_worst *")
+    status = lib.dk_rates_worst(len(t), ffi.from_buffer("double[]", t),
+                                ffi.from_buffer("double[]", th), w,
+                                ffi.from_buffer("double[]", vmax),
+                                ffi.from_buffer("double[]", amax), SPEED_MARGIN, ACCEL_MARGIN,
+                                skip_first, skip_last, speed, accel)
+    if status != 0:
+        raise ValueError(f"the rates of {th.shape} samples against limits {vmax}, {amax}: "
+                         "bad arguments (columns, or a limit not > 0)")
+    return speed, accel
 
 
 def check_program(program, config, *, start="home", period: Optional[float] = None,

@@ -43,6 +43,8 @@ def record(cls=None, /, *, frozen: bool = False):
 def _make(cls, frozen: bool):
     own = dict(cls.__dict__)
     _refuse_unsupported(cls, frozen)
+    if not own.get("__doc__"):  # (dataclasses would make one from a signature not yet there)
+        cls.__doc__ = "?"
     cls = dataclasses.dataclass(cls, init=False, repr=False, eq=False)
     fields = dataclasses.fields(cls)
     if "__init__" not in own:
@@ -58,7 +60,7 @@ def _make(cls, frozen: bool):
     if frozen:
         _freeze(cls, own, {f.name for f in fields})
     cls.__record_frozen__ = frozen
-    if not own.get("__doc__"):
+    if not own.get("__doc__"):  # dataclasses' own: the signature (inspect: ~0.3 ms)
         cls.__doc__ = cls.__name__ + str(inspect.signature(cls)).replace(" -> None", "")
     return cls
 

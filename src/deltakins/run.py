@@ -28,6 +28,7 @@ __all__ = ["Refused", "RunSummary", "ferror_limits", "halfiles", "home_point", "
 
 @record
 class RunSummary:
+    """What a run did: its motion, peak speeds and errors, outputs, and the HAL it left."""
     duration: float                 # s of motion
     samples: int
     peak_joint_speed: np.ndarray    # deg/s, per joint

@@ -288,6 +288,7 @@ def write_gtkw(path: str, vcd_path: str, channels: List[StepChannel], pins: Sequ
 
 @record
 class JointSteps:
+    """One joint's step/dir count after a run: steps, peak rate, timing violations."""
     joint: int
     steps: int              # the driver's count (or the stepgen's, without drivers)
     peak_rate: float        # steps/s

@@ -41,6 +41,7 @@ MAX_OUTLIER_FRACTION = 0.2
 
 @record
 class Calibration:
+    """A calibration's result: the exact model found, from where, and how well determined."""
     robot: Delta                  # the calibrated exact model
     start: Delta                  # the model it started from (the config's)
     q: np.ndarray                 # (33,) estimate

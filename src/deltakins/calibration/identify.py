@@ -133,6 +133,7 @@ def jacobian_fd(q, theta: np.ndarray, like: Delta, step: float = 1e-6) -> np.nda
 
 @record
 class Fit:
+    """The least-squares fit of the parameters to the measured poses."""
     q: np.ndarray             # (33,) the estimate (fixed entries at their start values)
     free: np.ndarray          # (33,) bool
     x: np.ndarray             # (N, 3) the model's tool points at the estimate

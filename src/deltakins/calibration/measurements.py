@@ -59,6 +59,7 @@ def require_seed_frame(robot, path=None) -> None:
 
 @record
 class Measurements:
+    """Measured poses: commanded joints, measured tool points, their file lines."""
     joints: np.ndarray            # (N, 3) deg, commanded
     points: np.ndarray            # (N, 3) mm, measured, base frame
     lines: np.ndarray             # (N,) the file's line of each pose (1-based)

@@ -36,6 +36,7 @@ PREFERENCE = ("platform_height", "platform_angle", "platform_radius", "base_heig
 
 @record
 class Analysis:
+    """The scaled identification Jacobian's singular values, rank and null space."""
     singular_values: np.ndarray   # descending, of the scaled Jacobian
     rank: int
     cond: float                   # sigma_max / sigma_min over the rank (inf if rank 0)
@@ -58,6 +59,7 @@ def analyse(J: np.ndarray, scale: np.ndarray, tol: float = RANK_TOL) -> Analysis
 
 @record
 class Merge:
+    """Which parameters are fixed, and the free ones each is merged into."""
     fixed: List[int]                          # parameter indices fixed (kept at start)
     into: Dict[int, List[Tuple[int, float]]]  # fixed -> [(free index, coefficient)]
 

@@ -39,6 +39,7 @@ class PlanError(ValueError):
 
 @record
 class Plan:
+    """A planned set of calibration poses, its G-code, and its observability."""
     program: str                      # the G-code text
     joints: np.ndarray                # (N, 3) deg, in the program's order
     points: np.ndarray                # (N, 3) mm

@@ -30,6 +30,7 @@ def perturb(robot: Delta, error_mm: float = 0.5, error_deg: float = 0.3,
 
 @record
 class Simulated:
+    """A simulated calibration: the true robot, the controller's model, the measurements."""
     true: Delta                   # the "real" robot
     controller: Delta             # the model that computed the commands
     targets: np.ndarray           # (N, 3) where the controller meant the tool to go

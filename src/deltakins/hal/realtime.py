@@ -27,6 +27,7 @@ from ..records import record
 
 @record
 class ThreadStats:
+    """One HAL thread's pacing: its ticks, overruns and start jitter."""
     name: str
     period: int                 # ns
     ticks: int
@@ -52,6 +53,7 @@ class ThreadStats:
 
 @record
 class PacerStats:
+    """A paced run's threads, and what the OS granted it (SCHED_FIFO, CPU affinity)."""
     threads: Dict[str, ThreadStats] = field(default_factory=dict)
     fifo: bool = False          # SCHED_FIFO was granted
     affinity: bool = False      # pinned to one CPU

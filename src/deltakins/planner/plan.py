@@ -19,6 +19,7 @@ STEP_PER_SPACING = STEP / 2.0
 
 @record
 class Profile:
+    """One move's time-optimal profile on its grid: arc length, speed, time, points, joints."""
     segment: Union[Line, Arc]
     s: np.ndarray        # (N,) arc length, mm (deg for a pure A move)
     x: np.ndarray        # (N,) (ds/dt)^2

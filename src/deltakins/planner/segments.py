@@ -50,12 +50,14 @@ _LINEAR = np.array([True, True, True, False, False, False, True, True, True])  #
 
 @record(frozen=True)
 class Source:
+    """Where an item comes from: the file and line of the program."""
     file: str
     line: int
 
 
 @record(frozen=True)
 class Line:
+    """A straight move in machine coordinates (G0, G1)."""
     start: np.ndarray       # (W,) x y z mm, then the extra axes (see the module doc)
     end: np.ndarray         # (W,)
     rapid: bool             # G0: at the traverse limit, not the programmed feed
@@ -77,6 +79,7 @@ class Line:
 
 @record(frozen=True)
 class Arc:
+    """A circular or helical move in machine coordinates (G2, G3)."""
     start: np.ndarray       # (W,)
     end: np.ndarray         # (W,)
     center: np.ndarray      # (3,) on the plane through the start point
@@ -162,12 +165,14 @@ def with_source(move, source: "Source"):
 
 @record(frozen=True)
 class Dwell:
+    """A dwell (G4)."""
     seconds: float
     source: Source
 
 
 @record(frozen=True)
 class Output:
+    """A digital output switched (M62-M65)."""
     synchronized: bool      # M62/M63: switches at the start of the next move
     index: int
     on: bool
@@ -176,6 +181,7 @@ class Output:
 
 @record(frozen=True)
 class Analog:
+    """An analog output set (M67, M68)."""
     synchronized: bool      # M67: set at the start of the next move; M68 at once
     index: int
     value: float
@@ -184,6 +190,7 @@ class Analog:
 
 @record(frozen=True)
 class Spindle:
+    """The spindle turned or its speed set (M3, M4, M5, S)."""
     direction: int          # 1 clockwise (M3), -1 counterclockwise (M4), 0 stopped (M5)
     speed: float            # rpm, as the last S word set it
     change: str             # "turn" (M3/M4/M5) or "speed" (an S word: the spindle as it is)
@@ -192,6 +199,7 @@ class Spindle:
 
 @record(frozen=True)
 class Coolant:
+    """Coolant switched (M7, M8, M9)."""
     which: str              # "mist" (M7) or "flood" (M8); M9 turns both off
     on: bool
     source: Source
@@ -208,6 +216,7 @@ class Barrier:
 
 @record(frozen=True)
 class Wait:
+    """A wait on an input (M66)."""
     index: int
     analog: bool
     mode: int               # L: 0 immediate, 1 rise, 2 fall, 3 high, 4 low
@@ -217,12 +226,14 @@ class Wait:
 
 @record(frozen=True)
 class Stop:
+    """A program stop or end (M0, M1, M60, M2, M30)."""
     kind: str               # "stop" (M0, M60), "optional" (M1), "end" (M2, M30)
     source: Source
 
 
 @record(frozen=True)
 class PathMode:
+    """The path control mode set (G61, G61.1, G64)."""
     mode: str               # "exact_path" (G61), "exact_stop" (G61.1), "blend" (G64)
     tolerance: float        # mm, G64 P (0: as fast as possible, LinuxCNC's G64)
     source: Source
@@ -234,6 +245,7 @@ Item = Union[Line, Arc, Dwell, Output, Analog, Spindle, Coolant, Wait, Stop, Bar
 
 @record
 class _State:
+    """The segmenter's state between commands: units, offsets, feed, position, mode."""
     per_unit: float = 1.0   # machine units per program unit (G20/G21 on the machine's)
     g5x: np.ndarray = field(default_factory=lambda: np.zeros(WIDTH))
     g92: np.ndarray = field(default_factory=lambda: np.zeros(WIDTH))

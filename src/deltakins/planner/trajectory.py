@@ -73,6 +73,7 @@ class PlanError(ValueError):
 
 @record
 class Event:
+    """Something the program does at a time of the plan (an output, a wait, a stop)."""
     time: float          # s, absolute, on the planner's clock
     kind: str            # see the module doc
     source: Source

@@ -600,6 +600,7 @@ def verify(geometry: Mapping[str, float], limits: Limits, req: Requirement, z_bo
 
 @record
 class Record:
+    """One design evaluated by the search."""
     phase: str            # "global" (coarse), "local" (fine), "final"
     geometry: Dict[str, float]
     feasible: bool
@@ -609,6 +610,7 @@ class Record:
 
 @record
 class DesignResult:
+    """What deltakins design found: the design, its assessment and its verification."""
     requirement: Requirement
     criterion: str
     limits: Limits
