@@ -9,7 +9,9 @@ from hypothesis import given, settings, strategies as st
 
 from conftest import ROOT
 
+import deltakins as dk
 from deltakins.check import CheckConfig, check_program
+from deltakins.config import Ini
 from deltakins.planner import Limits, limits_from_ini
 
 SIM = (ROOT / "configs" / "sim.ini").read_text()
@@ -330,3 +332,68 @@ def test_the_rates_refuse_what_is_not_a_block(change):
                                 ffi.from_buffer("double[]", vmax), ffi.from_buffer("double[]", amax),
                                 args["margin"], 1.05, args["skip"], 0, speed, accel)
     assert status == -lib.DK_BAD_ARGUMENT
+
+
+@pytest.mark.parametrize("conditioning", [True, False])
+def test_the_checks_figures_are_the_kinematics_own(conditioning):
+    """dk_check_points gives at each point what the kinematics' functions give one by
+    one (inverse_status, passive_angles, condition_number: to the bit; links: the
+    bodies' segments, to rounding of the trigonometry), NaN where the point has no pose,
+    in blocks across its 64-point stride."""
+    import dataclasses
+
+    from deltakins.check import BODIES, _figures
+
+    cfg = CheckConfig.from_ini(Ini.read(ROOT / "configs" / "sim.ini"))
+    cfg = dataclasses.replace(cfg, min_conditioning=0.05 if conditioning else 0.0)
+    robot = cfg.robot
+    rng = np.random.default_rng(5)
+    pts = np.column_stack([rng.uniform(-500, 500, (300, 2)), rng.uniform(-1400, -500, 300),
+                           rng.uniform(-90, 90, 300)])
+    pts[7, 1] = np.nan
+    pts[8] = [0.0, 0.0, -100.0, 0.0]  # above the base: no pose
+    at = _figures(cfg, pts)
+    theta, status = robot.inverse_status(pts[:, :3])
+    assert np.array_equal(at.status, status) and (status != 0).sum() > 10
+    assert np.array_equal(at.theta, theta, equal_nan=True)
+    ok = status == 0
+    swing, elbow = robot.passive_angles(pts[ok, :3])
+    assert np.array_equal(at.swing[ok], np.abs(swing).max(axis=1))
+    assert np.array_equal(at.elbow_lo[ok], elbow.min(axis=1))
+    assert np.array_equal(at.elbow_hi[ok], elbow.max(axis=1))
+    if conditioning:
+        assert np.array_equal(at.cond[ok], robot.condition_number(pts[ok, :3]))
+    else:
+        assert at.cond is None
+    links = robot.links(pts[ok], theta[ok])
+    n = int(ok.sum())
+    tool = pts[ok, :3]
+    starts = np.stack([tool] + [a for i in range(3) for a in
+                                (np.broadcast_to(links.base[i], (n, 3)), links.elbow[:, i])], axis=1)
+    ends = np.stack([tool + [0.0, 0.0, robot.lE]] + [b for i in range(3) for b in
+                                                     (links.elbow[:, i], links.joint[:, i])], axis=1)
+    assert at.starts.shape == at.ends.shape == (300, BODIES, 3)
+    assert np.allclose(at.starts[ok], starts, rtol=0, atol=1e-9)
+    assert np.allclose(at.ends[ok], ends, rtol=0, atol=1e-9)
+    for values in (at.swing, at.elbow_lo, at.elbow_hi, at.starts, at.ends):
+        assert np.isnan(values[~ok]).all()
+
+
+def test_the_checks_figures_refuse_a_bad_call():
+    from deltakins._kins import ffi, lib
+
+    robot = dk.Delta.from_ini(Ini.read(ROOT / "configs" / "sim.ini"))
+    n = 3
+    xyz = np.zeros((n, 3))
+    bufs = [np.empty(n * k) for k in (3, 1, 1, 1, 1, 21, 21)]
+    status = np.empty(n, np.int32)
+    ptr = [ffi.from_buffer("double[]", b) for b in bufs]
+
+    def call(model=robot._model, count=n, branch=lib.DK_ELBOW_OUT, points=None):
+        return lib.dk_check_points(model, count, points if points is not None else
+                                   ffi.from_buffer("double[]", xyz), branch, ptr[0],
+                                   ffi.from_buffer("int32_t[]", status), *ptr[1:])
+
+    assert call() == n  # three points at the origin of the base: none reachable
+    for bad in (dict(model=ffi.NULL), dict(count=-1), dict(branch=7), dict(points=ffi.NULL)):
+        assert call(**bad) == -lib.DK_BAD_ARGUMENT, bad
