@@ -80,10 +80,19 @@ def one_run(program: Path, config: Path, extra=()) -> tuple:
     return motion_seconds(out), wall
 
 
+#: the aims: simulated s per wall s, by column
+TARGETS = {"sim.ini": 200.0, "parport.ini": 100.0, "parport.ini --vcd": 25.0}
+
+
 def floor_run() -> float:
     """The least a fresh `deltakins run` costs before its program: Python, numpy and
     deltakins' command line imported."""
     return fresh([sys.executable, "-c", "import numpy, deltakins.cli"])[0]
+
+
+def numpy_run() -> float:
+    """The least any fresh Python process with numpy costs: Python and numpy alone."""
+    return fresh([sys.executable, "-c", "import numpy"])[0]
 
 
 def best_of_rounds(jobs: list, repeats: int) -> tuple:
@@ -91,13 +100,14 @@ def best_of_rounds(jobs: list, repeats: int) -> tuple:
     ``repeats`` rounds: a slow spell of the machine costs every cell one of its runs,
     not one cell all of them."""
     best: dict = {}
-    floors = []
+    floors, numpys = [], []
     for _ in range(repeats):
         floors.append(floor_run())
+        numpys.append(numpy_run())
         for job in jobs:
             motion, wall = one_run(*job)
             best[job] = (motion, min(wall, best.get(job, (0.0, wall))[1]))
-    return min(floors), best
+    return min(floors), min(numpys), best
 
 
 def programs(tmp: Path, quick: bool) -> list:
@@ -122,24 +132,35 @@ def main() -> None:
         vcd = tmp / "run.vcd"
         jobs = [(program, config, ()) for program in runs for config in CONFIGS.values()]
         jobs += [(program, CONFIGS["parport.ini"], ("--vcd", str(vcd))) for program in runs]
-        base, best = best_of_rounds(jobs, repeats)
+        base, bare, best = best_of_rounds(jobs, repeats)
         assert vcd.stat().st_size > 0, "the --vcd run wrote no waveform"
         print(f"deltakins run, a fresh process each, best of {repeats} rounds; "
               f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}")
-        print(f"reference: a fresh process importing numpy and deltakins.cli: {base * 1e3:.0f} ms")
+        print(f"reference: a fresh process importing numpy and deltakins.cli: {base * 1e3:.0f} ms; "
+              f"Python and numpy alone: {bare * 1e3:.0f} ms")
         print()
-        print("| program | motion | sim.ini | parport.ini | parport.ini --vcd |")
+        print("| program | motion | " + " | ".join(TARGETS) + " |")
         print("| --- | --- | --- | --- | --- |")
         for program in runs:
             cells = [best[(program, config, ())] for config in CONFIGS.values()]
             cells.append(best[(program, CONFIGS["parport.ini"], ("--vcd", str(vcd)))])
             motion = cells[0][0]
-            row = " | ".join(f"{m / wall:.0f}x ({m / max(wall - base, 1e-9):.0f}x)"
-                             for m, wall in cells)
+            row = " | ".join(cell(m, wall, base, bare, target)
+                             for (m, wall), target in zip(cells, TARGETS.values()))
             print(f"| {program.name} | {motion:.1f} s | {row} |")
         print()
         print("each cell: simulated s of motion per wall s of the whole command, and in "
-              "brackets without the reference's start-up")
+              "brackets without the reference's start-up; aims "
+              + ", ".join(f"{v:.0f}x on {k}" for k, v in TARGETS.items())
+              + f"; *: met; -: the aim leaves less wall time (motion / aim) than Python and "
+              f"numpy alone take ({bare * 1e3:.0f} ms): no fresh process can meet it")
+
+
+def cell(motion: float, wall: float, base: float, bare: float, target: float) -> str:
+    """One cell: the factor, the factor above the reference, and whether the aim is
+    met (*) or below what Python and numpy alone take (-)."""
+    mark = "*" if motion / wall >= target else ("-" if motion / target < bare else "")
+    return f"{motion / wall:.0f}x ({motion / max(wall - base, 1e-9):.0f}x){mark}"
 
 
 if __name__ == "__main__":

@@ -93,9 +93,16 @@ def test_bench_run():
     row = re.search(r"\| adept30.ngc \| ([0-9.]+) s \| (.*) \|", out)
     assert row, out
     assert 20.0 < float(row.group(1)) < 120.0
-    cells = re.findall(r"([0-9]+)x \(([0-9]+)x\)", row.group(2))
+    cells = re.findall(r"([0-9]+)x \(([0-9]+)x\)([*-]?)", row.group(2))
     assert len(cells) == 3  # sim.ini, parport.ini, parport.ini --vcd
-    assert all(int(past) >= int(whole) > 0 for whole, past in cells)
+    assert all(int(past) >= int(whole) > 0 for whole, past, _ in cells)
+    # the marks: met (*) where the factor reaches the aim; out of reach (-) where the
+    # aim's wall time is below Python and numpy's own start-up
+    bare = number(r"Python and numpy alone: ([0-9]+) ms", out) / 1e3
+    motion = float(row.group(1))
+    for (whole, _, mark), aim in zip(cells, (200.0, 100.0, 25.0)):
+        assert (int(whole) >= aim) if mark == "*" else (int(whole) <= aim)
+        assert (mark == "-") == (mark != "*" and motion / aim < bare)
 
 
 def test_bench_stepdir():
