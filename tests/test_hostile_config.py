@@ -237,6 +237,15 @@ CASES = [
     (S, "OBSTACLE_0", "RADIUS", "40", "is a cylinder's key, and [OBSTACLE_0] is a box"),
     (S, "OBSTACLE_1", "MIN", "0 0 0", "is a box's key, and [OBSTACLE_1] is a cylinder"),
     (S, "AXIS_X", "MAX_VELOCITY", "0", "must be > 0 and <= 1e+12 mm/s"),
+    (S, "TRAJ", "PLANNER_TYPE", "2", "must be 0 or 1 (LinuxCNC's 2 is its experimental 9D "
+                                     "planner, which deltakins does not have)"),
+    (S, "TRAJ", "PLANNER_TYPE", "1.5", "must be an integer"),
+    (S, "TRAJ", "MAX_LINEAR_JERK", "-1", "must be >= 0 and <= 1e+12 mm/s^3 (below 1: "
+                                         "PLANNER_TYPE = 1 falls back to the trapezoidal "
+                                         "planner, as LinuxCNC's does)"),
+    (S, "JOINT_0", "MAX_JERK", "nan", "is not finite"),
+    (S, "AXIS_X", "MAX_JERK", "-5", "must be >= 0 and <= 1e+12 mm/s^3 (0: none, as LinuxCNC's "
+                                    "default)"),
     (S, "AXIS_A", "MAX_ACCELERATION", "-5", "must be > 0 and <= 1e+12 deg/s^2"),
     (S, "AXIS_Z", "MIN_LIMIT", "nan", "is not finite"),
     (S, "AXIS_W", "MAX_LIMIT", "x", "is not a number"),

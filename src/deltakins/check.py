@@ -417,6 +417,64 @@ def check_block_timing(cfg: CheckConfig, limits, b, previous, report: Report) ->
                    f"[JOINT_{j}]MAX_ACCELERATION = {amax[j]:g}", points[min(r + 1, len(points) - 1)])
 
 
+def check_block_jerk(cfg: CheckConfig, limits, b, previous, report: Report) -> None:
+    """Jerk of one block of the planned trajectory ([TRAJ]PLANNER_TYPE = 1), by third
+    differences of the servo samples, across the block before it (``previous``: the
+    last block with samples, whose last three lead it in): every joint's against its
+    [JOINT_n]MAX_JERK, the tool's (x y z) against [TRAJ]MAX_LINEAR_JERK, each axis'
+    against its [AXIS_L]MAX_JERK.  Without a block before, its first three are not
+    checked (the rest before the first sample is not in the samples)."""
+    if b.still or not limits.jerk_limited or len(b.t) == 0:
+        return
+    t, joints, points, lines, files = b.t, b.joints, b.points, b.lines, b.files
+    lead = 0
+    if previous is not None and len(previous.t) >= 3:
+        lead = 3
+        t = np.concatenate([previous.t[-3:], t])
+        joints = np.concatenate([previous.joints[-3:], joints])
+        points = np.concatenate([previous.points[-3:], points])
+        lines = np.concatenate([previous.lines[-3:], lines])
+        files = list(previous.files[-3:]) + list(files)
+    if len(t) < 4:
+        return
+    dt = np.diff(t)
+    if not (dt > 0).all():  # (samples are on the servo clock: never two at one time)
+        return
+    step = float(np.median(dt))
+    th = np.concatenate((joints[:, :3], points[:, 3:]), axis=1)
+    checks = []  # (kind, values (n-3, k), limits (k,), names)
+    if limits.joint_jerk is not None:
+        jj = np.asarray(limits.joint_jerk, float)[:th.shape[1]]
+        checks.append(("joint", np.diff(th, n=3, axis=0) / step ** 3, jj))
+    if math.isfinite(limits.linear_jerk):
+        tool = np.linalg.norm(np.diff(points[:, :3], n=3, axis=0), axis=1)[:, None] / step ** 3
+        checks.append(("tool", tool, np.array([limits.linear_jerk])))
+    if limits.axis_jerk is not None:
+        ja = np.asarray(limits.axis_jerk, float)[:points.shape[1]]
+        checks.append(("axis", np.diff(points[:, :len(ja)], n=3, axis=0) / step ** 3, ja))
+    first = 0 if lead else 3
+    for kind, values, lims in checks:
+        ratio = np.abs(values[first:]) / lims - JERK_MARGIN
+        if not ratio.size or not (ratio > 0).any():
+            continue
+        k, j = np.unravel_index(np.argmax(ratio), ratio.shape)
+        r = int(k) + first + 3  # the sample the jerk ends at
+        value = float(abs(values[k + first, j]))
+        if kind == "joint":
+            what = (f"joint {j} jerk {value:.0f} {unit(j, cfg.units)}/s^3 exceeds "
+                    f"[JOINT_{j}]MAX_JERK = {lims[j]:g}")
+        elif kind == "tool":
+            what = f"tool jerk {value:.0f} {cfg.units}/s^3 exceeds [TRAJ]MAX_LINEAR_JERK = {lims[0]:g}"
+        else:
+            what = (f"{AXES[j]} jerk {value:.0f} {'deg' if 3 <= j < 6 else cfg.units}/s^3 exceeds "
+                    f"[AXIS_{AXES[j].upper()}]MAX_JERK = {lims[j]:g}")
+        report.add(files[r], int(lines[r]), f"jerk_{kind}_{j}", float(ratio[k, j]), what, points[r])
+
+
+#: what a jerk measured by third differences may be over its limit before the check
+#: reports it: the planner keeps to it by the same differences, so rounding alone
+JERK_MARGIN = 1.0 + 1e-6
+
 #: what the rates measured by finite differences of servo samples may be over the
 #: limits before the check reports them (the differences' own error): 2 %, 5 %
 SPEED_MARGIN, ACCEL_MARGIN = 1.02, 1.05

@@ -501,6 +501,12 @@ TRAJ = Section({
                        "refused at its line, as LinuxCNC's interpreter refuses it)"),
     "MAX_LINEAR_VELOCITY": _rate("mm/s", "the tool's top speed (planner)"),
     "MAX_LINEAR_ACCELERATION": _rate("mm/s^2", "the tool's top acceleration (planner)"),
+    "PLANNER_TYPE": Key(Integer(0, 1), "LinuxCNC's planner: 0 trapezoidal (acceleration-"
+                        "limited), 1 S-curve (jerk-limited too)", "LinuxCNC's 2 is its "
+                        "experimental 9D planner, which deltakins does not have"),
+    "MAX_LINEAR_JERK": _rate("mm/s^3", "the tool's top jerk (PLANNER_TYPE = 1; LinuxCNC's "
+                             "default 1e9)", zero_means="below 1: PLANNER_TYPE = 1 falls "
+                             "back to the trapezoidal planner, as LinuxCNC's does"),
     "MAX_PROGRAM_TIME": Key(Real(0.0, MAX_SECONDS, "s", lo_open=True),
                             "seconds of motion a program may plan (limits.MAX_PROGRAM_TIME)",
                             "times in ns fit an int64"),
@@ -526,6 +532,8 @@ def _joint(kind: str, u: str) -> Section:
         "MAX_LIMIT": Key(Real(unit=u), "the joint's upper soft limit"),
         "MAX_VELOCITY": _rate(f"{u}/s", "the joint's top speed (planner, check, stepdir)"),
         "MAX_ACCELERATION": _rate(f"{u}/s^2", "the joint's top acceleration (planner, check)"),
+        "MAX_JERK": _rate(f"{u}/s^3", "the joint's top jerk ([TRAJ]PLANNER_TYPE = 1: planner, "
+                          "check)", zero_means="0: none, as LinuxCNC's default"),
         "SCALE": Key(Real(-1e9, 1e9, f"steps/{u}", nonzero=True), f"steps per {u} "
                      "(stepgen, stepdriver): negative reverses the motor",
                      f"0 steps per {_UNIT_NAMES[u]} drives nothing"),
@@ -564,6 +572,8 @@ def _axis(u: str) -> Section:
         "MAX_LIMIT": Key(Real(unit=u), "the axis' upper soft limit"),
         "MAX_VELOCITY": _rate(f"{u}/s", "the axis' top speed (planner)"),
         "MAX_ACCELERATION": _rate(f"{u}/s^2", "the axis' top acceleration (planner)"),
+        "MAX_JERK": _rate(f"{u}/s^3", "the axis' top jerk ([TRAJ]PLANNER_TYPE = 1: planner, "
+                          "check)", zero_means="0: none, as LinuxCNC's default"),
     }, rules=(_less("MIN_LIMIT", "MAX_LIMIT"),), meaning="one of the program's axes")
 
 

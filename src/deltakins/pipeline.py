@@ -27,7 +27,8 @@ from typing import Iterable, Iterator, List, Optional, Sequence, Tuple, Union
 import numpy as np
 
 from . import limits as resource
-from .check import CheckConfig, MoveChecks, Report, Violation, check_block_timing
+from .check import (CheckConfig, MoveChecks, Report, Violation, check_block_jerk,
+                    check_block_timing)
 from .config import ConfigError, Ini, joint_count, mm_per_unit, point_width
 from .kinematics import Delta
 from .planner import Arc, Block, Dwell, Line, Planner, PlanError, Wait, limits_from_ini, segments
@@ -266,12 +267,16 @@ def verify(machine: Machine, program, *, start: Union[str, Sequence[float], None
     samples, planned, duration = 0, True, math.nan
     planner = machine.planner(planner_limits)
     previous: Optional[Block] = None
+    sampled: Optional[Block] = None  # the last block with samples (the jerk's lead)
     try:
         try:
             for block in planner.run(items):
                 if timing:
                     check_block_timing(machine.check, machine.limits, block, previous, report)
+                    check_block_jerk(machine.check, machine.limits, block, sampled, report)
                 previous = block
+                if len(block.t):
+                    sampled = block
                 samples += len(block.t)
                 if kept is not None:
                     kept.append(block)

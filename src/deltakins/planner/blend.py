@@ -35,6 +35,7 @@ REVERSAL = math.radians(178.0)    # rad: a sharper turn cannot be blended (Linux
 ARC_SHARE = math.pi / 4           # rad: the most of an arc a blend takes
 A_RATE_MATCH = 1e-9               # deg/mm: extra-axis rates this close need no blend at a tangent
 SAFETY = 0.97                     # the blends' search aims this far inside the tolerance
+CURVATURE_MATCH = 1e-9            # 1/mm: curvatures this close need no smooth blend
 
 Move = Union[Line, Arc]
 
@@ -99,15 +100,44 @@ class Cubic:
         return self._point(u)
 
 
+class Quintic(Cubic):
+    """x y z of a quintic Bezier curve by arc length (as Cubic): the blend of the jerk-
+    limited planner, whose curvature at each end is the piece's it joins there (a
+    circular blend's or a cubic's curvature jumps at its ends, and so would the tool's
+    acceleration: a jerk no speed but a crawl keeps within a limit)."""
+
+    def __init__(self, controls: np.ndarray):
+        self.c = np.asarray(controls, dtype=float)  # (6, 3)
+        self.length = float(self._length(np.array([1.0]))[0])
+
+    _BINOMIAL = np.array([1.0, 5.0, 10.0, 10.0, 5.0, 1.0])
+
+    def _point(self, u):
+        u = np.asarray(u)[..., None, None]
+        k = np.arange(6)[:, None]
+        basis = self._BINOMIAL[:, None] * u ** k * (1.0 - u) ** (5 - k)
+        return np.sum(basis * self.c, axis=-2)
+
+    def _speed(self, u):
+        u = np.asarray(u)[..., None, None]
+        k = np.arange(5)[:, None]
+        diffs = 5.0 * (self.c[1:] - self.c[:-1])
+        basis = np.array([1.0, 4.0, 6.0, 4.0, 1.0])[:, None] * u ** k * (1.0 - u) ** (4 - k)
+        return np.linalg.norm(np.sum(basis * diffs, axis=-2), axis=-1)
+
+
 class Blend:
-    """A corner blend as a piece of a chain: ``curve`` (a Circle or a Cubic) for x y z,
-    each extra axis a cubic in arc length from ``a0`` at rate ``rate0`` (per mm) to
-    ``a1`` at ``rate1`` (arrays, one entry an extra axis).  ``turn``: how far its
+    """A corner blend as a piece of a chain: ``curve`` (a Circle, a Cubic or a Quintic)
+    for x y z, each extra axis a cubic in arc length from ``a0`` at rate ``rate0`` (per
+    mm) to ``a1`` at ``rate1`` (arrays, one entry an extra axis), a quintic with no
+    second derivative at its ends where the curve is a Quintic (the jerk-limited
+    planner's: no step in the axes' acceleration either).  ``turn``: how far its
     tangent turns (rad), for the planner's grid."""
 
     def __init__(self, curve, a0, a1, rate0, rate1, turn: float,
                  feed: float, rapid: bool, source: Source):
         self.curve, self.turn, self.feed, self.rapid, self.source = curve, turn, feed, rapid, source
+        self.smooth = isinstance(curve, Quintic)
         self.length = curve.length
         a0, a1, rate0, rate1 = (np.atleast_1d(np.asarray(v, dtype=float)) for v in (a0, a1, rate0, rate1))
         self._a = (a0, a1, rate0 * self.length, rate1 * self.length)
@@ -116,15 +146,21 @@ class Blend:
         # curvature varies, and an extra axis runs a cubic unless it moves at one rate
         linear = bool(np.all(np.abs(rate0 - rate1) <= A_RATE_MATCH) and np.all(np.abs(
             (a1 - a0) - rate0 * self.length) <= A_RATE_MATCH * max(self.length, 1.0)))
-        self.varying = isinstance(curve, Cubic) or not linear
+        self.varying = isinstance(curve, Cubic) or not linear  # (a Quintic is a Cubic)
 
     def at(self, s) -> np.ndarray:
         s = np.asarray(s, dtype=float)
         t = (s / self.length)[..., None]
         a0, a1, m0, m1 = self._a
         t2, t3 = t * t, t * t * t
-        a = ((2 * t3 - 3 * t2 + 1) * a0 + (t3 - 2 * t2 + t) * m0 + (3 * t2 - 2 * t3) * a1
-             + (t3 - t2) * m1)
+        if self.smooth:  # the quintic Hermite basis, no second derivative at the ends
+            t4, t5 = t3 * t, t3 * t2
+            rise = 10 * t3 - 15 * t4 + 6 * t5
+            a = ((1 - rise) * a0 + (t - 6 * t3 + 8 * t4 - 3 * t5) * m0 + rise * a1
+                 + (-4 * t3 + 7 * t4 - 3 * t5) * m1)
+        else:
+            a = ((2 * t3 - 3 * t2 + 1) * a0 + (t3 - 2 * t2 + t) * m0 + (3 * t2 - 2 * t3) * a1
+                 + (t3 - t2) * m1)
         return np.concatenate([self.curve.xyz(s), a], axis=-1)
 
 
@@ -151,6 +187,14 @@ def velocity(move: Move, s: float) -> np.ndarray:
     d = ((move.r1 - move.r0) * radial + radius * move.sweep * tangential
          + move.axial * move.normal) / move.length
     return np.concatenate([d, (move.end[3:] - move.start[3:]) / move.length])
+
+
+def curvature(move: Move, s: float) -> np.ndarray:
+    """d2 (x y z) / ds2 of a line or an arc at s: its curvature vector (0 on a line)."""
+    if isinstance(move, Line):
+        return np.zeros(3)
+    h = 1e-5 * max(move.length, 1e-9)
+    return (velocity(move, s + h)[:3] - velocity(move, s - h)[:3]) / (2 * h)
 
 
 def _unit(v: np.ndarray) -> np.ndarray:
@@ -186,21 +230,23 @@ Corner = Tuple[Move, Optional[Blend], Move]
 
 
 def corner(prev: Move, item: Move, tolerance: float,
-           cuts: Optional[dict] = None) -> Optional[Corner]:
+           cuts: Optional[dict] = None, smooth: bool = False) -> Optional[Corner]:
     """How ``prev`` (its end as it stands) joins ``item``: (prev trimmed, the blend,
     item trimmed); (prev, None, item) where no blend is needed; None where the machine
     must stop between them.  ``tolerance``: G64 P (mm, 0 for none).  ``cuts``: the
     blends' sizes found so far, by the corner's paths (a corner the program repeats
     is searched once; see _shrunk), and the corners joined (by both moves' paths,
     rapids and feeds, and the tolerance: a corner the program repeats is joined once,
-    its pieces given again at the moves' own lines)."""
+    its pieces given again at the moves' own lines).  ``smooth``: the jerk-limited
+    planner's blends, curvature-continuous (_quintic_of), at every corner and at a
+    tangent junction whose curvature jumps."""
     if cuts is None:
-        return _corner(prev, item, tolerance, cuts)
+        return _corner(prev, item, tolerance, cuts, smooth)
     key = ("corner", path_key(prev), prev.rapid, prev.feed, path_key(item), item.rapid,
-           item.feed, tolerance)
+           item.feed, tolerance, smooth)
     found = cuts.get(key, cuts)
     if found is cuts:
-        found = _corner(prev, item, tolerance, cuts)
+        found = _corner(prev, item, tolerance, cuts, smooth)
         remember(cuts, key, found, MAX_CUTS)
         return found
     if found is None:
@@ -213,15 +259,20 @@ def corner(prev: Move, item: Move, tolerance: float,
 
 
 def _corner(prev: Move, item: Move, tolerance: float,
-            cuts: Optional[dict] = None) -> Optional[Corner]:
+            cuts: Optional[dict] = None, smooth: bool = False) -> Optional[Corner]:
     if xyz_length(prev) == 0.0 or xyz_length(item) == 0.0:
         return None
     v1, v2 = velocity(prev, prev.length), velocity(item, 0.0)
     turn = _angle(v1[:3], v2[:3])
     if turn > REVERSAL:
         return None
-    if turn < TANGENT and np.all(np.abs(v1[3:] - v2[3:]) <= A_RATE_MATCH):
+    if turn < TANGENT and np.all(np.abs(v1[3:] - v2[3:]) <= A_RATE_MATCH) and not (
+            smooth and np.linalg.norm(curvature(prev, prev.length) - curvature(item, 0.0))
+            > CURVATURE_MATCH):
         return prev, None, item
+    if smooth:
+        return _shrunk(prev, item, min(_reach(prev), _reach(item)), tolerance,
+                       lambda d: _quintic_of(prev, item, d), cuts=cuts)
     if isinstance(prev, Line) and isinstance(item, Line) and turn >= TANGENT:
         return _circular(prev, item, turn, tolerance, cuts)
     return _cubic(prev, item, tolerance, cuts)
@@ -323,6 +374,30 @@ def _cubic_of(prev: Move, item: Move, d: float) -> Optional[Blend]:
     if not cubic.length > 0:
         return None
     return Blend(cubic, p1[3:], p2[3:], v1[3:], v2[3:], phi, _feed(prev, item),
+                 prev.rapid and item.rapid, item.source)
+
+
+def _quintic_of(prev: Move, item: Move, d: float) -> Optional[Blend]:
+    """The curvature-continuous blend taking d mm of each piece: a quintic whose
+    tangent and curvature at each end are the piece's there (its controls: the ends,
+    then L/5 along the tangents, then the curvature's L^2/20, L the chord)."""
+    s1 = prev.length - d
+    p1, p2 = prev.at(s1), item.at(d)
+    v1, v2 = velocity(prev, s1), velocity(item, d)
+    t1, t2 = _unit(v1[:3]), _unit(v2[:3])
+    k1, k2 = curvature(prev, s1), curvature(item, d)
+    chord = float(np.linalg.norm((p2 - p1)[:3]))
+    phi = _angle(t1, t2)
+    if not chord > 0 or phi > REVERSAL:
+        return None
+    L = chord
+    c0, c5 = p1[:3], p2[:3]
+    c1, c4 = c0 + L / 5 * t1, c5 - L / 5 * t2
+    c2, c3 = 2 * c1 - c0 + L * L / 20 * k1, 2 * c4 - c5 + L * L / 20 * k2
+    quintic = Quintic(np.array([c0, c1, c2, c3, c4, c5]))
+    if not quintic.length > 0:
+        return None
+    return Blend(quintic, p1[3:], p2[3:], v1[3:], v2[3:], max(phi, TANGENT), _feed(prev, item),
                  prev.rapid and item.rapid, item.source)
 
 

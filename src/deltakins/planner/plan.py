@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 import math
-from typing import Union
+from typing import Optional, Union
 
 import numpy as np
 
@@ -108,7 +108,42 @@ def limits_from_ini(ini) -> Limits:
     axis_v = [ini.number(f"AXIS_{c}", "MAX_VELOCITY", math.inf) for c in letters]
     axis_a = [ini.number(f"AXIS_{c}", "MAX_ACCELERATION", math.inf) for c in letters]
     axes = any(ini.has_section(f"AXIS_{c}") for c in letters)
+    jerk = {} if planner_type(ini) == 0 else dict(
+        joint_jerk=_jerks([ini.number(f"JOINT_{j}", "MAX_JERK", 0.0) if j < joints else 0.0
+                           for j in range(width)]),
+        linear_jerk=ini.number("TRAJ", "MAX_LINEAR_JERK", DEFAULT_LINEAR_JERK),
+        axis_jerk=_jerks([ini.number(f"AXIS_{c}", "MAX_JERK", 0.0) for c in letters]))
     # [TRAJ]: LinuxCNC's default is none (1e99, "let the axis values apply")
     return Limits(v, a, ini.number("TRAJ", "MAX_LINEAR_VELOCITY", math.inf),
                   ini.number("TRAJ", "MAX_LINEAR_ACCELERATION", math.inf),
-                  axis_v if axes else None, axis_a if axes else None)
+                  axis_v if axes else None, axis_a if axes else None, **jerk)
+
+
+#: [TRAJ]MAX_LINEAR_JERK where the INI gives none (LinuxCNC's initraj: 1e9 units/s^3)
+DEFAULT_LINEAR_JERK = 1e9
+
+
+def _jerks(values) -> Optional[list]:
+    """[JOINT_n] or [AXIS_L]MAX_JERK of each: 0 (LinuxCNC's default) is no limit (inf);
+    None where none is limited."""
+    jerks = [math.inf if v == 0.0 else v for v in values]
+    return jerks if any(math.isfinite(j) for j in jerks) else None
+
+
+def planner_type(ini) -> int:
+    """[TRAJ]PLANNER_TYPE as LinuxCNC takes it: 0 (trapezoidal, the default), or 1
+    (S-curve) where [TRAJ]MAX_LINEAR_JERK is at least 1, else 0 (planner_note says so)."""
+    kind = int(ini.number("TRAJ", "PLANNER_TYPE", 0))
+    if kind == 1 and ini.number("TRAJ", "MAX_LINEAR_JERK", DEFAULT_LINEAR_JERK) < 1.0:
+        return 0
+    return kind
+
+
+def planner_note(ini) -> Optional[str]:
+    """What LinuxCNC warns of the planner's keys (PLANNER_TYPE = 1 with a jerk below 1
+    falls back to the trapezoidal planner), or None."""
+    if int(ini.number("TRAJ", "PLANNER_TYPE", 0)) == 1 and planner_type(ini) == 0:
+        jerk = ini.number("TRAJ", "MAX_LINEAR_JERK", DEFAULT_LINEAR_JERK)
+        return (f"{ini.path}: [TRAJ]PLANNER_TYPE = 1 (S-curve) requires [TRAJ]MAX_LINEAR_JERK "
+                f">= 1.0 (got {jerk:g}); using trapezoidal planner")
+    return None

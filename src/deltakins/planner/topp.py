@@ -42,6 +42,18 @@ class Limits:
     # MAX_ACCELERATION, each axis' own rate (None: none)
     axis_velocity: Optional[Sequence[float]] = None
     axis_acceleration: Optional[Sequence[float]] = None
+    # jerk ([TRAJ]PLANNER_TYPE = 1, planner/scurve.py): the joints' [JOINT_n]MAX_JERK
+    # (deg/s^3; inf: none), the tool's [TRAJ]MAX_LINEAR_JERK (mm/s^3), the axes'
+    # [AXIS_L]MAX_JERK; None and inf throughout: no jerk limit (PLANNER_TYPE = 0)
+    joint_jerk: Optional[Sequence[float]] = None
+    linear_jerk: float = math.inf
+    axis_jerk: Optional[Sequence[float]] = None
+
+    @property
+    def jerk_limited(self) -> bool:
+        """Whether any jerk is limited (the S-curve planner plans then)."""
+        return (self.joint_jerk is not None or math.isfinite(self.linear_jerk)
+                or self.axis_jerk is not None)
 
 
 @record

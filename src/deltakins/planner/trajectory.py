@@ -165,8 +165,13 @@ class Planner:
         self.carry = 0.0  # (ds/dt)^2 handed from one look-ahead window to the next
         self.position: Optional[np.ndarray] = None
         self.task_latency = TASK_LATENCY
-        self._timed: List[Event] = []  # events timed, not yet put in a block
+        self._timed_events: List[Event] = []  # events timed, not yet put in a block
         self.profiles = profiles if profiles is not None else Profiles()
+        # [TRAJ]PLANNER_TYPE = 1: the moving average that limits the jerk (scurve.py)
+        self.smoother = None
+        if limits.jerk_limited:
+            from .scurve import Smoother, window
+            self.smoother = Smoother(window(limits, period))
 
     # -- chains -----------------------------------------------------------------
 
@@ -184,6 +189,10 @@ class Planner:
         most BLOCK_SAMPLES.  ``marks``: events due where piece k starts, k within the
         sampled pieces: timed there and put in the block that carries them out."""
         if not pieces:
+            return
+        if self.smoother is not None:  # [TRAJ]PLANNER_TYPE = 1: jerk-limited (scurve.py)
+            from .scurve import plan_chain
+            yield from plan_chain(self, pieces, commit, marks)
             return
         chain = Chain(pieces)
         # the profile depends on the pieces' geometry and feeds and on the speed carried
@@ -216,8 +225,8 @@ class Planner:
         for k, event in marks:
             row = first_row[k] if k < len(first_row) else len(t) - 1  # (k past the end: at it)
             event.time = max(start_time + float(t[min(row, len(t) - 1)]), first_sample)
-            self._timed.append(event)
-        self._timed.sort(key=lambda e: e.time)
+            self._timed_events.append(event)
+        self._timed_events.sort(key=lambda e: e.time)
         piece_lines = np.array([p.source.line for p in pieces], dtype=np.int64)
         piece_files = np.array([p.source.file for p in pieces], dtype=object)
         for times, pos, first, last in self._grid(s, x, t, rests, start_time):
@@ -237,6 +246,25 @@ class Planner:
     def _profile(self, chain: Chain, pieces: List[Piece]) -> Tuple[np.ndarray, np.ndarray, List[int]]:
         """(s, x, grid points of each piece): the chain's grid and its time-optimal
         profile x = (ds/dt)^2 from the carried speed to rest."""
+        s, cons, lengths, _ = self._constraints(chain, pieces)
+        return s, self._timed(chain, pieces, s, cons), lengths
+
+    def _timed(self, chain: Chain, pieces: List[Piece], s: np.ndarray, cons: Constraints
+               ) -> np.ndarray:
+        """The time-optimal x on the grid s under cons, from the carried speed to rest."""
+        try:
+            x = topp(s, cons, x_start=self.carry)
+        except ValueError as exc:
+            k = int(chain.locate(s[:1])[0])
+            raise PlanError(pieces[k].source, f"the move cannot be timed: {exc}") from None
+        if x[0] < self.carry * (1 - 1e-9) - 1e-9:  # never a jump in speed, not silently
+            raise PlanError(pieces[0].source, "the look-ahead window could not keep the speed "
+                                              "it carried")
+        return x
+
+    def _constraints(self, chain: Chain, pieces: List[Piece]) -> tuple:
+        """(s, the constraints at its points, grid points of each piece, (d2 theta/ds2,
+        d2 point/ds2) there): the chain's grid and the limits there."""
         # each piece on its own grid, its derivatives from its own geometry: at a
         # junction the grid has the point twice, once with each side's curvature, so
         # that a jump in curvature (a line into a blend) is seen from both sides
@@ -279,15 +307,7 @@ class Planner:
         varying = np.concatenate([np.full(len(p[0]), isinstance(q, Blend) and q.varying)
                                   for p, q in zip(parts, pieces)])
         cons = _held_to_the_interval_end(s, cons, varying, 2 * dtheta.shape[1])
-        try:
-            x = topp(s, cons, x_start=self.carry)
-        except ValueError as exc:
-            k = int(chain.locate(s[:1])[0])
-            raise PlanError(pieces[k].source, f"the move cannot be timed: {exc}") from None
-        if x[0] < self.carry * (1 - 1e-9) - 1e-9:  # never a jump in speed, not silently
-            raise PlanError(pieces[0].source, "the look-ahead window could not keep the speed "
-                                              "it carried")
-        return s, x, [len(p[0]) for p in parts]
+        return s, cons, [len(p[0]) for p in parts], (ddtheta, ddpoint)
 
     def _ramp(self, piece: Piece) -> float:
         """About the shortest distance (mm, deg) in which the piece's speed cap can be
@@ -317,9 +337,9 @@ class Planner:
     def _due(self, until: float) -> List[Event]:
         """The timed events carried out by a block whose last sample is at ``until``."""
         k = 0
-        while k < len(self._timed) and self._timed[k].time <= until:
+        while k < len(self._timed_events) and self._timed_events[k].time <= until:
             k += 1
-        due, self._timed = self._timed[:k], self._timed[k:]
+        due, self._timed_events = self._timed_events[:k], self._timed_events[k:]
         return due
 
     def plan_chain(self, pieces: List[Piece]) -> Optional[Block]:
@@ -433,7 +453,8 @@ class Planner:
             return False  # G61 / G61.1: stop at every junction
         if getattr(pending[-1], "rapid", False) != getattr(item, "rapid", False):
             return False  # as LinuxCNC's tp: no blend between a rapid and a feed move
-        joined = corner(pending[-1], item, self.tolerance, self.profiles.cuts)
+        joined = corner(pending[-1], item, self.tolerance, self.profiles.cuts,
+                        smooth=self.smoother is not None)
         if joined is None:
             return False
         first, blend, second = joined
