@@ -123,6 +123,8 @@ def cmd_check(args) -> int:
     config = args.config or str(_default_config())
     try:
         machine = Machine.from_config(config, max_lines=args.max_lines)
+        for note in machine.notes:
+            print(note, file=sys.stderr)
         violations = verify(machine, args.program).violations
         preflight(machine.ini)  # what run refuses of the machine itself, check refuses
     except (GCodeError, HalFileError, HalError) as exc:

@@ -32,6 +32,7 @@ from .check import (CheckConfig, MoveChecks, Report, Violation, check_block_jerk
 from .config import ConfigError, Ini, joint_count, mm_per_unit, point_width
 from .kinematics import Delta
 from .planner import Arc, Block, Dwell, Line, Planner, PlanError, Wait, limits_from_ini, segments
+from .planner.plan import planner_note
 from .planner.trajectory import Profiles
 from .planner.segments import Analog, Coolant, Output, no_xyz_travel
 from .planner.topp import Limits
@@ -55,6 +56,7 @@ class Machine:
     _io: Optional["MachineIO"] = None
     _profiles: Optional[tuple] = None  # (what they were planned for, planner.Profiles)
     _move_checks: Optional[MoveChecks] = None
+    notes: List[str] = field(default_factory=list)  # what LinuxCNC would warn of the config
 
     @classmethod
     def from_config(cls, config: "str | os.PathLike[str] | Ini", *,
@@ -70,10 +72,12 @@ class Machine:
         interp = options_from_ini(ini)
         if max_lines is not None:
             interp["max_lines"] = max_lines
+        note = planner_note(ini)
         return cls(ini, robot, limits_from_ini(ini),
                    ini.number("EMCMOT", "SERVO_PERIOD", 1_000_000) * 1e-9,
                    home_point(ini, robot), check, interp,
-                   ini.number("TRAJ", "MAX_PROGRAM_TIME", resource.MAX_PROGRAM_TIME), io)
+                   ini.number("TRAJ", "MAX_PROGRAM_TIME", resource.MAX_PROGRAM_TIME), io,
+                   notes=[note] if note else [])
 
     @property
     def io(self) -> "MachineIO":

@@ -241,7 +241,7 @@ def _run(machine: Machine, program, paths: dict, realtime: bool, viewer: bool, s
                            {"rrd": rrd, "rrd_name": paths["rrd"][0] if rrd else None,
                             "viewer": viewer, "say": say or print, "robot": robot}, sink=stream)
         live["motion"] = motion
-        for note in hal.notes:
+        for note in machine.notes + hal.notes:
             (say or print)(note)
         try:
             summary = _execute(machine, hal, motion, stream, verified, realtime, paths,

@@ -114,9 +114,39 @@ def limits_from_ini(ini) -> Limits:
         linear_jerk=ini.number("TRAJ", "MAX_LINEAR_JERK", DEFAULT_LINEAR_JERK),
         axis_jerk=_jerks([ini.number(f"AXIS_{c}", "MAX_JERK", 0.0) for c in letters]))
     # [TRAJ]: LinuxCNC's default is none (1e99, "let the axis values apply")
-    return Limits(v, a, ini.number("TRAJ", "MAX_LINEAR_VELOCITY", math.inf),
-                  ini.number("TRAJ", "MAX_LINEAR_ACCELERATION", math.inf),
-                  axis_v if axes else None, axis_a if axes else None, **jerk)
+    limits = Limits(v, a, ini.number("TRAJ", "MAX_LINEAR_VELOCITY", math.inf),
+                    ini.number("TRAJ", "MAX_LINEAR_ACCELERATION", math.inf),
+                    axis_v if axes else None, axis_a if axes else None, **jerk)
+    if jerk:
+        _ramps_within_reach(ini, limits, letters)
+    return limits
+
+
+#: s: the longest ramp of the acceleration (MAX_ACCELERATION / MAX_JERK) the jerk-limited
+#: planner takes (its moving average spans it: samples held in memory, summed a sample)
+MAX_RAMP = 2.0
+
+
+def _ramps_within_reach(ini, limits: Limits, letters: str) -> None:
+    """Refuse (ConfigError at the jerk's line) a jerk limit so low against its
+    acceleration that the acceleration would take more than MAX_RAMP to change."""
+    from ..config import ConfigError
+
+    keys = [("TRAJ", "MAX_LINEAR_JERK", limits.linear_acceleration, limits.linear_jerk,
+             "TRAJ", "MAX_LINEAR_ACCELERATION")]
+    for j, jerk in enumerate(limits.joint_jerk or []):
+        keys.append((f"JOINT_{j}", "MAX_JERK", limits.joint_acceleration[j], jerk,
+                     f"JOINT_{j}", "MAX_ACCELERATION"))
+    for c, jerk in zip(letters, limits.axis_jerk or []):
+        accel = (limits.axis_acceleration or [math.inf] * len(letters))[letters.index(c)]
+        keys.append((f"AXIS_{c}", "MAX_JERK", accel, jerk, f"AXIS_{c}", "MAX_ACCELERATION"))
+    for section, key, accel, jerk, a_section, a_key in keys:
+        if math.isfinite(accel) and math.isfinite(jerk) and accel / jerk > MAX_RAMP:
+            raise ConfigError(ini.path, ini.line_of(section, key) or ini.line_of(section),
+                              f"[{section}]{key} = {jerk:g}: [{a_section}]{a_key} = {accel:g} "
+                              f"would take {accel / jerk:g} s to reach; the jerk-limited planner "
+                              f"ramps an acceleration in at most {MAX_RAMP:g} s (raise the jerk "
+                              "or lower the acceleration)")
 
 
 #: [TRAJ]MAX_LINEAR_JERK where the INI gives none (LinuxCNC's initraj: 1e9 units/s^3)
