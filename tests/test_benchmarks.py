@@ -33,7 +33,8 @@ def test_every_benchmark_has_a_quick_mode_tested_here():
     assert set(BENCHMARKS) == {n.__name__[len("test_"):] for n in
                                (test_bench_calibrate, test_bench_calibration_accuracy,
                                 test_bench_gcode, test_bench_hal, test_bench_kinematics,
-                                test_bench_planner, test_bench_run, test_bench_stepdir,
+                                test_bench_planner, test_bench_run, test_bench_scurve,
+                                test_bench_stepdir,
                                 test_bench_virtual, test_bench_workspace)}
 
 
@@ -103,6 +104,19 @@ def test_bench_run():
     for (whole, _, mark), aim in zip(cells, (200.0, 100.0, 25.0)):
         assert (int(whole) >= aim) if mark == "*" else (int(whole) <= aim)
         assert (mark == "-") == (mark != "*" and motion / aim < bare)
+
+
+def test_bench_scurve():
+    out = quick("bench_scurve")
+    if "ruckig is not installed" not in out:
+        assert number(r"worst against ruckig: ([+-][0-9.]+) %", out) <= 2.0
+    zero = number(r"\| PLANNER_TYPE = 0 \(the lower bound\) \| ([0-9.]+) ms", out)
+    one = number(r"\| PLANNER_TYPE = 1 \| ([0-9.]+) ms \| [0-9.e+]+ deg", out)
+    assert one >= zero  # the acceleration-limited time is a lower bound
+    joint = number(r"\| PLANNER_TYPE = 1 \| [0-9.]+ ms \| ([0-9.e+]+) deg/s\^3", out)
+    tool = number(r"\| PLANNER_TYPE = 1 \| [0-9.]+ ms \| [0-9.e+]+ deg/s\^3 \| ([0-9.e+]+) mm", out)
+    assert joint <= 1e5 * (1 + 1e-6) and tool <= 1e6 * (1 + 1e-6)
+    assert number(r"jump of the step-rate change: ([0-9.]+) of", out) < 0.5
 
 
 def test_bench_stepdir():

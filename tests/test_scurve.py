@@ -139,7 +139,9 @@ def _straight(machine, length, limits):
     b = np.array([length / 2, 0.0, -1000.0, 0.0])
     blocks = list(planner.run([Line(a, b, False, 1e9, Source("x", 1))]))
     points = np.concatenate([bl.points for bl in blocks])
-    return planner.time, points
+    t = np.concatenate([bl.t for bl in blocks])
+    # the move's time: to the first sample at its end (after it the machine holds it)
+    return float(t[np.flatnonzero(points[:, 0] == b[0])[0]]), points
 
 
 @pytest.mark.parametrize("jerk", [2e5, 1e6, 1e7])
@@ -162,8 +164,8 @@ def test_straight_moves_are_within_2_percent_of_ruckig(tmp_path, jerk):
         assert ruckig.Ruckig(1).calculate(inp, traj) == ruckig.Result.Working
         best = math.ceil(traj.duration / PERIOD - 1e-9) * PERIOD
         ours, points = _straight(machine, length, lim)
-        assert ours <= 1.02 * best + 2 * PERIOD, (length, ours, best)
-        assert ours >= best - 2 * PERIOD  # (not faster than the optimum: the limits hold)
+        assert ours <= 1.02 * best, (length, ours, best)
+        assert ours >= best - PERIOD  # (not faster than the optimum: the limits hold)
         jx = np.abs(rates(points[:, 0])[2])
         assert jx.max() <= jerk * (1 + 1e-6)
         assert points[-1][0] == length / 2
