@@ -235,3 +235,27 @@ def test_outputs_switch_where_the_averaged_tool_reaches_their_move(tmp_path):
     x = np.concatenate([b.points[:, 0] for b in blocks if len(b.t)])
     k = int(np.flatnonzero(np.isclose(t, event.time))[0])
     assert x[k] >= 0.0 > x[k - 1]
+
+
+def test_plan_segment_refuses_jerk_limits_it_cannot_keep(tmp_path):
+    from deltakins.planner import plan_segment
+
+    machine = Machine.from_config(jerk_config(tmp_path, linear=1e6))
+    line = Line(np.array([0.0, 0.0, -1000.0, 0.0]), np.array([100.0, 0.0, -1000.0, 0.0]), False,
+                1e9, Source("x", 1))
+    with pytest.raises(ValueError, match="jerk-limited motion"):
+        plan_segment(machine.robot, line, machine.limits, 2000.0)
+
+
+def test_the_longest_ramp_allowed_plans_in_bounded_time_and_holds_its_limits(tmp_path):
+    """A jerk at the edge of MAX_RAMP (an acceleration built up over 2 s: a moving
+    average of 2000 samples): the program still plans, its limits hold; a huge jerk
+    (1e12) averages over one sample (none)."""
+    edge = Machine.from_config(jerk_config(tmp_path, linear=1e6, joint=3600 / 2.0))  # (A: 3600)
+    assert window(edge.limits, PERIOD) == 2000
+    t, points, joints, _ = samples(edge, program(tmp_path, "G0 X0 Y0 Z-1000\nG1 X20 F60000"))
+    assert_within_limits(edge, t, points, joints)
+    huge = Machine.from_config(jerk_config(tmp_path, linear=1e12))
+    assert window(huge.limits, PERIOD) == 1
+    t, points, joints, _ = samples(huge, program(tmp_path, "G0 X0 Y0 Z-1000\nG1 X20 F60000"))
+    assert_within_limits(huge, t, points, joints)

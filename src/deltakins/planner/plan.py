@@ -72,6 +72,10 @@ def plan_segment(robot: Delta, seg: Union[Line, Arc], limits: Limits, traverse: 
     from speed^2 ``x_start`` to ``x_end`` (at rest by default).  ``traverse``: the
     speed of a rapid (mm/s).  Raises WorkspaceError where the path leaves the
     workspace, ValueError where no profile meets the limits."""
+    if limits.jerk_limited:  # (its profile is the time-optimal one: no jerk in it)
+        raise ValueError("plan_segment plans under velocity and acceleration limits only; "
+                         "jerk-limited motion ([TRAJ]PLANNER_TYPE = 1) is the Planner's "
+                         "(planner.plan_program, or Machine.planner)")
     n = max(16, int(math.ceil(seg.length / spacing)) + 1)
     s = np.linspace(0.0, seg.length, n)
     points, joints, dtheta, ddtheta, curvature, dpoint, ddpoint = joint_path(
