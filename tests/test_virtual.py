@@ -189,3 +189,32 @@ def test_the_recording_carries_its_blueprint(recording):
     paths = {c.entity_path for c in reader.stream(store=blueprint).to_chunks()}
     views = [p for p in paths if p.startswith("/view/") and p.count("/") == 2]
     assert len(views) == 7  # the 3D view, five plots, the event log
+
+
+def test_the_jerk_limited_machine_plots_its_joints_jerk(tmp_path):
+    """[TRAJ]PLANNER_TYPE = 1: /plots/joint_jerk (its own view in the blueprint), the
+    third differences of the recorded samples: each an average of the servo samples'
+    jerks between them, so within the joints' limit; not plotted on type 0."""
+    ini = tmp_path / "jerk.ini"
+    text = SIM.read_text().replace("[TRAJ]\n", "[TRAJ]\nPLANNER_TYPE = 1\nMAX_LINEAR_JERK = 1e6\n", 1)
+    for j in range(4):
+        text = text.replace(f"[JOINT_{j}]\n", f"[JOINT_{j}]\nMAX_JERK = 100000\n", 1)
+    ini.write_text(text.replace("HALFILE = sim.hal", f"HALFILE = {ROOT / 'hal' / 'sim.hal'}"))
+    rrd = tmp_path / "jerk.rrd"
+    run_program(ROOT / "gcode" / "standard_cycle.ngc", ini, rrd=str(rrd))
+    e = entities(rrd)
+    times, jerk = column(e["/plots/joint_jerk"], "Scalars:scalars")
+    _, joints = column(e["/plots/joints"], "Scalars:scalars")
+    j, q, t = np.array(jerk), np.array(joints), np.array(times)
+    spacing = np.median(np.diff(t))
+    np.testing.assert_allclose(j[3:], np.diff(q, n=3, axis=0) / spacing ** 3, rtol=1e-9, atol=1e-3)
+    assert np.abs(j).max() <= 100000 * (1 + 1e-6) and np.abs(j).max() > 1000
+    reader = RrdReader(str(rrd))
+    (blueprint,) = reader.blueprints()
+    paths = {c.entity_path for c in reader.stream(store=blueprint).to_chunks()}
+    assert len([p for p in paths if p.startswith("/view/") and p.count("/") == 2]) == 8
+
+
+def test_the_trapezoidal_planner_plots_no_jerk(recording):
+    _, e, _, _ = recording
+    assert "/plots/joint_jerk" not in e

@@ -12,7 +12,8 @@ Entity paths (timeline ``sim_time``, a duration in seconds):
   ``/robot/tool/tip`` (green while the vacuum is on);
 * ``/paths/programmed`` (the commanded tool points) and ``/paths/executed`` (the tool
   through FK of the joints' feedback), ``/world/obstacles/NAME``;
-* ``/plots/joints`` (deg), ``/plots/joint_velocity`` (deg/s),
+* ``/plots/joints`` (deg), ``/plots/joint_velocity`` (deg/s), ``/plots/joint_jerk``
+  (deg/s^3, with [TRAJ]PLANNER_TYPE = 1),
   ``/plots/following_error`` (deg): a series per joint j0, j1, j2, a;
   ``/plots/passive/swing``, ``/plots/passive/elbow`` (a series per chain, deg) and
   ``/plots/passive/limits``; ``/plots/tool_speed`` (mm/s), ``/plots/outputs/vacuum``;
@@ -53,21 +54,23 @@ def has_display() -> bool:
     return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
 
 
-def blueprint():
-    """The 3D view beside the plots, the event log under them."""
+def blueprint(jerk: bool = False):
+    """The 3D view beside the plots, the event log under them; ``jerk``: the joints'
+    jerk plotted too (a config of the jerk-limited planner)."""
     import rerun.blueprint as rrb
+    plots = [rrb.TimeSeriesView(name="joints (deg)", origin="/plots/joints"),
+             rrb.TimeSeriesView(name="joint velocity (deg/s)", origin="/plots/joint_velocity")]
+    if jerk:
+        plots.append(rrb.TimeSeriesView(name="joint jerk (deg/s^3)", origin="/plots/joint_jerk"))
+    plots += [rrb.TimeSeriesView(name="passive joints (deg)", origin="/plots/passive"),
+              rrb.TimeSeriesView(name="tool speed (mm/s)", origin="/plots/tool_speed"),
+              rrb.TimeSeriesView(name="following error (deg)", origin="/plots/following_error"),
+              rrb.TextLogView(name="events", origin="/events")]
     return rrb.Blueprint(
         rrb.Horizontal(
             rrb.Spatial3DView(name="robot", origin="/", contents=["+ /robot/**", "+ /paths/**",
                                                                    "+ /world/**"]),
-            rrb.Vertical(
-                rrb.TimeSeriesView(name="joints (deg)", origin="/plots/joints"),
-                rrb.TimeSeriesView(name="joint velocity (deg/s)", origin="/plots/joint_velocity"),
-                rrb.TimeSeriesView(name="passive joints (deg)", origin="/plots/passive"),
-                rrb.TimeSeriesView(name="tool speed (mm/s)", origin="/plots/tool_speed"),
-                rrb.TimeSeriesView(name="following error (deg)", origin="/plots/following_error"),
-                rrb.TextLogView(name="events", origin="/events"),
-            ),
+            rrb.Vertical(*plots),
             column_shares=[3, 2],
         ),
         collapse_panels=False,
@@ -107,7 +110,14 @@ class Recorder:
         self.active = bool(sinks)
         if not self.active:
             return
-        self.rec.set_sinks(*sinks, default_blueprint=blueprint())
+        from ..planner.plan import planner_type
+
+        # [TRAJ]PLANNER_TYPE = 1: the joints' jerk is plotted, by third differences of
+        # the samples the recording gets (each an average of the servo samples' jerks
+        # between them: never above the largest of those)
+        self.jerk = planner_type(ini) == 1
+        self._recent = None  # (times, joints): the last three samples, for the jerk
+        self.rec.set_sinks(*sinks, default_blueprint=blueprint(self.jerk))
         self._last = None          # the last sample of the previous stretch: (t, joints)
         self._vacuum = None        # the vacuum's last state, for its switching events
         self._over = np.zeros(6, dtype=bool)   # passive joints past a limit (events once each)
@@ -200,6 +210,8 @@ class Recorder:
         self._t_last = t[-1]
         self._series("/plots/joints", times, joints)
         self._series("/plots/joint_velocity", times, velocity)
+        if self.jerk:
+            self._jerk(t, times, joints)
         self._series("/plots/following_error", times, ferror)
         self._series("/plots/tool_speed", times, speed)
         self._series("/plots/outputs/vacuum", times, on.astype(np.float64))
@@ -207,6 +219,20 @@ class Recorder:
         self._series("/plots/passive/swing", times, swing)
         self._series("/plots/passive/elbow", times, elbow)
         self._events(t, on, swing, elbow)
+
+    def _jerk(self, t, times, joints) -> None:
+        """/plots/joint_jerk: third differences over each four consecutive samples (the
+        last three of the previous stretch leading these in), over the samples' spacing
+        cubed; 0 until four samples are there."""
+        held_t, held_q = self._recent if self._recent is not None else (t[:0], joints[:0])
+        tt, qq = np.concatenate([held_t, t]), np.concatenate([held_q, joints])
+        jerk = np.zeros_like(joints)
+        if len(tt) >= 4:
+            spacing = float(np.median(np.diff(tt)))
+            d3 = np.diff(qq, n=3, axis=0) / spacing ** 3   # ending at samples 3.. of tt
+            jerk[len(joints) - len(d3):] = d3[max(0, len(d3) - len(joints)):]
+        self._recent = (tt[-3:], qq[-3:])
+        self._series("/plots/joint_jerk", times, jerk)
 
     def _events(self, t, on, swing, elbow) -> None:
         rec, rr = self.rec, self.rr
