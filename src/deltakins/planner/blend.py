@@ -36,6 +36,10 @@ ARC_SHARE = math.pi / 4           # rad: the most of an arc a blend takes
 A_RATE_MATCH = 1e-9               # deg/mm: extra-axis rates this close need no blend at a tangent
 SAFETY = 0.97                     # the blends' search aims this far inside the tolerance
 CURVATURE_MATCH = 1e-9            # 1/mm: curvatures this close need no smooth blend
+# the quintic blend's speed at its ends, in chords: its curvature then rises and falls
+# the least sharply for the corner it may cut (measured, the jerk-limited Adept cycle
+# at G64 P1: least time near 1.6; 1.0 takes 13 % longer, 0.7 55 %, 2.5 6 %)
+QUINTIC_SPEED = 1.6
 
 Move = Union[Line, Arc]
 
@@ -380,7 +384,7 @@ def _cubic_of(prev: Move, item: Move, d: float) -> Optional[Blend]:
 def _quintic_of(prev: Move, item: Move, d: float) -> Optional[Blend]:
     """The curvature-continuous blend taking d mm of each piece: a quintic whose
     tangent and curvature at each end are the piece's there (its controls: the ends,
-    then L/5 along the tangents, then the curvature's L^2/20, L the chord)."""
+    then L/5 along the tangents, then the curvature's L^2/20, L QUINTIC_SPEED chords)."""
     s1 = prev.length - d
     p1, p2 = prev.at(s1), item.at(d)
     v1, v2 = velocity(prev, s1), velocity(item, d)
@@ -390,7 +394,7 @@ def _quintic_of(prev: Move, item: Move, d: float) -> Optional[Blend]:
     phi = _angle(t1, t2)
     if not chord > 0 or phi > REVERSAL:
         return None
-    L = chord
+    L = QUINTIC_SPEED * chord
     c0, c5 = p1[:3], p2[:3]
     c1, c4 = c0 + L / 5 * t1, c5 - L / 5 * t2
     c2, c3 = 2 * c1 - c0 + L * L / 20 * k1, 2 * c4 - c5 + L * L / 20 * k2
