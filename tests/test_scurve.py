@@ -259,3 +259,37 @@ def test_the_longest_ramp_allowed_plans_in_bounded_time_and_holds_its_limits(tmp
     assert window(huge.limits, PERIOD) == 1
     t, points, joints, _ = samples(huge, program(tmp_path, "G0 X0 Y0 Z-1000\nG1 X20 F60000"))
     assert_within_limits(huge, t, points, joints)
+
+
+def test_the_quintic_blend_is_curvature_continuous():
+    """The jerk-limited planner's blend, line into arc: its tangent and its curvature
+    vector at each end are the piece's there (second differences), it is traversed by
+    arc length (|dp/ds| = 1), and its points are the Bernstein form's."""
+    from math import comb
+
+    from deltakins.planner.blend import Quintic, corner, curvature, velocity
+    from deltakins.planner.segments import Arc
+
+    src = Source("x", 1)
+    line = Line(np.array([-50.0, -20.0, -1000.0, 0.0]), np.array([0.0, -20.0, -1000.0, 0.0]),
+                False, 100.0, src)
+    arc = Arc(np.array([0.0, -20.0, -1000.0, 0.0]), np.array([20.0, 0.0, -1000.0, 0.0]),
+              np.array([0.0, 0.0, -1000.0]), np.array([0.0, 0.0, 1.0]), math.pi / 2, 20.0, 20.0,
+              0.0, 100.0, src)
+    # a tangent junction whose curvature jumps (0 into 1/20 mm): blended when smooth only
+    assert corner(line, arc, 0.5)[1] is None
+    first, blend, second = corner(line, arc, 0.5, smooth=True)
+    assert isinstance(blend.curve, Quintic)
+    h = 1e-3
+    for s_blend, piece, s_piece in ((0.0, first, first.length), (blend.length, second, 0.0)):
+        p = blend.at(np.array([s_blend - h, s_blend, s_blend + h]))[:, :3]
+        k_blend = (p[2] - 2 * p[1] + p[0]) / h ** 2
+        assert np.allclose(k_blend, curvature(piece, s_piece), atol=2e-4)
+        tangent = (p[2] - p[0]) / (2 * h)
+        assert np.allclose(tangent, velocity(piece, s_piece)[:3], atol=1e-6)
+    s = np.linspace(0.0, blend.length, 200)
+    steps = np.linalg.norm(np.diff(blend.at(s)[:, :3], axis=0), axis=1)
+    assert np.allclose(steps, s[1] - s[0], rtol=1e-4)
+    q, u = blend.curve, np.linspace(0.0, 1.0, 11)
+    bernstein = sum(comb(5, k) * (u ** k * (1 - u) ** (5 - k))[:, None] * q.c[k] for k in range(6))
+    assert np.allclose(q._point(u), bernstein, atol=1e-12)

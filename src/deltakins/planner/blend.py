@@ -110,24 +110,46 @@ class Quintic(Cubic):
     circular blend's or a cubic's curvature jumps at its ends, and so would the tool's
     acceleration: a jerk no speed but a crawl keeps within a limit)."""
 
+    # Bernstein to power basis: p(u) = sum_i (TO_POWER @ controls)[i] u^i
+    _TO_POWER = np.array([[1, 0, 0, 0, 0, 0], [-5, 5, 0, 0, 0, 0], [10, -20, 10, 0, 0, 0],
+                          [-10, 30, -30, 10, 0, 0], [5, -20, 30, -20, 5, 0],
+                          [-1, 5, -10, 10, -5, 1]], dtype=float)
+
     def __init__(self, controls: np.ndarray):
         self.c = np.asarray(controls, dtype=float)  # (6, 3)
+        # (its power-basis coefficients, and its derivative's: Horner's rule evaluates
+        # them where the arc length's Newton steps need them, many times a blend)
+        self._p = self._TO_POWER @ self.c
+        self._d = self._p[1:] * np.arange(1.0, 6.0)[:, None]
         self.length = float(self._length(np.array([1.0]))[0])
+        # the arc length at a table of u: a first guess for xyz's Newton steps close
+        # enough that three of them give what Cubic's eight from s / length do
+        self._u = np.linspace(0.0, 1.0, 65)
+        self._s = self._length(self._u)
 
-    _BINOMIAL = np.array([1.0, 5.0, 10.0, 10.0, 5.0, 1.0])
+    def xyz(self, s) -> np.ndarray:
+        s = np.asarray(s, dtype=float)
+        inside = np.interp(s, self._s, self._u)
+        u = np.where((s >= 0.0) & (s <= self.length), inside, s / self.length)
+        for _ in range(3):
+            u = u - (self._length(u) - s) / np.maximum(self._speed(u), 1e-12)
+        return self._point(u)
+
+    @staticmethod
+    def _horner(coefficients: np.ndarray, u) -> np.ndarray:
+        u = np.asarray(u, dtype=float)[..., None]
+        out = np.broadcast_to(coefficients[-1], u.shape[:-1] + (3,)).copy()
+        for c in coefficients[-2::-1]:
+            out *= u
+            out += c
+        return out
 
     def _point(self, u):
-        u = np.asarray(u)[..., None, None]
-        k = np.arange(6)[:, None]
-        basis = self._BINOMIAL[:, None] * u ** k * (1.0 - u) ** (5 - k)
-        return np.sum(basis * self.c, axis=-2)
+        return self._horner(self._p, u)
 
     def _speed(self, u):
-        u = np.asarray(u)[..., None, None]
-        k = np.arange(5)[:, None]
-        diffs = 5.0 * (self.c[1:] - self.c[:-1])
-        basis = np.array([1.0, 4.0, 6.0, 4.0, 1.0])[:, None] * u ** k * (1.0 - u) ** (4 - k)
-        return np.linalg.norm(np.sum(basis * diffs, axis=-2), axis=-1)
+        d = self._horner(self._d, u)
+        return np.sqrt(np.einsum("...i,...i->...", d, d))
 
 
 class Blend:

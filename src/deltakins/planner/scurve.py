@@ -31,6 +31,9 @@ from .topp import Limits
 SETTLE = 2
 #: rounds of capping where a sample is over a jerk limit, before the move is refused
 MAX_ROUNDS = 12
+#: how much longer than its first plan a chain's lowerings may make it, before the move
+#: is refused
+MAX_SLOWING = 4.0
 #: how much a round lowers the speed (squared) where a limit is passed
 CAP_FACTOR = 0.8
 
@@ -104,11 +107,14 @@ def _dips(x: np.ndarray):
         i = j + 1
 
 
-def cut_peaks(s: np.ndarray, x: np.ndarray, T: float) -> Tuple[np.ndarray, np.ndarray]:
+def cut_peaks(s: np.ndarray, x: np.ndarray, T: float,
+              carried: bool = False) -> Tuple[np.ndarray, np.ndarray]:
     """(s, x) with every peak of the speed that has no cruise of T cut flat at the
     highest level whose stretch above it lasts T at that speed: the profile's own
     acceleration up to it and deceleration after it, a plateau between (the cut's ends
-    new grid points, exactly where the profile reaches the level)."""
+    new grid points, exactly where the profile reaches the level).  ``carried``: the
+    speed at s[0] is the previous window's and stays (a cut reaching back to it is
+    not made: the speed would jump there)."""
     done = 0.0  # the peaks before this position are cut already
     for _ in range(len(s)):
         found = next(((i, j) for i, j in _peaks(x)
@@ -129,6 +135,8 @@ def cut_peaks(s: np.ndarray, x: np.ndarray, T: float) -> Tuple[np.ndarray, np.nd
             continue
         a, b = _region(s, x, i, lo_c)
         done = b
+        if carried and a <= s[0]:
+            continue
         left, right = s < a, s > b
         s, x = (np.concatenate([s[left], [a, b], s[right]]),
                 np.concatenate([x[left], [lo_c, lo_c], x[right]]))
@@ -338,20 +346,26 @@ def plan_chain(pl, pieces: list, commit: Optional[int], marks) -> Iterator:
         if fresh:
             sm.k = k
         sp, xp, x_max = _shaped(pl, chain, pieces, s, cons, x_max, sigma, k * period)
+        sp, xp = _with_point(sp, xp, s_end)  # (a cut may have taken the hand-over's point)
         end = int(np.searchsorted(sp, s_end, side="right"))
         se, xe = sp[:end], xp[:end]
         t = _times(pieces, se, xe)
+        first_time = float(t[-1]) if attempt == 0 else first_time
         bad = _passed(pl, chain, pieces, se, xe, t, rests, start_time, sm.copy())
         if not bad:
             break
-        if attempt == MAX_ROUNDS:
+        # (lowerings are local: one that slows the whole chain several times over has
+        # found no way to keep the limits, and each round's samples grow with it)
+        if attempt == MAX_ROUNDS or float(t[-1]) > MAX_SLOWING * first_time + 1.0:
             where = pieces[int(chain.locate(np.array([min(max(bad[0][0], 0.0), se[-1])]))[0])]
             raise PlanError(where.source, "the move cannot keep to the jerk limits "
                                           "([JOINT_n]MAX_JERK, [TRAJ]MAX_LINEAR_JERK, "
-                                          f"[AXIS_L]MAX_JERK) within {MAX_ROUNDS} lowerings of "
-                                          "its speed", "plan")
+                                          f"[AXIS_L]MAX_JERK) within {MAX_ROUNDS} local lowerings "
+                                          f"of its speed, nor {MAX_SLOWING:g} times its time",
+                             "plan")
         reach = 2.0 * math.sqrt(float(np.max(xe))) * k * period + 2.0 * pl.spacing
         x_max = lowered(s, np.interp(s, sp, xp), x_max, bad, reach)
+        x_max[0] = max(x_max[0], pl.carry)  # (the speed carried in is the window's start)
     k = sm.k
     t_end = t.copy()
     if rests and k > 1:  # the average settles k - 1 samples after the profile, then holds
@@ -379,7 +393,15 @@ def plan_chain(pl, pieces: list, commit: Optional[int], marks) -> Iterator:
         sm.reset()
     else:
         pl.time = start_time + float(t[-1])
-        sm.hand_on(pieces[:commit], float(se[-1]))
+        sm.hand_on(pieces[:commit], s_end)
+
+
+def _with_point(s: np.ndarray, x: np.ndarray, at: float) -> Tuple[np.ndarray, np.ndarray]:
+    """(s, x) with a grid point at ``at`` (x is linear between grid points: exact)."""
+    k = int(np.searchsorted(s, at))
+    if k < len(s) and s[k] == at:
+        return s, x
+    return np.insert(s, k, at), np.insert(x, k, np.interp(at, s, x))
 
 
 def _shaped(pl, chain, pieces, s, cons, x_max, sigma: float, T: float):
@@ -397,7 +419,7 @@ def _shaped(pl, chain, pieces, s, cons, x_max, sigma: float, T: float):
         if not caps:
             break
         x_max = apply_caps(s, x_max, caps)
-    sp, xp = cut_peaks(s, x, T)
+    sp, xp = cut_peaks(s, x, T, carried)
     return sp, xp, x_max
 
 
