@@ -391,15 +391,8 @@ def check_block_timing(cfg: CheckConfig, limits, b, previous, report: Report) ->
         return
     vmax = np.asarray(limits.joint_velocity, float)
     amax = np.asarray(limits.joint_acceleration, float)
-    t, joints, points, lines, files = b.t, b.joints, b.points, b.lines, b.files
-    lead = 0
-    if b.continued and previous is not None and len(previous.t) >= 2:
-        lead = 2
-        t = np.concatenate([previous.t[-2:], t])
-        joints = np.concatenate([previous.joints[-2:], joints])
-        points = np.concatenate([previous.points[-2:], points])
-        lines = np.concatenate([previous.lines[-2:], lines])
-        files = list(previous.files[-2:]) + list(files)
+    lead = 2 if b.continued and previous is not None and len(previous.t) >= 2 else 0
+    t, joints, points, lines, files = _led_in(b, previous, lead)
     if len(t) < 3:
         return
     th = np.concatenate((joints[:, :3], points[:, 3:]), axis=1)
@@ -417,6 +410,18 @@ def check_block_timing(cfg: CheckConfig, limits, b, previous, report: Report) ->
                    f"[JOINT_{j}]MAX_ACCELERATION = {amax[j]:g}", points[min(r + 1, len(points) - 1)])
 
 
+def _led_in(b, previous, lead: int):
+    """(t, joints, points, lines, files) of block b, led in by the last ``lead``
+    samples of ``previous`` (none: b's own)."""
+    if not lead:
+        return b.t, b.joints, b.points, b.lines, b.files
+    return (np.concatenate([previous.t[-lead:], b.t]),
+            np.concatenate([previous.joints[-lead:], b.joints]),
+            np.concatenate([previous.points[-lead:], b.points]),
+            np.concatenate([previous.lines[-lead:], b.lines]),
+            list(previous.files[-lead:]) + list(b.files))
+
+
 def check_block_jerk(cfg: CheckConfig, limits, b, previous, report: Report) -> None:
     """Jerk of one block of the planned trajectory ([TRAJ]PLANNER_TYPE = 1), by third
     differences of the servo samples, across the block before it (``previous``: the
@@ -426,15 +431,8 @@ def check_block_jerk(cfg: CheckConfig, limits, b, previous, report: Report) -> N
     checked (the rest before the first sample is not in the samples)."""
     if b.still or not limits.jerk_limited or len(b.t) == 0:
         return
-    t, joints, points, lines, files = b.t, b.joints, b.points, b.lines, b.files
-    lead = 0
-    if previous is not None and len(previous.t) >= 3:
-        lead = 3
-        t = np.concatenate([previous.t[-3:], t])
-        joints = np.concatenate([previous.joints[-3:], joints])
-        points = np.concatenate([previous.points[-3:], points])
-        lines = np.concatenate([previous.lines[-3:], lines])
-        files = list(previous.files[-3:]) + list(files)
+    lead = 3 if previous is not None and len(previous.t) >= 3 else 0
+    t, joints, points, lines, files = _led_in(b, previous, lead)
     if len(t) < 4:
         return
     dt = np.diff(t)

@@ -78,9 +78,10 @@ def _region(s: np.ndarray, x: np.ndarray, p: int, level: float) -> Tuple[float, 
     return left, right
 
 
-def _peaks(x: np.ndarray):
-    """(first, last) grid points of each peak of x (a flat top may span several),
-    a point or top with lower neighbours on both sides."""
+def _extrema(x: np.ndarray, peaks: bool):
+    """(first, last) grid points of each peak (``peaks``) or dip of x above 0 (a stop
+    is no dip): a point or a flat top or bottom over several, whose neighbours on both
+    sides are lower (a peak) or higher (a dip)."""
     n, i = len(x), 1
     while i < n - 1:
         j = i
@@ -88,21 +89,8 @@ def _peaks(x: np.ndarray):
             j += 1
         if j + 1 >= n:
             return
-        if x[i - 1] < x[i] and x[j + 1] < x[j] and x[i] > 0:
-            yield i, j
-        i = j + 1
-
-
-def _dips(x: np.ndarray):
-    """(first, last) grid points of each dip of x (above 0: a stop is no dip)."""
-    n, i = len(x), 1
-    while i < n - 1:
-        j = i
-        while j + 1 < n and x[j + 1] == x[i]:
-            j += 1
-        if j + 1 >= n:
-            return
-        if x[i - 1] > x[i] and x[j + 1] > x[j] and x[i] > 0:
+        before, after = x[i - 1] - x[i], x[j + 1] - x[j]
+        if x[i] > 0 and ((before < 0 and after < 0) if peaks else (before > 0 and after > 0)):
             yield i, j
         i = j + 1
 
@@ -117,7 +105,7 @@ def cut_peaks(s: np.ndarray, x: np.ndarray, T: float,
     not made: the speed would jump there)."""
     done = 0.0  # the peaks before this position are cut already
     for _ in range(len(s)):
-        found = next(((i, j) for i, j in _peaks(x)
+        found = next(((i, j) for i, j in _extrema(x, peaks=True)
                       if s[i] >= done and s[j] - s[i] < math.sqrt(x[i]) * T), None)
         if found is None:
             break
@@ -148,7 +136,7 @@ def dip_caps(s: np.ndarray, x: np.ndarray, T: float) -> List[tuple]:
     grid steps more: a cap binds at grid points)."""
     caps = []
     n = len(s)
-    for i, j in _dips(x):
+    for i, j in _extrema(x, peaks=False):
         margin = float(s[min(j + 1, n - 1)] - s[max(i - 1, 0)])
         half = 0.5 * (math.sqrt(x[i]) * T + margin)
         if s[j] - s[i] < math.sqrt(x[i]) * T:
@@ -337,20 +325,21 @@ def plan_chain(pl, pieces: list, commit: Optional[int], marks) -> Iterator:
     start_time = pl.time
     fresh = pl.carry == 0.0 and sm.held is None  # from rest: its own window length
     x_max = cons.x_max
+    if fresh and rests and len(pieces) == 1:
+        # a single move from rest to rest: its best trade of acceleration for jerk
+        sigma, k = _best_scale(pl, chain, pieces, s, cons, x_max, s_end)
+    else:
+        sigma, k = 1.0, window(pl.limits, period) if fresh else sm.k
+    if fresh:
+        sm.k = k
+    first_time = None
     for attempt in range(MAX_ROUNDS + 1):
-        if fresh and rests and len(pieces) == 1 and attempt == 0:
-            # a single move from rest to rest: its best trade of acceleration for jerk
-            sigma, k = _best_scale(pl, chain, pieces, s, cons, x_max, s_end)
-        elif attempt == 0:
-            sigma, k = 1.0, sm.k if not fresh else window(pl.limits, period)
-        if fresh:
-            sm.k = k
         sp, xp, x_max = _shaped(pl, chain, pieces, s, cons, x_max, sigma, k * period)
         sp, xp = _with_point(sp, xp, s_end)  # (a cut may have taken the hand-over's point)
         end = int(np.searchsorted(sp, s_end, side="right"))
         se, xe = sp[:end], xp[:end]
         t = _times(pieces, se, xe)
-        first_time = float(t[-1]) if attempt == 0 else first_time
+        first_time = float(t[-1]) if first_time is None else first_time
         bad = _passed(pl, chain, pieces, se, xe, t, rests, start_time, sm.copy())
         if not bad:
             break
@@ -379,10 +368,7 @@ def plan_chain(pl, pieces: list, commit: Optional[int], marks) -> Iterator:
     for times, S, pts, th, lines, files, first, last in _samples(pl, chain, pieces, se, xe, t,
                                                                  rests, start_time, sm):
         _time_marks(pl, sm, times, S, first_sample)
-        if sm.tail is None:
-            p0 = chain.at(se[:1])
-            sm.tail = (np.repeat(p0, 3, axis=0), np.repeat(pl.robot.inverse(p0), 3, axis=0))
-        sm.tail = (np.concatenate([sm.tail[0], pts])[-3:], np.concatenate([sm.tail[1], th])[-3:])
+        _led(pl, chain, se, sm, pts, th)
         last_time = float(times[-1])
         yield Block(times, pts, th, lines, files, pl._due(last_time), continued=not first,
                     continues=not last)
@@ -506,17 +492,22 @@ def _passed(pl, chain, pieces, s, x, t, rests, start_time, sm: Smoother) -> List
     bad: List[tuple] = []
     for times, S, pts, th, _, _, first, last in _samples(pl, chain, pieces, s, x, t, rests,
                                                          start_time, sm):
-        if sm.tail is None:  # from rest: the machine held the chain's start
-            p0 = chain.at(s[:1])
-            sm.tail = (np.repeat(p0, 3, axis=0), np.repeat(pl.robot.inverse(p0), 3, axis=0))
-        tail = sm.tail
-        P = np.concatenate([tail[0], pts])
-        J = np.concatenate([tail[1], th])
+        P, J = _led(pl, chain, s, sm, pts, th)
         ratios = jerk_ratios(pl.period, P, J, pl.limits, margin_v=1.02, margin_a=1.05)[3:]
         for n in over(ratios):
             bad.append((float(S[n]) - sm.offset, float(ratios[n])))
-        sm.tail = (P[-3:], J[-3:])
     return bad
+
+
+def _led(pl, chain, s, sm: Smoother, pts, th):
+    """(points, joints): a block's samples led in by the three before them (from rest:
+    the chain's start, held), the smoother keeping the last three for the next."""
+    if sm.tail is None:
+        p0 = chain.at(s[:1])
+        sm.tail = (np.repeat(p0, 3, axis=0), np.repeat(pl.robot.inverse(p0), 3, axis=0))
+    P, J = np.concatenate([sm.tail[0], pts]), np.concatenate([sm.tail[1], th])
+    sm.tail = (P[-3:], J[-3:])
+    return P, J
 
 
 def _time_marks(pl, sm: Smoother, times, S, first_sample: float) -> None:
