@@ -101,7 +101,7 @@ M2
 """
 
 
-#: a canonical call as rs274 -g prints it (tests/rs274.py reads it the same way)
+#: a canonical call as rs274 -g prints it (tests/support/rs274.py reads it the same way)
 _CALL = re.compile(r"^\s*\d+ N(?:\.+|\d+) *([A-Z][A-Z0-9_]*)\((.*)\)\s*$", re.M)
 
 

@@ -12,7 +12,7 @@ What is measured:
   same kernel writing all five maps (conditioning, det J_x, det J_theta, speed,
   force) at every node the inverse kinematics solves (``dk_ws_grid`` all_values=1).
 * ``numpy reference``: the same per-point quantities, vectorised numpy over blocks of
-  65,536 points: the independent model of tests/reference.py for the inverse
+  65,536 points: the independent model of tests/support/reference.py for the inverse
   kinematics (tangent half-angle), then the passive angles, J_x and J_theta, the
   condition number by batched SVD, the determinants, speed and force, on the first
   --numpy-points nodes spread evenly over the same grid; its flags and values are
@@ -42,7 +42,7 @@ from deltakins.workspace.scan import _grid
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
-from reference import RefDelta  # noqa: E402
+from support.reference import RefDelta  # noqa: E402
 
 from bench_kinematics import cpu_model  # noqa: E402  (the benchmarks' own folder)
 
@@ -196,7 +196,7 @@ def main() -> None:
     line(f"scan() with the box search, {threads} threads", t["scan"], n, "what deltakins workspace runs")
     line(f"C, every value at every node, {threads} threads", t["all"], n, "five float32 maps")
     line(f"evaluate(points), {threads} threads", t["evaluate"], m, "dk_ws_points, five float64 values")
-    line("numpy reference, 1 thread", t["numpy"], m, "tests/reference.py IK + numpy SVD")
+    line("numpy reference, 1 thread", t["numpy"], m, "tests/support/reference.py IK + numpy SVD")
     per_np = t["numpy"] / m
     print(row.format("speed-up C scan vs numpy, 1 thread", f"{per_np / (t['c1'] / n):.0f}x", "", ""))
     print(row.format(f"speed-up C scan vs numpy, {threads} threads", f"{per_np / (t['cN'] / n):.0f}x",

@@ -1,59 +1,13 @@
-import math
 import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-sys.path.insert(0, str(Path(__file__).parent))
+sys.path.insert(0, str(Path(__file__).parent))  # tests/support as the package support
 
-import deltakins as dk  # noqa: E402
-from reference import RefDelta, elbow_side  # noqa: E402
-
-ROOT = Path(__file__).resolve().parents[1]
-
-#: Williams' FlexPicker-like robot: base side 567, platform side 76, L 524, l 1244.
-WILLIAMS = dict(R=math.sqrt(3) * 567 / 6, r=math.sqrt(3) * 76 / 3, l1=524.0, l2=1244.0)
-
-GEOMETRIES = {
-    "default": dict(dk.DEFAULT_GEOMETRY),
-    "williams": dict(WILLIAMS, lE=0.0),
-    "desktop": dict(R=100.0, r=30.0, l1=100.0, l2=250.0, lE=35.0),
-    "wide-platform": dict(R=60.0, r=90.0, l1=200.0, l2=420.0, lE=-10.0),
-}
-
-
-def random_chains(robot, rng, size=1.0):
-    """The robot's chains with random geometric errors of about ``size`` mm / deg."""
-    out = []
-    for c in robot.chains:
-        u = lambda: rng.uniform(-size, size)  # noqa: E731
-        out.append(dk.Chain(
-            base_radius=c.base_radius + u(), base_angle=c.base_angle + u(),
-            l1=c.l1 + u(), l2=c.l2 + u(),
-            platform_radius=c.platform_radius + u(), platform_angle=c.platform_angle + u(),
-            base_height=u(), axis_yaw=u(), axis_tilt=u(), theta_offset=u(),
-            platform_height=u()))
-    return out
-
-
-def reference_of(robot):
-    return RefDelta.from_chains(robot.chains, robot.lE)
-
-
-def regular_poses(robot, n, rng, lo=-30.0, hi=70.0, max_cond=40.0):
-    """Up to n joint vectors and their tool points, well inside the elbow-out,
-    platform-below assembly (away from both kinds of singularity)."""
-    theta = rng.uniform(lo, hi, (4 * n, 3))
-    xyz, status = robot.forward_status(theta)
-    keep = status == 0
-    theta, xyz = theta[keep], xyz[keep]
-    side = elbow_side(reference_of(robot), xyz, theta)
-    keep = (side > math.sin(math.radians(3))).all(axis=1)
-    theta, xyz = theta[keep], xyz[keep]
-    cond = robot.condition_number(xyz)
-    keep = cond < max_cond
-    return theta[keep][:n], xyz[keep][:n]
+from support import linuxcnc  # noqa: E402
+from support.robots import GEOMETRIES  # noqa: E402
 
 
 @pytest.fixture(params=sorted(GEOMETRIES))
@@ -76,7 +30,7 @@ def modules():
     import shutil
     import tempfile
 
-    from hostile import deltakins, expect
+    from support.hostile import deltakins, expect
 
     folder = tempfile.mkdtemp(prefix="deltakins-modules-", dir="/tmp")
     os.chmod(folder, 0o755)
@@ -85,3 +39,16 @@ def modules():
         yield folder
     finally:
         shutil.rmtree(folder, ignore_errors=True)
+
+
+def pytest_runtest_setup(item):
+    """The ``linuxcnc`` marker: the parts of LinuxCNC a test compares with (support/linuxcnc.py)."""
+    for mark in item.iter_markers("linuxcnc"):
+        linuxcnc.require(*mark.args)
+
+
+@pytest.fixture
+def lcnc():
+    """LinuxCNC as the peer, for a test marked ``linuxcnc``: what is installed and how its
+    parts are run (support.linuxcnc, .halrun, .rs274, .lcnc_session)."""
+    return linuxcnc

@@ -4,7 +4,7 @@
  * libm's atan2/sin/cos are calls the compiler cannot vectorise, and they cost most of
  * a scalar IK/FK loop.  These inline versions are written with selects instead of
  * branches so that a loop calling them vectorises; their accuracy is within about one
- * unit in the last place (tests/test_math.py measures it against extended precision).
+ * unit in the last place (tests/kins/test_c_api.py measures it against extended precision).
  * Internal to csrc/: not part of the public interface.
  */
 #ifndef DK_MATH_H

@@ -1,0 +1,177 @@
+"""The deltakins command: ik and fk, exit codes 0 / 1 / 2 per the contract."""
+import subprocess
+import sys
+
+import pytest
+from support import ROOT
+
+import deltakins as dk
+from deltakins.cli import main
+
+
+def run(*args):
+    return subprocess.run([sys.executable, "-m", "deltakins", *args], capture_output=True,
+                          text=True, cwd=ROOT)
+
+
+def test_ik_prints_joint_angles(capsys):
+    assert main(["ik", "0", "0", "-900"]) == 0
+    values = [float(v) for v in capsys.readouterr().out.split()]
+    assert values == pytest.approx(list(dk.Delta().inverse([0, 0, -900])), abs=1e-10)
+
+
+def test_fk_prints_the_tool_point(capsys):
+    assert main(["fk", "20", "20", "20", "--config", str(ROOT / "configs/sim.ini")]) == 0
+    values = [float(v) for v in capsys.readouterr().out.split()]
+    assert values == pytest.approx(list(dk.Delta().forward([20, 20, 20])), abs=1e-10)
+
+
+def test_round_trip_through_the_command_line(capsys):
+    main(["ik", "120", "-80", "-1000", "--elbow", "in"])
+    t = capsys.readouterr().out.split()
+    assert main(["fk", *t]) == 0
+    xyz = [float(v) for v in capsys.readouterr().out.split()]
+    assert xyz == pytest.approx([120, -80, -1000], abs=1e-8)
+
+
+def test_unreachable_point_exits_1():
+    proc = run("ik", "0", "0", "-3000")
+    assert proc.returncode == 1 and proc.stdout == ""
+    assert "outside the workspace" in proc.stderr and "chains 0, 1, 2" in proc.stderr
+
+
+def test_unassemblable_joints_exit_1(tmp_path):
+    cfg = tmp_path / "short.ini"  # forearms too short to close the loop at these angles
+    cfg.write_text("[KINS]\nR = 100\nr = 30\nl1 = 100\nl2 = 120\n")
+    proc = run("fk", "90", "-90", "0", "--config", str(cfg))
+    assert proc.returncode == 1 and "cannot be assembled" in proc.stderr
+    assert proc.stdout == ""
+
+
+@pytest.mark.parametrize("args,words", [
+    (["ik", "0", "zero", "-900"], "'zero' is not a number"),
+    (["ik", "0", "0"], "required"),
+    (["ik", "0", "0", "nan"], "not finite"),
+    (["fk", "0", "0", "0", "--platform", "left"], "invalid choice"),
+    (["bogus"], "invalid choice"),
+    ([], "required"),
+])
+def test_usage_errors_exit_2(args, words):
+    proc = run(*args)
+    assert proc.returncode == 2 and words in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_config_error_exits_2_with_file_and_line(tmp_path):
+    bad = tmp_path / "bad.ini"
+    bad.write_text("[KINS]\nR = 163.7\nr = oops\n")
+    proc = run("ik", "0", "0", "-900", "--config", str(bad))
+    assert proc.returncode == 2 and f"{bad}:3:" in proc.stderr and "Traceback" not in proc.stderr
+    proc = run("ik", "0", "0", "-900", "--config", str(tmp_path / "nope.ini"))
+    assert proc.returncode == 2 and "cannot read" in proc.stderr
+
+
+def test_console_script_is_installed():
+    import shutil
+    exe = shutil.which("deltakins")
+    if exe is None:
+        pytest.skip("console script not on PATH (package not installed)")
+    proc = subprocess.run([exe, "--version"], capture_output=True, text=True)
+    assert proc.returncode == 0 and proc.stdout.startswith("deltakins ")
+
+
+@pytest.mark.parametrize("args", [
+    ["run", "gcode/standard_cycle.ngc", "--trace", "/nonexistent-dir/t.csv"],
+    ["run", "gcode/standard_cycle.ngc", "--config", "configs/parport.ini", "--vcd", "/nonexistent-dir/t.vcd"],
+    ["workspace", "--coarse", "--json", "/nonexistent-dir/w.json"],
+    ["simulate-measurements", "--poses", "20", "-o", "/nonexistent-dir/m.csv"],
+])
+def test_an_output_file_that_cannot_be_written_is_bad_input(args, capsys, monkeypatch):
+    monkeypatch.chdir(ROOT)
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert "/nonexistent-dir/" in err and "cannot write" in err and "Traceback" not in err
+
+
+def _parsed_or_output(parser_factory, argv, capsys):
+    """What parsing argv does: (namespace without func, None) or (exit code, output)."""
+    try:
+        ns = parser_factory().parse_args(argv)
+    except SystemExit as exc:
+        out = capsys.readouterr()
+        return ("exit", exc.code, out.out, out.err)
+    d = dict(vars(ns))
+    func = d.pop("func", None)
+    return ("ns", d, getattr(func, "__name__", None))
+
+
+def test_the_command_list_is_the_parsers():
+    from deltakins import cli
+    sub = next(a for a in cli.build_parser()._actions if a.dest == "command")
+    assert tuple(sub.choices) == cli.COMMANDS
+
+
+@pytest.mark.parametrize("argv", [
+    ["run", "x.ngc"], ["run", "x.ngc", "--vcd", "y.vcd", "--config", "c.ini", "--max-lines", "9"],
+    ["run", "-h"], ["run", "--hel"], ["run"], ["run", "x.ngc", "--bogus"], ["run", "x", "y"],
+    ["run", "x.ngc", "--max-lines", "-3"], ["ik", "0", "0", "-900"], ["ik", "0", "0", "-1e3"],
+    ["ik", "-h"], ["fk", "1", "2"], ["canon", "-h"], ["check", "p.ngc", "--config", "c"],
+    ["hal", "-h"], ["linuxcnc", "config", "-o", "d"], ["linuxcnc", "-h"], ["linuxcnc"],
+    ["linuxcnc", "install", "-h"], ["workspace", "-h"], ["design", "-h"], ["calibrate", "-h"],
+    ["simulate-measurements", "-h"], ["latency-test", "-h"], ["preview", "-h"],
+    ["latency-test", "--seconds", "x"],
+])
+def test_one_subcommand_parser_parses_and_words_as_the_full_one(argv, capsys):
+    """main parses with the named subcommand's parser alone: the same namespace, the
+    same help, and every error worded by the full parser."""
+    from deltakins import cli
+    full = _parsed_or_output(cli.build_parser, argv, capsys)
+    quick = _parsed_or_output(lambda: _MainParser(cli), argv, capsys)
+    assert quick == full
+
+
+class _MainParser:
+    """main's parsing, as a parser (cli._parse)."""
+
+    def __init__(self, cli):
+        self.cli = cli
+
+    def parse_args(self, argv):
+        return self.cli._parse(argv)
+
+
+def test_a_named_subcommand_builds_only_its_parser(monkeypatch):
+    from deltakins import cli
+    built = []
+    real = cli._Parser.__init__
+
+    def note(self, *args, **kwargs):
+        built.append(kwargs.get("prog"))
+        real(self, *args, **kwargs)
+    monkeypatch.setattr(cli._Parser, "__init__", note)
+    cli._parse(["run", "x.ngc"])
+    assert len(built) == 2  # deltakins and deltakins run, not the other subcommands
+
+
+@pytest.mark.parametrize("preset, numpy_first, expected", [
+    (None, False, "1"),      # the command line's default: one BLAS thread
+    ("3", False, "3"),       # the user's choice stands
+    (None, True, "None"),    # numpy already in (a script calling main): too late, untouched
+])
+def test_the_command_line_runs_blas_on_one_thread_unless_told(preset, numpy_first, expected):
+    import os
+    env = {k: v for k, v in os.environ.items() if k != "OPENBLAS_NUM_THREADS"}
+    if preset is not None:
+        env["OPENBLAS_NUM_THREADS"] = preset
+    # the process's threads once numpy's BLAS has started its own (Linux's count)
+    code = ("import os, sys\n" + ("import numpy\n" if numpy_first else "")
+            + "from deltakins.cli import main\n"
+            "main(['fk', '0', '0', '0'])\n"
+            "threads = open('/proc/self/status').read().split('Threads:')[1].split()[0]\n"
+            "print(os.environ.get('OPENBLAS_NUM_THREADS'), threads)\n")
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                         text=True, timeout=60)
+    assert out.returncode == 0, out.stderr
+    variable, threads = out.stdout.split()[-2:]
+    assert variable == expected
+    if expected == "1":
+        assert threads == "1"  # no BLAS thread besides the main one

@@ -1,0 +1,293 @@
+"""deltakins.records.record against dataclasses.dataclass: the same class from the same
+body, compared in everything a caller can see (the signature, repr, equality, hashing,
+freezing, fields, replace, asdict, match args, the docstring)."""
+from __future__ import annotations
+
+import ast
+import dataclasses
+import inspect
+import pathlib
+import textwrap
+
+import pytest
+from hypothesis import given, settings, strategies as st
+
+from deltakins.records import record
+
+SRC = pathlib.Path(__file__).resolve().parents[2] / "src" / "deltakins"
+
+
+def twins(body: str, frozen: bool, base: str = ""):
+    """(the dataclass, the record) of one class body; ``base``: a body defining a base
+    class ``Base`` decorated the same way."""
+    made = []
+    for dec in (dataclasses.dataclass(frozen=frozen), record(frozen=frozen)):
+        ns = {"DEC": dec, "field": dataclasses.field, "__name__": __name__}
+        exec(textwrap.dedent(base) + textwrap.dedent(body), ns)
+        made.append(ns["C"])
+    return made
+
+
+def outcome(fn):
+    """What a call gives: its value's repr, or the exception's type and message."""
+    try:
+        value = fn()
+    except Exception as exc:  # noqa: BLE001 - the exception is what is compared
+        return ("raises", type(exc).__name__, str(exc))
+    return ("value", repr(value))
+
+
+def assert_alike(dc, rc, args_list):
+    assert str(inspect.signature(dc)) == str(inspect.signature(rc))
+    assert dc.__doc__ == rc.__doc__
+    assert dc.__match_args__ == rc.__match_args__
+    assert [f.name for f in dataclasses.fields(dc)] == [f.name for f in dataclasses.fields(rc)]
+    assert dataclasses.is_dataclass(rc)
+    made = []
+    for args in args_list:
+        a, b = outcome(lambda: dc(*args)), outcome(lambda: rc(*args))
+        assert a == b, args
+        if a[0] == "value":
+            made.append((dc(*args), rc(*args), args))
+    for d1, r1, args in made:
+        assert repr(d1) == repr(r1)
+        assert outcome(lambda: hash(d1))[0] == outcome(lambda: hash(r1))[0]
+        if outcome(lambda: hash(d1))[0] == "value":
+            assert hash(d1) == hash(d1.__class__(*args)) and hash(r1) == hash(
+                r1.__class__(*args))
+        assert dataclasses.asdict(d1) == dataclasses.asdict(r1)
+        for d2, r2, _ in made:
+            assert (d1 == d2) == (r1 == r2)
+            assert (d1 != d2) == (r1 != r2)
+        assert (d1 == 3) == (r1 == 3)
+        for f in dataclasses.fields(dc):
+            d, r = dc(*args), rc(*args)
+            assert outcome(lambda: setattr(d, f.name, 7)) == outcome(lambda: setattr(r, f.name, 7))
+            assert outcome(lambda: repr(d)) == outcome(lambda: repr(r))
+            assert outcome(lambda: delattr(d, f.name)) == outcome(lambda: delattr(r, f.name))
+        d, r = dc(*args), rc(*args)
+        assert outcome(lambda: setattr(d, "other", 1)) == outcome(lambda: setattr(r, "other", 1))
+
+
+BODIES = [
+    ("plain", '''
+    @DEC
+    class C:
+        """A class."""
+        a: int
+        b: float = 2.5
+        c: list = field(default_factory=list)
+    ''', [(1,), (1, 3.0), (1, 3.0, [4]), (), (1, 2, 3, 4)]),
+    ("flags", '''
+    @DEC
+    class C:
+        """Fields out of repr, out of comparison, out of __init__, out of the hash."""
+        a: int
+        b: int = field(default=0, repr=False)
+        c: int = field(default=0, compare=False)
+        d: int = field(default=9, init=False)
+        e: dict = field(default_factory=dict, init=False)
+        f: int = field(default=1, hash=False)
+    ''', [(1,), (1, 2), (1, 2, 3), (1, 2, 4), (2, 0, 0, 1), (1, 0, 0, 5)]),
+    ("post_init", '''
+    @DEC
+    class C:
+        """__post_init__ sees the fields."""
+        a: int
+        b: int = 0
+        def __post_init__(self):
+            object.__setattr__(self, "sum", self.a + self.b)
+            if self.a < 0:
+                raise ValueError("a < 0")
+    ''', [(1,), (1, 2), (-1,)]),
+    ("own methods", '''
+    @DEC
+    class C:
+        """It writes its own repr, eq and hash."""
+        a: int
+        def __repr__(self):
+            return "mine"
+        def __eq__(self, other):
+            return True
+        def __hash__(self):
+            return 5
+    ''', [(1,), (2,)]),
+    ("own eq, no hash", '''
+    @DEC
+    class C:
+        """Its own eq and no hash: unhashable, frozen or not."""
+        a: int
+        def __eq__(self, other):
+            return isinstance(other, C)
+    ''', [(1,), (2,)]),
+    ("no doc", '''
+    @DEC
+    class C:
+        a: int
+        b: str = "x"
+    ''', [(1,), (1, "y")]),
+    ("empty", '''
+    @DEC
+    class C:
+        """No fields."""
+    ''', [(), (1,)]),
+    ("one field", '''
+    @DEC
+    class C:
+        """One field: compared and hashed as a 1-tuple."""
+        a: object
+    ''', [(1,), (1.0,), (float("nan"),), ((1, 2),)]),
+]
+
+
+@pytest.mark.parametrize("frozen", [False, True])
+@pytest.mark.parametrize("name,body,args", BODIES, ids=[b[0] for b in BODIES])
+def test_a_record_is_its_dataclass(name, body, args, frozen):
+    dc, rc = twins(body, frozen)
+    assert_alike(dc, rc, args)
+
+
+@pytest.mark.parametrize("frozen", [False, True])
+def test_inheritance_between_records(frozen):
+    base = '''
+    @DEC
+    class Base:
+        """The base."""
+        a: int
+        b: int = 1
+    '''
+    body = '''
+    @DEC
+    class C(Base):
+        """Adds a field and replaces a default."""
+        c: int = 3
+        b: int = 2
+    '''
+    dc, rc = twins(body, frozen, base)
+    assert_alike(dc, rc, [(1,), (1, 5), (1, 5, 6), ()])
+    d, r = dc(1), rc(1)
+    assert repr(dataclasses.replace(d, c=9)) == repr(dataclasses.replace(r, c=9))
+
+
+def test_a_plain_subclass_keeps_the_records_methods():
+    for dec in (dataclasses.dataclass(frozen=True), record(frozen=True)):
+        @dec
+        class P:
+            """P."""
+            a: int
+
+        class Q(P):
+            pass
+
+        q = Q(1)
+        assert repr(q) == "test_a_plain_subclass_keeps_the_records_methods.<locals>.Q(a=1)"
+        assert q != P(1)
+        q.other = 2  # a plain subclass may add attributes, not assign fields
+        with pytest.raises(dataclasses.FrozenInstanceError):
+            q.a = 2
+
+
+@pytest.mark.parametrize("body,message", [
+    ('''
+    @DEC
+    class C:
+        """A field without a default after one with."""
+        a: int = 0
+        b: int
+    ''', "non-default argument 'b' follows default argument"),
+])
+def test_refused_as_dataclasses_refuses(body, message):
+    for dec in (dataclasses.dataclass, record):
+        with pytest.raises(TypeError, match=message):
+            exec(textwrap.dedent(body), {"DEC": dec, "field": dataclasses.field,
+                                         "__name__": __name__})
+
+
+@pytest.mark.parametrize("body", [
+    '''
+    from dataclasses import InitVar
+    @record
+    class C:
+        a: InitVar[int]
+    ''',
+    '''
+    from dataclasses import KW_ONLY
+    @record
+    class C:
+        a: int
+        _: KW_ONLY
+        b: int = 0
+    ''',
+    '''
+    @dataclasses.dataclass
+    class B:
+        a: int
+    @record
+    class C(B):
+        b: int = 0
+    ''',
+    '''
+    @record
+    class B:
+        a: int
+    @record(frozen=True)
+    class C(B):
+        b: int = 0
+    ''',
+    '''
+    @record(frozen=True)
+    class C:
+        a: int
+        def __setattr__(self, name, value):
+            pass
+    ''',
+])
+def test_what_records_do_not_have_is_refused(body):
+    with pytest.raises(TypeError):
+        exec(textwrap.dedent(body), {"record": record, "dataclasses": dataclasses,
+                                     "__name__": __name__})
+
+
+KINDS = st.sampled_from(["plain", "default", "factory"])
+FIELD = st.tuples(KINDS, st.booleans(), st.booleans(), st.booleans())  # repr, compare, init
+
+
+@settings(max_examples=60, deadline=None)
+@given(specs=st.lists(FIELD, max_size=6), frozen=st.booleans(),
+       values=st.lists(st.lists(st.integers(-3, 3), max_size=7), min_size=1, max_size=4))
+def test_random_records_are_their_dataclasses(specs, frozen, values):
+    lines = []
+    for i, (kind, in_repr, compared, init) in enumerate(specs):
+        if kind == "plain" and not init:
+            kind = "default"  # a field out of __init__ needs a value
+        default = {"plain": "", "default": "default=i,", "factory": "default_factory=list,"}[kind]
+        lines.append(f"    f{i}: object = field({default.replace('i', str(i))} repr={in_repr}, "
+                     f"compare={compared}, init={init})")
+    body = "@DEC\nclass C:\n    \"\"\"Random.\"\"\"\n" + ("\n".join(lines) or "    pass") + "\n"
+    made = []
+    for dec in (dataclasses.dataclass(frozen=frozen), record(frozen=frozen)):
+        ns = {"DEC": dec, "field": dataclasses.field, "__name__": __name__}
+        made.append(outcome(lambda: exec(body, ns)) and ns.get("C"))
+    dc, rc = made
+    assert (dc is None) == (rc is None)
+    if dc is not None:
+        assert_alike(dc, rc, [tuple(v) for v in values])
+
+
+def test_the_package_makes_records_not_dataclasses():
+    """Every class of the package is a record, with a docstring: a dataclass would cost
+    every command's start-up 0.4-1 ms, a record without a docstring the signature
+    dataclasses makes its docstring from (the module doc)."""
+    dataclasses_, docless = [], []
+    for path in SRC.rglob("*.py"):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ClassDef):
+                for dec in node.decorator_list:
+                    name = getattr(dec.func if isinstance(dec, ast.Call) else dec, "id", None) or \
+                        getattr(dec.func if isinstance(dec, ast.Call) else dec, "attr", None)
+                    where = f"{path.relative_to(SRC)}:{node.lineno} {node.name}"
+                    if name == "dataclass":
+                        dataclasses_.append(where)
+                    if name == "record" and not ast.get_docstring(node):
+                        docless.append(where)
+    assert dataclasses_ == [] and docless == []
