@@ -504,7 +504,7 @@ def test_rs274_carries_inf_or_nan_where_deltakins_refuses(tmp_path, text, line, 
 def test_the_last_guard_catches_what_the_fast_path_would_let_through(tmp_path, monkeypatch):
     """The C fast path hands over any line whose commands are not finite; were it not
     to, the interpreter still makes no command of it."""
-    from deltakins.gcode import interp
+    from deltakins.gcode import interp_fast
 
     class Corrupting:  # the C library, with a fast path that writes a NaN
         def __getattr__(self, name):
@@ -516,8 +516,8 @@ def test_the_last_guard_catches_what_the_fast_path_would_let_through(tmp_path, m
                 cmds[2].v[1] = math.nan
             return done
 
-    real = interp.lib
-    monkeypatch.setattr(interp, "lib", Corrupting())
+    real = interp_fast.lib
+    monkeypatch.setattr(interp_fast, "lib", Corrupting())
     path = write(tmp_path, "G21 F100\nG1 X1\nG1 X2\nG1 X3\nM2\n")
     commands, error = run(path)
     assert str(error) == f"{path}:4: internal: the fast path computed a value that is not finite"
