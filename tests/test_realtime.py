@@ -76,6 +76,25 @@ def test_latency_test_command():
     assert "p50" in out and "p99" in out and "histogram" in out and "steps/s" in out
 
 
+def test_the_latency_verdict():
+    """latency-test's checks and verdict, as hal.realtime gives them to the command."""
+    from deltakins.hal.realtime import (LATENCY_TEST_MAX_SECONDS, jitter_verdict, latency_problem,
+                                        max_step_rate)
+
+    assert latency_problem(25_000, 1_000_000, 5.0) is None
+    assert latency_problem(0, 1_000_000, 5.0) is None  # no base thread
+    assert latency_problem(500, 1_000_000, 5.0) == (
+        "the base period 500 ns is not within 1000..1000000000 ns (or 0: no base thread)")
+    assert "must be shorter than the servo period" in latency_problem(1_000_000, 1_000_000, 1.0)
+    assert latency_problem(25_000, 1_000_000, 2 * LATENCY_TEST_MAX_SECONDS).startswith("--seconds")
+    assert latency_problem(25_000, 1_000_000, 0.0).startswith("--seconds")
+    assert [jitter_verdict(j) for j in (19.9, 20.0, 49.9, 50.0)] == [
+        "very good", "usable for software step generation", "usable for software step generation",
+        "poor: use servo-thread-only control or hardware step generation"]
+    assert abs(max_step_rate(25_000, 0.0) - 20_000.0) < 1e-6  # 1 / (2 * 25 us)
+    assert abs(max_step_rate(20_000, 5.0) - 20_000.0) < 1e-6  # 1 / (2 * (20 + 5) us)
+
+
 def test_run_realtime_is_paced(tmp_path):
     from deltakins.run import run_program
 

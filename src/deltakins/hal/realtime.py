@@ -8,7 +8,9 @@ drift), a coarse ``time.sleep`` to shortly before the deadline and a busy-spin f
 rest (the scheduler's wake-up latency is far larger than the spin), the garbage
 collector frozen (a collection pause would be an overrun), and SCHED_FIFO plus a pinned
 CPU when the process is allowed them.  What it achieved is measured, not assumed: the
-per-tick jitter and the overruns come back in :class:`PacerStats`.
+per-tick jitter and the overruns come back in :class:`PacerStats`; what a measured jitter
+means for a machine (LinuxCNC's latency-test verdict) is :func:`jitter_verdict` and
+:func:`max_step_rate`.
 """
 from __future__ import annotations
 
@@ -22,7 +24,16 @@ from typing import Callable, Dict, Optional
 import numpy as np
 
 from .core import Hal, HalError
+from .. import limits
 from ..records import record
+
+# LinuxCNC's Integrator Manual (latency-test): max jitter under ~20 us is very good,
+# 20-50 us still usable for software step generation, more is poor (use servo-only
+# control or hardware step generation)
+JITTER_GOOD_US, JITTER_USABLE_US = 20.0, 50.0
+
+#: the longest latency test (s)
+LATENCY_TEST_MAX_SECONDS = 86400.0
 
 
 @record
@@ -203,3 +214,34 @@ def run_realtime(hal: Hal, seconds: Optional[float], *, until: Optional[Callable
         stats.threads[t.name] = ThreadStats(t.name, t.period, len(j), over[t.name], j,
                                             dls[t.name].array())
     return stats
+
+
+def latency_problem(base: int, servo: int, seconds: float) -> Optional[str]:
+    """What is wrong with a latency test of a base and a servo thread of these periods
+    (ns; base 0: none) run for ``seconds`` (worded for deltakins latency-test), or None."""
+    lo, hi = limits.MIN_THREAD_PERIOD_NS, limits.MAX_THREAD_PERIOD_NS
+    for name, period in (("base", base), ("servo", servo)):
+        if not lo <= period <= hi and not (name == "base" and period == 0):
+            return f"the {name} period {period} ns is not within {lo}..{hi} ns" + (
+                " (or 0: no base thread)" if name == "base" else "")
+    if base >= servo:
+        return f"the base period ({base} ns) must be shorter than the servo period ({servo} ns)"
+    if not 0 < seconds <= LATENCY_TEST_MAX_SECONDS:
+        return f"--seconds {seconds:g} is not within (0, {LATENCY_TEST_MAX_SECONDS:g}]"
+    return None
+
+
+def jitter_verdict(max_jitter_us: float) -> str:
+    """What the threads' max jitter (us) means, by LinuxCNC's measure."""
+    return ("very good" if max_jitter_us < JITTER_GOOD_US else
+            "usable for software step generation" if max_jitter_us < JITTER_USABLE_US else
+            "poor: use servo-thread-only control or hardware step generation")
+
+
+def max_step_rate(base_period: int, max_jitter_us: float) -> float:
+    """Software stepgen's highest step rate (steps/s) on a base thread of this period
+    (ns) with this max jitter (us)."""
+    # software stepgen makes at most one step edge per base period and a step needs a
+    # high and a low, each of which may come late by the jitter J: so at best one step
+    # per 2 * (base_period + J), i.e. max step rate = 1 / (2 * (base_period + J))
+    return 1.0 / (2.0 * (base_period * 1e-9 + max_jitter_us * 1e-6))

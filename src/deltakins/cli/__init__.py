@@ -1,0 +1,104 @@
+"""The ``deltakins`` command.
+
+Exit status: 0 success, 1 checked and refused (e.g. a point outside the workspace),
+2 bad input (usage, a config or program error).  Later subcommands plug into
+:func:`build_parser` (in .parser; each subcommand's function in its module: kins, gcode,
+run, latency, calibrate, workspace, linuxcnc).
+"""
+from __future__ import annotations
+
+import os
+import sys
+from typing import List, Optional
+
+from .parser import COMMANDS, _Parser, _parse, build_parser
+
+# what callers take from deltakins.cli: the command, its parser (and _Parser: tests/test_cli.py),
+# its exit statuses
+__all__ = ["main", "build_parser", "COMMANDS", "_Parser", "Interrupted", "OUTPUT_OPTIONS",
+           "EXIT_OK", "EXIT_REFUSED", "EXIT_BAD_INPUT"]
+
+EXIT_OK, EXIT_REFUSED, EXIT_BAD_INPUT = 0, 1, 2
+
+
+class Interrupted(BaseException):
+    """SIGTERM, raised in the main thread as SIGINT raises KeyboardInterrupt."""
+
+    status = 143
+
+
+def _on_sigterm(signum, frame):
+    raise Interrupted()
+
+
+#: the options whose value is a file the command writes
+OUTPUT_OPTIONS = ("trace", "vcd", "rrd", "json", "png", "output", "truth")
+
+
+def _kept(args) -> str:
+    """What an interrupted command left: each output as it was before (outputs are
+    renamed into place only when complete)."""
+    parts = []
+    for name in OUTPUT_OPTIONS:
+        path = getattr(args, name, None)
+        if isinstance(path, str) and path:
+            parts.append(f"{path} {'kept as it was' if os.path.exists(path) else 'not written'}")
+    return "; ".join(parts) if parts else "nothing was written"
+
+
+def _one_blas_thread() -> None:
+    """numpy's BLAS on one thread, unless the environment says otherwise or numpy is
+    in already (a script calling main): deltakins' matrices are small (3x3 Jacobians,
+    calibration's few hundred rows), far below where a second BLAS thread pays, and
+    OpenBLAS's idle threads spin after each call, taking the core a run's HAL and
+    viewer threads share (measured: 7 % of a run's wall time on 2 cores)."""
+    if "numpy" not in sys.modules:
+        os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+
+def main(argv: Optional[List[str]] = None) -> int:
+    # Leading negative numbers ("deltakins ik 0 0 -900") are values, not options.
+    args = _parse(sys.argv[1:] if argv is None else list(argv))
+    _one_blas_thread()
+    import signal
+    import threading
+
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGTERM, _on_sigterm)
+    try:
+        return args.func(args)
+    except _loaded("config", "ConfigError") as exc:  # FILE:LINE: message, as a program's errors
+        print(str(exc), file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except _loaded("kinematics", "WorkspaceError", "SingularPoseError") as exc:
+        print(f"deltakins {args.command}: {exc}", file=sys.stderr)
+        return EXIT_REFUSED
+    except OSError as exc:  # an output file that cannot be written (a missing folder, say)
+        if isinstance(exc, BrokenPipeError):  # the reader went away (deltakins canon | head)
+            return _broken_pipe()
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"deltakins {args.command}: {where}cannot write: {exc.strerror or exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print(f"\ndeltakins {args.command}: interrupted (SIGINT): {_kept(args)}", file=sys.stderr)
+        return 130
+    except Interrupted:
+        print(f"deltakins {args.command}: terminated (SIGTERM): {_kept(args)}", file=sys.stderr)
+        return Interrupted.status
+
+
+def _loaded(module: str, *names: str) -> tuple:
+    """The exception classes ``names`` of ``deltakins.<module>`` if it was imported, else
+    none: an exception of a module never imported cannot have been raised (and a command
+    that does not need the module, ``deltakins canon``, does not import it, nor numpy)."""
+    found = sys.modules.get(f"{__package__.rpartition('.')[0]}.{module}")
+    return tuple(getattr(found, n) for n in names) if found is not None else ()
+
+
+def _broken_pipe() -> int:
+    try:  # nothing more can reach the reader: quiet the interpreter's own flush at exit
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except OSError:
+        pass
+    return 141
