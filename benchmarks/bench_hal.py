@@ -43,7 +43,7 @@ ROUNDS = 5
 def planned_blocks(ini: Ini, period: float):
     robot = Delta.from_ini(ini)
     start = home_point(ini, robot)
-    return list(Planner(robot, limits_from_ini(ini), period).run(segments(interpret(PROGRAM), start=start)))
+    return list(Planner(robot, limits_from_ini(ini), period).plan(segments(interpret(PROGRAM), start=start)))
 
 
 def sim_hal(ini: Ini, blocks):

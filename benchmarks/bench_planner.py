@@ -21,7 +21,7 @@ from pathlib import Path
 
 import deltakins as dk
 from deltakins.gcode import interpret
-from deltakins.planner import Limits, Line, Planner, limits_from_ini, plan_program, segments
+from deltakins.planner import MotionLimits, Line, Planner, limits_from_ini, plan_program, segments
 from deltakins.planner.reference import toppra_time
 from deltakins.planner.trajectory import Chain
 
@@ -64,7 +64,7 @@ def standard_cycle(robot, machine):
     total = max(b.t[-1] for b in blocks if len(b.t))
     cycle = total / 3
     # the bound: the same blended chains, joint limits only, time-optimal by toppra
-    joint_only = Limits(machine.joint_velocity, machine.joint_acceleration)
+    joint_only = MotionLimits(machine.joint_velocity, machine.joint_acceleration)
     planner = Planner(robot, joint_only, traverse=machine.linear_velocity)
     planner.tolerance = 5.0
     moves = [i for i in segments(interpret(prog)) if isinstance(i, Line)][1:]

@@ -36,7 +36,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
 
 from deltakins.pipeline import Machine, Program  # noqa: E402
-from deltakins.planner.segments import Line, Source  # noqa: E402
+from deltakins.planner.path import Line, Source  # noqa: E402
 
 PERIOD = 0.001
 LINEAR_JERK = 1e6   # mm/s^3
@@ -118,7 +118,7 @@ def _straight(machine, length, limits) -> float:
     planner = machine.planner(limits)
     a = np.array([-length / 2, 0.0, -1000.0, 0.0])
     b = np.array([length / 2, 0.0, -1000.0, 0.0])
-    blocks = list(planner.run([Line(a, b, False, 1e9, Source("bench", 1))]))
+    blocks = list(planner.plan([Line(a, b, False, 1e9, Source("bench", 1))]))
     t = np.concatenate([bl.t for bl in blocks])
     x = np.concatenate([bl.points[:, 0] for bl in blocks])
     return float(t[np.flatnonzero(x == b[0])[0]])
@@ -127,7 +127,7 @@ def _straight(machine, length, limits) -> float:
 def planned(config: Path, program: Path):
     machine = Machine.from_config(config)
     planner = machine.planner()
-    blocks = [b for b in planner.run(Program(machine, program).items()) if len(b.t)]
+    blocks = [b for b in planner.plan(Program(machine, program).items()) if len(b.t)]
     points = np.concatenate([b.points for b in blocks])
     joints = np.concatenate([b.joints for b in blocks])
     return planner.time, points, joints

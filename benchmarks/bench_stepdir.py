@@ -35,7 +35,7 @@ PARPORT = ROOT / "configs" / "parport.ini"
 def hal_alone(ini: Ini, program: Path, batch: bool) -> tuple:
     robot = Delta.from_ini(ini)
     period = ini.number("EMCMOT", "SERVO_PERIOD") * 1e-9
-    blocks = list(Planner(robot, limits_from_ini(ini), period).run(
+    blocks = list(Planner(robot, limits_from_ini(ini), period).plan(
         segments(interpret(program), start=home_point(ini, robot))))
     hal, motion = wire(ini, iter(blocks))
     hal.batch = batch

@@ -37,8 +37,8 @@ from pathlib import Path
 import numpy as np
 
 import deltakins as dk
-from deltakins.workspace import Limits, analyse, evaluate, scan
-from deltakins.workspace.scan import _grid
+from deltakins.workspace import WorkspaceLimits, analyse, evaluate, scan
+from deltakins.workspace.grid import _grid
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
@@ -51,7 +51,7 @@ TARGET_REPORT_S = 5.0
 BLOCK = 65536
 
 
-def numpy_scan(ref: RefDelta, lim: Limits, P: np.ndarray):
+def numpy_scan(ref: RefDelta, lim: WorkspaceLimits, P: np.ndarray):
     """flags and (conditioning, det_x, det_theta, speed, force) of tool points P (n, 3),
     in numpy, with the reference model."""
     theta = ref.inverse(P)
@@ -123,7 +123,7 @@ def main() -> None:
         args.resolution, args.numpy_points = 25.0, 20_000
 
     robot = dk.Delta.from_ini(SIM)
-    lim = Limits.from_ini(SIM)
+    lim = WorkspaceLimits.from_ini(SIM)
     ref = RefDelta.from_chains(robot.chains, robot.lE)
     threads = dk.get_num_threads()
     ws = scan(robot, lim, args.resolution)

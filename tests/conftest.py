@@ -25,13 +25,15 @@ def modules():
     """deltakins.so, built by the command a user runs (deltakins linuxcnc install
     --dest), in a folder LinuxCNC's unprivileged rtapi_app may read (pytest's tmp_path
     is root's alone): laid over LinuxCNC's module folder by halrun.py and
-    lcnc_session.py."""
+    lcnc_session.py.  The one fixture of LinuxCNC's: its tests are marked
+    ``linuxcnc("module")`` or ``linuxcnc("session", "module")``."""
     import os
     import shutil
     import tempfile
 
     from support.hostile import deltakins, expect
 
+    linuxcnc.require("module")
     folder = tempfile.mkdtemp(prefix="deltakins-modules-", dir="/tmp")
     os.chmod(folder, 0o755)
     try:
@@ -46,9 +48,3 @@ def pytest_runtest_setup(item):
     for mark in item.iter_markers("linuxcnc"):
         linuxcnc.require(*mark.args)
 
-
-@pytest.fixture
-def lcnc():
-    """LinuxCNC as the peer, for a test marked ``linuxcnc``: what is installed and how its
-    parts are run (support.linuxcnc, .halrun, .rs274, .lcnc_session)."""
-    return linuxcnc

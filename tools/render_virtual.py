@@ -1,5 +1,5 @@
 """Render docs/virtual_robot.png and docs/virtual_plots.png: the virtual robot
-(deltakins.virtual.geometry) running gcode/pick_and_place.ngc on configs/sim.ini.
+(deltakins.targets.virtual.geometry) running gcode/pick_and_place.ngc on configs/sim.ini.
 
 `deltakins.run.run_program` executes the program through sim.ini's HAL with a trace;
 virtual_robot.png draws the robot at three poses of it (at the first pick, on a
@@ -24,7 +24,7 @@ from deltakins.check import CheckConfig  # noqa: E402
 from deltakins.gcode import interpret  # noqa: E402
 from deltakins.planner import Arc, Line, segments  # noqa: E402
 from deltakins.run import home_point, run_program  # noqa: E402
-from deltakins.virtual.geometry import (  # noqa: E402
+from deltakins.targets.virtual.geometry import (  # noqa: E402
     BoxShape,
     obstacle_shapes,
     parallelogram_width,

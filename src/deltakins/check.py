@@ -26,7 +26,7 @@ from .config import ConfigError, Ini, joint_count, machine_units, mm_per_unit, p
 from ._kins import ffi, lib
 from .kinematics import Delta
 from .planner import Arc, Line
-from .planner.segments import path_key, remember
+from .planner.path import path_key, remember
 from .records import record
 
 AXES = "XYZABCUVW"  # a point's coordinates, in order

@@ -34,8 +34,8 @@ from .kinematics import Delta
 from .planner import Arc, Block, Dwell, Line, Planner, PlanError, Wait, limits_from_ini, segments
 from .planner.plan import planner_note
 from .planner.trajectory import Profiles
-from .planner.segments import Analog, Coolant, Output, no_xyz_travel
-from .planner.topp import Limits
+from .planner.path import Analog, Coolant, Output, no_xyz_travel
+from .planner.topp import MotionLimits
 from .records import record
 
 HOME = "home"
@@ -47,7 +47,7 @@ class Machine:
 
     ini: Ini
     robot: Delta
-    limits: Limits
+    limits: MotionLimits
     period: float               # s: the servo period
     home: np.ndarray            # (x, y, z, a, ...): the tool at the joints' [JOINT_n]HOME
     check: CheckConfig
@@ -104,7 +104,7 @@ class Machine:
         """The machine's length unit, [TRAJ]LINEAR_UNITS: "mm" or "in"."""
         return self.check.units
 
-    def planner(self, limits: Optional[Limits] = None) -> Planner:
+    def planner(self, limits: Optional[MotionLimits] = None) -> Planner:
         # the planner's grid: about 2 mm, in the machine's unit
         spacing = 2.0 / mm_per_unit(self.units)
         # the chains' profiles are shared by the machine's planners (the check's and
@@ -257,7 +257,7 @@ class _Hopeless(Exception):
 
 def verify(machine: Machine, program, *, start: Union[str, Sequence[float], None] = HOME,
            timing: bool = True, keep_samples: int = 0,
-           planner_limits: Optional[Limits] = None) -> Verified:
+           planner_limits: Optional[MotionLimits] = None) -> Verified:
     """Every violation of the program on this machine (see the module doc).  Raises
     GCodeError for a program that cannot be read, ConfigError for a bad config.
     ``keep_samples``: keep the planned blocks while they hold at most this many servo
@@ -274,7 +274,7 @@ def verify(machine: Machine, program, *, start: Union[str, Sequence[float], None
     sampled: Optional[Block] = None  # the last block with samples (the jerk's lead)
     try:
         try:
-            for block in planner.run(items):
+            for block in planner.plan(items):
                 if timing:
                     check_block_timing(machine.check, machine.limits, block, previous, report)
                     check_block_jerk(machine.check, machine.limits, block, sampled, report)
@@ -411,7 +411,7 @@ def plan(machine: Machine, program, verified: Verified,
     items = prog.items()
     if verified.waits:
         items = _rechecked(machine, items)
-    return machine.planner().run(items)
+    return machine.planner().plan(items)
 
 
 def _rechecked(machine: Machine, items: Iterable) -> Iterator:

@@ -13,7 +13,7 @@ from typing import List, Optional
 import numpy as np
 
 from . import limits as resource
-from . import stepdir
+from .targets.stepper import stepdir
 from .config import ConfigError, Ini, joint_count, machine_units, mm_per_unit, point_width
 from .files import Outputs
 from .hal import Hal, HalError, Halcmd
@@ -229,7 +229,7 @@ def _run(machine: Machine, program, paths: dict, realtime: bool, viewer: bool, s
     blocks = plan(machine, program, verified, wait_result=lambda wait: _wait_result(live, wait))
     rrd = paths["rrd"][1] if "rrd" in paths else None
     if rrd or viewer:
-        from .virtual.recorder import require_rerun
+        from .targets.virtual.recorder import require_rerun
         require_rerun()
     if "vcd" in paths:
         stepdir.require_pyvcd()
@@ -259,11 +259,11 @@ def _run(machine: Machine, program, paths: dict, realtime: bool, viewer: bool, s
 
 class TraceRecorder:
     """The virtual robot of a LinuxCNC vismach model (loadusr rotarydelta): a rerun
-    recording (deltakins.virtual.recorder) fed from motion's trace, every
+    recording (deltakins.targets.virtual.recorder) fed from motion's trace, every
     [DISPLAY]SAMPLE_PERIOD (20 ms where none), as the sampler feeds vrobot."""
 
     def __init__(self, machine: Machine, hal: Hal):
-        from .virtual.recorder import Recorder, Seen
+        from .targets.virtual.recorder import Recorder, Seen
 
         options = hal.run_options
         self.recorder = Recorder(machine.ini.path, rrd=options.get("rrd"),
@@ -278,7 +278,7 @@ class TraceRecorder:
         self.seen = Seen()
 
     def __call__(self, t, cmd, fb, pts, line) -> None:
-        from .virtual.recorder import forward_events
+        from .targets.virtual.recorder import forward_events
 
         k = np.arange(self.count, self.count + len(t))
         self.count += len(t)
@@ -304,7 +304,7 @@ def _execute(machine: Machine, hal: Hal, motion: Motion, stream: TraceStream, ve
         if "rotarydelta" not in hal.components:
             raise ConfigError(ini.path, ini.line_of("HAL", "HALFILE"),
                               "--rrd/--viewer: the HAL files load no virtual robot (loadusr ... "
-                              "deltakins.virtual.vrobot, as hal/sim.hal does, or LinuxCNC's "
+                              "deltakins.targets.virtual.vrobot, as hal/sim.hal does, or LinuxCNC's "
                               "vismach model, loadusr rotarydelta)")
         # LinuxCNC's vismach model of a rotary delta: deltakins' virtual robot draws it,
         # from motion's trace as it streams

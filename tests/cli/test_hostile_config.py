@@ -28,8 +28,8 @@ from deltakins import limits
 from deltakins.check import CheckConfig
 from deltakins.config import ConfigError, Ini
 from deltakins.planner import limits_from_ini
-from deltakins.virtual.geometry import obstacle_shapes, parallelogram_width
-from deltakins.workspace.scan import Limits as WorkspaceLimits
+from deltakins.targets.virtual.geometry import obstacle_shapes, parallelogram_width
+from deltakins.workspace import WorkspaceLimits
 
 SIM = ROOT / "configs" / "sim.ini"
 PARPORT = ROOT / "configs" / "parport.ini"

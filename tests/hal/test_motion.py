@@ -20,7 +20,7 @@ def machine(tmp_path, program):
     robot = dk.Delta.from_ini(ini)
     start = np.append(robot.forward([0.0, 0.0, 0.0]), 0.0)
     planner = Planner(robot, limits_from_ini(ini), 0.001)
-    blocks = list(planner.run(segments(interpret(path), start=start)))
+    blocks = list(planner.plan(segments(interpret(path), start=start)))
     h = Hal()
     motion = Motion(h, iter(blocks))
     h.newthread("servo-thread", 1_000_000)

@@ -275,7 +275,7 @@ def program_blocks():
     ini = Ini.read(SIM)
     robot = Delta.from_ini(ini)
     start = home_point(ini, robot)
-    return list(Planner(robot, limits_from_ini(ini), PERIOD * 1e-9).run(
+    return list(Planner(robot, limits_from_ini(ini), PERIOD * 1e-9).plan(
         segments(interpret(PROGRAM), start=start)))
 
 
@@ -400,7 +400,7 @@ def test_the_stepper_machine_is_the_python_modules():
     base thread, the feedback from the drivers; its following-error limits checked."""
     ini = Ini.read(PARPORT)
     robot = Delta.from_ini(ini)
-    plan = Planner(robot, limits_from_ini(ini), PERIOD * 1e-9).run(
+    plan = Planner(robot, limits_from_ini(ini), PERIOD * 1e-9).plan(
         segments(interpret(PROGRAM), start=home_point(ini, robot)))
     blocks = list(itertools.islice(plan, 5))
     hal, motion, _ = run_both(blocks, hal_text=(ROOT / "hal" / "parport.hal").read_text(),

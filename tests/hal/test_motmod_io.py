@@ -16,7 +16,7 @@ from support.halrun import halrun, table
 from deltakins.config import Ini
 from deltakins.hal import Hal, Halcmd, HalError, HalFileError
 from deltakins.hal.motion import Motion, motmod_args, parse_args
-from deltakins.planner.segments import Source
+from deltakins.planner.path import Source
 from deltakins.planner.trajectory import Block, Event
 from deltakins.run import wire
 

@@ -742,7 +742,7 @@ def test_calibrate_folds(meas, tmp_path, capsys, folds, text):
 
 
 def test_plan_dwell_is_written_without_an_exponent():
-    from deltakins.calibration.plan import _plain
+    from deltakins.calibration.planning import _plain
     assert [_plain(v) for v in (2.0, 1.5, 0.001, 1234567.0, 0.0000004)] == \
         ["2", "1.5", "0.001", "1234567", "0"]
 

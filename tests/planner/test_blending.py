@@ -537,5 +537,5 @@ def test_a_move_beyond_any_workspace_is_a_plan_error_at_its_line():
     near = Line(START.copy(), np.array([10.0, 0, -1000, 0]), False, 100.0, Source("p.ngc", 3))
     far = Line(near.end, np.array([1e301, 0, -1000, 0]), False, 100.0, Source("p.ngc", 4))
     with pytest.raises(PlanError, match=r"^p\.ngc:4: the move goes beyond any workspace") as err:
-        list(Planner(ROBOT, LIMITS).run([near, far]))
+        list(Planner(ROBOT, LIMITS).plan([near, far]))
     assert err.value.kind == "workspace"

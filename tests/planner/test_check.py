@@ -12,7 +12,7 @@ from support import ROOT
 import deltakins as dk
 from deltakins.check import CheckConfig, check_program
 from deltakins.config import Ini
-from deltakins.planner import Limits, limits_from_ini
+from deltakins.planner import MotionLimits, limits_from_ini
 
 SIM = (ROOT / "configs" / "sim.ini").read_text()
 RELAXED = {"MIN_LIMIT = -60.0": "MIN_LIMIT = -90.0", "SWING_LIMIT = 35.0": "SWING_LIMIT = 60.0",
@@ -99,7 +99,7 @@ def test_joint_speed_and_acceleration_of_the_planned_trajectory(tmp_path):
     trajectory is caught at the lines where it is too fast."""
     cfg = CheckConfig.from_ini(config(tmp_path))
     machine = limits_from_ini(cfg.ini)
-    doubled = Limits([2 * v for v in machine.joint_velocity], [2 * a for a in machine.joint_acceleration],
+    doubled = MotionLimits([2 * v for v in machine.joint_velocity], [2 * a for a in machine.joint_acceleration],
                      2 * machine.linear_velocity, 2 * machine.linear_acceleration)
     prog = program(tmp_path, "G1 X-300 Y-300 Z-1100 F60000\nG4 P0.1\nG1 X300 Y300 Z-900\nG4 P0.1")
     found = check_program(prog, cfg, planner_limits=doubled)

@@ -14,7 +14,7 @@ import pytest
 from support.hostile import SIM, config, deltakins, expect, program
 import deltakins as dk
 from deltakins.planner.blend import corner
-from deltakins.planner.segments import Line, Source, segments
+from deltakins.planner.path import Line, Source, segments
 from deltakins.gcode import interpret
 from deltakins.run import run_program
 

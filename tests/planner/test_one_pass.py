@@ -53,7 +53,7 @@ def _blocks(machine: Machine, path, profiles=None):
     planner = machine.planner()
     if profiles is not None:
         planner.profiles = profiles
-    return list(planner.run(Program(machine, path).items())), planner
+    return list(planner.plan(Program(machine, path).items())), planner
 
 
 @pytest.mark.parametrize("dwell", ["G4 P0.035", ""], ids=["dwells", "blended"])
@@ -103,7 +103,7 @@ def test_a_program_checked_then_run_is_planned_once(tmp_path):
     verify(machine, path)
     profiles = machine.planner().profiles
     before = dict(profiles._kept)
-    planned_again = list(machine.planner().run(Program(machine, path).items()))
+    planned_again = list(machine.planner().plan(Program(machine, path).items()))
     assert planned_again and profiles._kept.keys() == before.keys()  # nothing new planned
 
 

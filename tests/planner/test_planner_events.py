@@ -11,7 +11,7 @@ from support import ROOT
 
 import deltakins as dk
 from deltakins.planner import PlanError, Planner, limits_from_ini, plan_program
-from deltakins.planner.segments import Analog, Line, Source, Spindle
+from deltakins.planner.path import Analog, Line, Source, Spindle
 
 SIM = ROOT / "configs" / "sim.ini"
 ROBOT = dk.Delta.from_ini(SIM)
@@ -226,7 +226,7 @@ def test_task_latency_delays_the_non_synchronised_events_holding_the_point(tmp_p
     from deltakins.planner import segments
     planner = Planner(ROBOT, LIMITS, T)
     planner.task_latency = 0.02
-    blocks = list(planner.run(segments(interpret(path), start=START)))
+    blocks = list(planner.plan(segments(interpret(path), start=START)))
     (event,) = events(blocks, "output")
     moving, t, points = motion(blocks)
     stop = moving[0].t[-1]
@@ -243,7 +243,7 @@ def test_task_latency_delays_the_non_synchronised_events_holding_the_point(tmp_p
 def test_a_non_finite_value_for_an_output_is_a_plan_error_at_its_line(item):
     line = Line(np.array(START), np.array([50.0, 0, -1000, 0]), False, 100.0, Source("p.ngc", 6))
     with pytest.raises(PlanError, match=r"^p\.ngc:7: .*not a number"):
-        list(Planner(ROBOT, LIMITS, T).run([line, item, line]))
+        list(Planner(ROBOT, LIMITS, T).plan([line, item, line]))
 
 
 def test_m62_switches_where_linuxcncs_own_planner_switches_it(tmp_path):

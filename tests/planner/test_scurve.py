@@ -14,7 +14,7 @@ from support import ROOT
 from deltakins.config import ConfigError
 from deltakins.pipeline import Machine, Program, verify
 from deltakins.planner.scurve import window
-from deltakins.planner.segments import Line, Source
+from deltakins.planner.path import Line, Source
 
 SIM = (ROOT / "configs" / "sim.ini").read_text()
 PERIOD = 0.001
@@ -44,7 +44,7 @@ def program(tmp_path, body, name="p.ngc"):
 def samples(machine, prog):
     """(t, points, joints, blocks) of the whole planned program."""
     planner = machine.planner()
-    blocks = list(planner.run(Program(machine, prog).items()))
+    blocks = list(planner.plan(Program(machine, prog).items()))
     moving = [b for b in blocks if len(b.t)]
     t = np.concatenate([b.t for b in moving])
     return t, np.concatenate([b.points for b in moving]), np.concatenate([b.joints for b in moving]), blocks
@@ -137,7 +137,7 @@ def _straight(machine, length, limits):
     planner = machine.planner(limits)
     a = np.array([-length / 2, 0.0, -1000.0, 0.0])
     b = np.array([length / 2, 0.0, -1000.0, 0.0])
-    blocks = list(planner.run([Line(a, b, False, 1e9, Source("x", 1))]))
+    blocks = list(planner.plan([Line(a, b, False, 1e9, Source("x", 1))]))
     points = np.concatenate([bl.points for bl in blocks])
     t = np.concatenate([bl.t for bl in blocks])
     # the move's time: to the first sample at its end (after it the machine holds it)
@@ -268,7 +268,7 @@ def test_the_quintic_blend_is_curvature_continuous():
     from math import comb
 
     from deltakins.planner.blend import Quintic, corner, curvature, velocity
-    from deltakins.planner.segments import Arc
+    from deltakins.planner.path import Arc
 
     src = Source("x", 1)
     line = Line(np.array([-50.0, -20.0, -1000.0, 0.0]), np.array([0.0, -20.0, -1000.0, 0.0]),

@@ -8,11 +8,11 @@ import pytest
 
 import deltakins as dk
 from deltakins.planner.plan import plan_segment
-from deltakins.planner.segments import Arc, Line, Source
-from deltakins.planner.topp import Limits, sample
+from deltakins.planner.path import Arc, Line, Source
+from deltakins.planner.topp import MotionLimits, sample
 
 SRC = Source("test", 1)
-LIMITS = Limits(joint_velocity=[250, 250, 250, 360], joint_acceleration=[2500, 2500, 2500, 3600],
+LIMITS = MotionLimits(joint_velocity=[250, 250, 250, 360], joint_acceleration=[2500, 2500, 2500, 3600],
                 linear_velocity=2000.0, linear_acceleration=20000.0)
 
 
@@ -73,7 +73,7 @@ def test_time_is_within_a_few_percent_of_toppra(name):
     from deltakins.planner.reference import toppra_time
     robot = dk.Delta()
     seg = SEGMENTS[name]
-    limits = Limits(LIMITS.joint_velocity, LIMITS.joint_acceleration)  # joints only
+    limits = MotionLimits(LIMITS.joint_velocity, LIMITS.joint_acceleration)  # joints only
     ours = plan_segment(robot, seg, limits, traverse=2000.0, spacing=1.0)
     reference = toppra_time(robot, limits, seg, samples=400, grid=1001)
     assert ours.time == pytest.approx(reference, rel=0.03)

@@ -107,13 +107,13 @@ def test_the_standard_cycle_is_within_5_percent_of_time_optimal():
     limits, against toppra's time-optimal parameterisation of the same joint path."""
     pytest.importorskip("toppra")
     from deltakins.gcode import interpret
-    from deltakins.planner import Limits, Line, Planner, segments
+    from deltakins.planner import MotionLimits, Line, Planner, segments
     from deltakins.planner.reference import toppra_time
     from deltakins.planner.trajectory import Chain
 
     robot = dk.Delta.from_ini(SIM)
     machine = limits_from_ini(SIM)
-    limits = Limits(machine.joint_velocity, machine.joint_acceleration)  # joints only, both
+    limits = MotionLimits(machine.joint_velocity, machine.joint_acceleration)  # joints only, both
     planner = Planner(robot, limits, traverse=2000.0)
     planner.tolerance = 5.0
     moves = [i for i in segments(interpret(ROOT / "gcode" / "standard_cycle.ngc"))

@@ -45,3 +45,9 @@ def snapshot() -> dict:
         out[line] = _dump(hal)
         hal.close()
     return out
+
+
+if __name__ == "__main__":  # cd tests && python -m support.pins: the file rewritten (a new component)
+    import json
+
+    (ROOT / "tests" / "hal" / "pins.json").write_text(json.dumps(snapshot(), indent=0, sort_keys=True))

@@ -3,7 +3,7 @@ import pytest
 from support.halrun import functions, halrun, table
 
 from deltakins.hal import Hal, Halcmd, HalError
-from deltakins.hal.parport import load_parport, parse_cfg
+from deltakins.targets.stepper.parport import load_parport, parse_cfg
 
 
 def test_cfg_strings_as_linuxcnc_takes_them():

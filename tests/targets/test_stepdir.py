@@ -244,7 +244,7 @@ def test_at_the_ceiling_and_on_reversals_the_timing_holds(tmp_path):
     # 1/(20 us + 20 us) = 25 kHz, exactly, and never more
     assert hal.getp("stepdriver.0.peak-rate") == pytest.approx(25000.0, rel=1e-12)
     vcd = tmp_path / "c.vcd"
-    from deltakins import stepdir
+    from deltakins.targets.stepper import stepdir
     port = hal.parports[0]
     stepdir.write_vcd(str(vcd), port.regs.writes, port.regs.base, [2, 3], hal.time_ns)
     waves = read_vcd(vcd)

@@ -137,7 +137,7 @@ def test_recording_needs_the_virtual_robot_in_the_hal(tmp_path, capsys):
     # sim.hal without its last line (the vrobot user component)
     hal_file = tmp_path / "bare.hal"
     hal_file.write_text("".join(line for line in (ROOT / "hal" / "sim.hal").read_text().splitlines(True)
-                                if "deltakins.virtual.vrobot" not in line))
+                                if "deltakins.targets.virtual.vrobot" not in line))
     ini = tmp_path / "bare.ini"
     ini.write_text(SIM.read_text().replace("HALFILE = sim.hal", f"HALFILE = {hal_file}"))
     rrd = tmp_path / "x.rrd"

@@ -1,4 +1,4 @@
-"""deltakins.virtual.geometry: the virtual robot's parts, checked against the geometry
+"""deltakins.targets.virtual.geometry: the virtual robot's parts, checked against the geometry
 itself (lengths, parallelism, where the joints must be), not against the code that
 builds them: the upper arms start at b_i and have length l1, both rods of each
 parallelogram have length l2, stay parallel and w apart, the platform and the tool are
@@ -14,7 +14,7 @@ from support.robots import GEOMETRIES, random_chains, regular_poses
 import deltakins as dk
 from deltakins.check import obstacles_from_ini
 from deltakins.config import ConfigError, Ini
-from deltakins.virtual.geometry import (
+from deltakins.targets.virtual.geometry import (
     DEFAULT_PARALLELOGRAM_WIDTH,
     BoxShape,
     CylinderShape,

@@ -16,7 +16,7 @@ from support import ROOT
 
 import deltakins as dk
 from deltakins.cli import main
-from deltakins.workspace import Limits, largest_cylinder, scan
+from deltakins.workspace import WorkspaceLimits, largest_cylinder, scan
 from deltakins.workspace.design import (BEGIN, Bounds, Requirement, assess, design, parse_bounds,
                                         write_ini)
 
@@ -28,7 +28,7 @@ CLI_QUICK = ["--samples", "64", "--starts", "1", "--local-evals", "25", "--resol
 
 @pytest.fixture(scope="module")
 def limits():
-    return Limits.from_ini(SIM)
+    return WorkspaceLimits.from_ini(SIM)
 
 
 def cylinder_points(radius, zb, zt, seed=1):
@@ -211,7 +211,7 @@ def test_cli_writes_a_config_the_workspace_command_agrees_with(cli_run, limits, 
     robot = dk.Delta.from_ini(out)
     for k in ("R", "r", "l1", "l2"):
         assert getattr(robot, k) == pytest.approx(rep["design"][f"{k}_mm"], abs=1e-9)
-    assert Limits.from_ini(out) == limits
+    assert WorkspaceLimits.from_ini(out) == limits
     text = out.read_text()
     assert text.count(BEGIN) == 1 and "# Passive joint limits (deg)" in text and "[OBSTACLE_1]" in text
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
@@ -288,7 +288,7 @@ def test_cli_limits_from_flags(tmp_path, capsys):
     assert lim["swing_limit_deg"] == 30.0 and lim["min_conditioning"] == 0.1
     geo = {k: rep["design"][f"{k}_mm"] for k in ("R", "r", "l1", "l2")}
     robot = dk.Delta(**geo)
-    limits = Limits((-40.0,) * 3, (80.0,) * 3, 30.0, 10.0, 170.0, 0.1, (250.0,) * 3)
+    limits = WorkspaceLimits((-40.0,) * 3, (80.0,) * 3, 30.0, 10.0, 170.0, 0.1, (250.0,) * 3)
     c = rep["cylinder"]
     assert usable_here(robot, limits, cylinder_points(400.0, c["z_bottom_mm"], c["z_top_mm"])).all()
     assert 200.0 <= geo["l1"] <= 700.0 and 500.0 <= geo["l2"] <= 1500.0

@@ -17,9 +17,9 @@ from support.reference import RefDelta
 import deltakins as dk
 from deltakins._kins import ffi, lib
 from deltakins.cli import main
-from deltakins.workspace import (JOINTS, REACHABLE, USABLE, WORKSPACE, Limits, evaluate,
+from deltakins.workspace import (JOINTS, REACHABLE, USABLE, WORKSPACE, WorkspaceLimits, evaluate,
                                  largest_cylinder, ray_exit, report, scan)
-from deltakins.workspace.report import json_ready
+from deltakins.workspace.analysis import json_ready
 
 SIM = ROOT / "configs" / "sim.ini"
 
@@ -31,7 +31,7 @@ def robot():
 
 @pytest.fixture(scope="module")
 def limits():
-    return Limits.from_ini(SIM)
+    return WorkspaceLimits.from_ini(SIM)
 
 
 @pytest.fixture(scope="module")
@@ -133,7 +133,7 @@ def test_non_finite_points_and_bad_limits(robot, limits):
     with pytest.raises(ValueError):
         ray_exit(robot, limits, [[0, 0, -1000]], [[1, 0, 0]], 0.0, 100.0, step=0.0, tol=1e-3)
     with pytest.raises(ValueError):
-        Limits(elbow="sideways")._c()
+        WorkspaceLimits(elbow="sideways")._c()
 
 
 def test_ray_exit_is_where_dense_sampling_leaves_the_set(robot, limits):
@@ -307,14 +307,14 @@ def test_conditioning_on_the_axis_matches_the_closed_form(geometry, robot, limit
     assert np.allclose(rho ** 2 + h ** 2, rb.l2 ** 2)
     fd = np.array([np.linalg.cond(ref.jacobian_fd(t[None])[0]) for t in theta])
     assert np.allclose(fd, kappa, rtol=1e-6, atol=0)   # finite differences of the numpy model
-    free = Limits()
+    free = WorkspaceLimits()
     ev = evaluate(rb, free, pts)
     assert np.allclose(ev.conditioning, 1.0 / kappa, rtol=1e-12, atol=0)
     assert np.allclose(1.0 / rb.condition_number(pts), 1.0 / kappa, rtol=1e-12, atol=0)
     if geometry == "isotropic":
         assert ev.conditioning[2] == pytest.approx(1.0, abs=1e-12)
     # the speed on the axis: every chain's slab alike, vmax l1 |f^ . a'|
-    lim = Limits(max_velocity=(250.0, 250.0, 250.0))
+    lim = WorkspaceLimits(max_velocity=(250.0, 250.0, 250.0))
     t = np.radians(theta[:, 0])
     g = np.abs(rho * np.sin(t) + h * np.cos(t)) / rb.l2
     assert np.allclose(evaluate(rb, lim, pts).speed, np.radians(250.0) * rb.l1 * g, rtol=1e-12, atol=0)

@@ -10,22 +10,22 @@
 One module per concern: :mod:`.params` (the parameter vector and the chains),
 :mod:`.measurements` (the CSV), :mod:`.identify` (the residual, its analytic Jacobian,
 the fit), :mod:`.observability` (SVD, merging, observability indices, D-optimal
-selection), :mod:`.calibrate` (the procedure), :mod:`.report`, :mod:`.inifile` (the
-output config), :mod:`.poses` (valid measurement poses), :mod:`.plan` (the measurement
-program), :mod:`.simulate` (a robot with errors, measured).  Needs scipy (the fit).
+selection), :mod:`.fit` (the procedure), :mod:`.report`, :mod:`.inifile` (the
+output config), :mod:`.poses` (valid measurement poses), :mod:`.planning` (the measurement
+program), :mod:`.simulation` (a robot with errors, measured).  Needs scipy (the fit).
 """
 from __future__ import annotations
 
 import os
 from typing import Optional
 
-from .calibrate import Calibration, calibrate, cross_validate, structure
+from .fit import Calibration, calibrate, cross_validate, structure
 from .measurements import CalibrationError, Measurements
 from .measurements import read as read_measurements
 from .measurements import write as write_measurements
-from .plan import Plan, PlanError, plan
+from .planning import Plan, PlanError, plan
 from .report import format_report, summary_comments
-from .simulate import Simulated, perturb, simulate
+from .simulation import Simulated, perturb, simulate
 
 __all__ = [
     "Calibration", "CalibrationError", "Measurements", "Plan", "PlanError", "Simulated",

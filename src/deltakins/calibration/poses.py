@@ -5,7 +5,7 @@ them through the forward kinematics and keeps the tool points that pass every po
 check of ``deltakins check`` (:func:`deltakins.check.check_points`: the workspace, the
 active joint limits, the passive limits, the distance to singularities, collisions), so
 a program that visits them passes ``deltakins check`` point by point; the moves between
-them are checked by :func:`deltakins.calibration.plan.plan` with the whole program.
+them are checked by :func:`deltakins.calibration.planning.plan` with the whole program.
 """
 from __future__ import annotations
 
@@ -128,7 +128,7 @@ def program_poses(program: "str | os.PathLike[str]", start=None, *,
     from .. import limits
     from ..gcode import Interpreter
     from ..planner import Arc, Line, segments
-    from ..planner.segments import Dwell
+    from ..planner.path import Dwell
     from .measurements import CalibrationError
 
     most = limits.MAX_MEASUREMENTS if max_poses is None else max_poses

@@ -7,7 +7,7 @@ from typing import List
 import numpy as np
 
 from . import params as P
-from .calibrate import Calibration
+from .fit import Calibration
 
 WHY_MERGED = ("tool positions see a chain only through the vector from its base joint to "
               "its platform joint (and the axis through base_angle + axis_yaw), so the "

@@ -12,7 +12,8 @@ import math
 from typing import Callable, Dict, NamedTuple, Union
 
 from .._hal import ffi, lib
-from . import kins, parport, sampler, stepdriver, stepgen
+from ..targets.stepper import parport, stepdriver
+from . import kins, sampler, stepgen
 from .core import BIT, FLOAT, IN, OUT, RW, S32, U32, Component, Hal, HalError, show_number
 
 

@@ -28,7 +28,7 @@ from typing import Optional, Tuple, Union
 
 import numpy as np
 
-from .segments import Arc, Line, Source, norm, path_key, remember, with_source
+from .path import Arc, Line, Source, norm, path_key, remember, with_source
 
 TANGENT = 1e-3                    # rad: junctions turning less than this need no blend
 REVERSAL = math.radians(178.0)    # rad: a sharper turn cannot be blended (LinuxCNC's 2 deg)

@@ -7,8 +7,8 @@ from typing import Optional, Union
 import numpy as np
 
 from ..kinematics import Delta
-from .segments import Arc, Line
-from .topp import Limits, duration, path_constraints, topp
+from .path import Arc, Line
+from .topp import MotionLimits, duration, path_constraints, topp
 from ..records import record
 
 STEP = 0.01  # mm: central-difference step for the joint path's derivatives
@@ -66,7 +66,7 @@ def joint_paths(robot: Delta, pieces, step: float = STEP):
     return out
 
 
-def plan_segment(robot: Delta, seg: Union[Line, Arc], limits: Limits, traverse: float,
+def plan_segment(robot: Delta, seg: Union[Line, Arc], limits: MotionLimits, traverse: float,
                  spacing: float = 2.0, x_start: float = 0.0, x_end: float = 0.0) -> Profile:
     """The time-optimal profile of one segment on a grid of about ``spacing`` mm,
     from speed^2 ``x_start`` to ``x_end`` (at rest by default).  ``traverse``: the
@@ -87,13 +87,13 @@ def plan_segment(robot: Delta, seg: Union[Line, Arc], limits: Limits, traverse: 
                              f"{bad[2]:.3f}) mm", bad[:3])
     rotary_only = float(np.linalg.norm((seg.end - seg.start)[:3])) == 0.0 and isinstance(seg, Line)
     speed = traverse if getattr(seg, "rapid", False) else seg.feed
-    lim = limits if not rotary_only else Limits(limits.joint_velocity, limits.joint_acceleration)
+    lim = limits if not rotary_only else MotionLimits(limits.joint_velocity, limits.joint_acceleration)
     cons = path_constraints(dtheta, ddtheta, curvature, lim, speed, dpoint, ddpoint)
     x = topp(s, cons, x_start, x_end)
     return Profile(seg, s, x, duration(s, x), points, joints)
 
 
-def limits_from_ini(ini) -> Limits:
+def limits_from_ini(ini) -> MotionLimits:
     """[JOINT_n] MAX_VELOCITY / MAX_ACCELERATION (every joint, the extra axes' too) and
     [TRAJ] MAX_LINEAR_VELOCITY / MAX_LINEAR_ACCELERATION (mm/s, mm/s^2) of a config (an
     Ini or a path)."""
@@ -118,7 +118,7 @@ def limits_from_ini(ini) -> Limits:
         linear_jerk=ini.number("TRAJ", "MAX_LINEAR_JERK", DEFAULT_LINEAR_JERK),
         axis_jerk=_jerks([ini.number(f"AXIS_{c}", "MAX_JERK", 0.0) for c in letters]))
     # [TRAJ]: LinuxCNC's default is none (1e99, "let the axis values apply")
-    limits = Limits(v, a, ini.number("TRAJ", "MAX_LINEAR_VELOCITY", math.inf),
+    limits = MotionLimits(v, a, ini.number("TRAJ", "MAX_LINEAR_VELOCITY", math.inf),
                     ini.number("TRAJ", "MAX_LINEAR_ACCELERATION", math.inf),
                     axis_v if axes else None, axis_a if axes else None, **jerk)
     if jerk:
@@ -131,7 +131,7 @@ def limits_from_ini(ini) -> Limits:
 MAX_RAMP = 2.0
 
 
-def _ramps_within_reach(ini, limits: Limits, letters: str) -> None:
+def _ramps_within_reach(ini, limits: MotionLimits, letters: str) -> None:
     """Refuse (ConfigError at the jerk's line) a jerk limit so low against its
     acceleration that the acceleration would take more than MAX_RAMP to change."""
     from ..config import ConfigError

@@ -24,7 +24,7 @@ from typing import Iterator, List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from .topp import Limits
+from .topp import MotionLimits
 
 #: samples a chain ends with at rest once its average has settled: with the last, three
 #: samples at the end point, so that the jerk into whatever follows is its own alone
@@ -38,7 +38,7 @@ MAX_SLOWING = 4.0
 CAP_FACTOR = 0.8
 
 
-def window(limits: Limits, period: float) -> int:
+def window(limits: MotionLimits, period: float) -> int:
     """k, the moving average's length in servo periods: T = k period >= A / J for
     every coordinate whose jerk and acceleration are both limited (an acceleration
     step of A is then at most J once averaged)."""
@@ -150,7 +150,7 @@ GEOMETRIC_SHARE = 0.5
 
 
 def geometric_caps(s: np.ndarray, ddtheta: np.ndarray, ddpoint: np.ndarray,
-                   limits: Limits) -> np.ndarray:
+                   limits: MotionLimits) -> np.ndarray:
     """The largest x = (ds/dt)^2 at each grid point at which the jerk the path makes
     at constant speed, |d3 q/ds3| (ds/dt)^3 (a curve whose curvature changes, a joint
     whose rate does), keeps within GEOMETRIC_SHARE of every jerk limit: d3/ds3 from
@@ -254,7 +254,7 @@ class Smoother:
             mark[0] -= drop
 
 
-def jerk_ratios(dt: float, points: np.ndarray, joints: np.ndarray, limits: Limits,
+def jerk_ratios(dt: float, points: np.ndarray, joints: np.ndarray, limits: MotionLimits,
                 margin_v: float = 1.0, margin_a: float = 1.0) -> np.ndarray:
     """Per sample (from the fourth), the worst of jerk / limit over the joints, the
     tool (|d3 p/dt3| of x y z) and the axes, and of speed and acceleration / limit

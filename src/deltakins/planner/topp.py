@@ -30,8 +30,8 @@ POLYGON = 16  # sides of the tool-acceleration polygon (inscribed: at most 2 % c
 
 
 @record(frozen=True)
-class Limits:
-    """Limits for the planner: joints in deg, deg/s, deg/s^2 (the 4th joint is the A
+class MotionLimits:
+    """The motion's limits, for the planner: joints in deg, deg/s, deg/s^2 (the 4th joint is the A
     axis); the tool in mm/s, mm/s^2."""
 
     joint_velocity: Sequence[float]
@@ -67,7 +67,7 @@ class Constraints:
 
 
 def path_constraints(dtheta: np.ndarray, ddtheta: np.ndarray, curvature: np.ndarray,
-                     limits: Limits, speed: float, dpoint: Optional[np.ndarray] = None,
+                     limits: MotionLimits, speed: float, dpoint: Optional[np.ndarray] = None,
                      ddpoint: Optional[np.ndarray] = None) -> Constraints:
     """Constraints at N grid points from the joint path derivatives (N, J) in deg/mm and
     deg/mm^2, the tool path's curvature (N,) in 1/mm, and the speed cap in mm/s (the
@@ -78,7 +78,7 @@ def path_constraints(dtheta: np.ndarray, ddtheta: np.ndarray, curvature: np.ndar
         w = min(dpoint.shape[1], len(limits.axis_velocity))
         dtheta = np.concatenate([dtheta, dpoint[:, :w]], axis=1)
         ddtheta = np.concatenate([ddtheta, ddpoint[:, :w]], axis=1)
-        limits = Limits([*limits.joint_velocity[:dtheta.shape[1] - w], *limits.axis_velocity[:w]],
+        limits = MotionLimits([*limits.joint_velocity[:dtheta.shape[1] - w], *limits.axis_velocity[:w]],
                         [*limits.joint_acceleration[:dtheta.shape[1] - w],
                          *limits.axis_acceleration[:w]],
                         limits.linear_velocity, limits.linear_acceleration)

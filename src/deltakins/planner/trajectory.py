@@ -45,9 +45,9 @@ import numpy as np
 from ..kinematics import Delta
 from .blend import Blend, Cubic, corner
 from .plan import STEP_PER_SPACING, joint_paths
-from .segments import (Analog, Arc, Barrier, Coolant, Dwell, Line, Output, PathMode, Source,
+from .path import (Analog, Arc, Barrier, Coolant, Dwell, Line, Output, PathMode, Source,
                        Spindle, Stop, Wait, bits, no_xyz_travel, path_key)
-from .topp import Constraints, Limits, duration, path_constraints, position_at, topp
+from .topp import Constraints, MotionLimits, duration, path_constraints, position_at, topp
 from ..records import record
 
 MAX_CHAIN = 64          # moves planned together at most (the look-ahead window)
@@ -142,7 +142,7 @@ class Chain:
 class Planner:
     """Plans motion items into servo-period sample blocks."""
 
-    def __init__(self, robot: Delta, limits: Limits, period: float = 0.001,
+    def __init__(self, robot: Delta, limits: MotionLimits, period: float = 0.001,
                  traverse: Optional[float] = None, spacing: float = 2.0,
                  max_time: float = math.inf, width: int = 4,
                  profiles: Optional["Profiles"] = None):
@@ -287,7 +287,7 @@ class Planner:
             raise PlanError(src, f"the path leaves the workspace at ({bad[0]:.3f}, {bad[1]:.3f}, "
                                  f"{bad[2]:.3f}) mm", "workspace")
         rotary = np.linalg.norm(np.diff(points[:, :3], axis=0)).sum() == 0.0
-        lim = self.limits if not rotary else Limits(self.limits.joint_velocity,
+        lim = self.limits if not rotary else MotionLimits(self.limits.joint_velocity,
                                                     self.limits.joint_acceleration)
         cons = path_constraints(dtheta, ddtheta, curvature, lim, math.inf, dpoint, ddpoint)
         # (a feed beyond any machine's, F1e300, is capped before it is squared)
@@ -344,7 +344,7 @@ class Planner:
 
     def plan_chain(self, pieces: List[Piece]) -> Optional[Block]:
         """The chain planned from the carried speed to rest, as one block (None: no
-        motion); for analysis and tests, the stream is :meth:`run`."""
+        motion); for analysis and tests, the stream is :meth:`plan`."""
         blocks = list(self._plan_chain([p for p in pieces if p.length > ZERO_LENGTH]))
         if not blocks:
             return None
@@ -387,7 +387,9 @@ class Planner:
 
     # -- the stream -------------------------------------------------------------
 
-    def run(self, items: Iterable) -> Iterator[Block]:
+    def plan(self, items: Iterable) -> Iterator[Block]:
+        """The trajectory of ``items`` (segments and events, as :func:`.path.segments`
+        gives them) in sample blocks, as it is planned: a look-ahead chain at a time."""
         stream = _Stream()
         for item in items:
             if isinstance(item, (Line, Arc)):
@@ -631,7 +633,7 @@ def _held_to_the_interval_end(s: np.ndarray, cons: Constraints, curved: np.ndarr
 
 @record
 class _Stream:
-    """What :meth:`Planner.run` holds between items: the chain being built, the events
+    """What :meth:`Planner.plan` holds between items: the chain being built, the events
     due at its pieces' starts, the synchronised outputs waiting for the next move."""
 
     pending: List[Piece] = field(default_factory=list)

@@ -1,5 +1,5 @@
-"""``deltakins workspace``: the command (the analysis is in :mod:`.scan`, :mod:`.cylinder`,
-:mod:`.report`).
+"""``deltakins workspace``: the command (the analysis is in :mod:`.grid`, :mod:`.cylinder`,
+:mod:`.analysis`).
 
 Exit status: 0 done, 1 no usable cylinder, 2 bad input (the config, a flag, a grid too
 large for limits.MAX_WORKSPACE_POINTS, an output that names the config or another
@@ -39,8 +39,8 @@ def workspace_command(args, default_config) -> int:
 
     from ..files import InputFileError, OutputError, Outputs
     from . import analyse, summary
-    from .report import json_ready
-    from .scan import GridError
+    from .analysis import json_ready
+    from .grid import GridError
 
     problem = _bad_flags(args)
     if problem:

@@ -35,7 +35,7 @@ from typing import Dict, Optional, Tuple
 import numpy as np
 
 from ..kinematics import Delta
-from .scan import (Limits, WorkspaceScan,
+from .grid import (WorkspaceLimits, WorkspaceScan,
                    ray_exit)
 from ..records import record
 
@@ -95,7 +95,7 @@ class Cylinder:
         return np.concatenate([side, *caps, vol])
 
 
-def usable_by_kinematics(robot: Delta, limits: Limits, points) -> np.ndarray:
+def usable_by_kinematics(robot: Delta, limits: WorkspaceLimits, points) -> np.ndarray:
     """Which points are usable, by the kinematics' own functions (not the workspace
     kernel): inverse_status, the joint limits, passive_angles, condition_number."""
     pts = np.asarray(points, np.float64).reshape(-1, 3)
@@ -115,7 +115,7 @@ def usable_by_kinematics(robot: Delta, limits: Limits, points) -> np.ndarray:
     return ok
 
 
-def why_not_usable(robot: Delta, limits: Limits, point) -> str:
+def why_not_usable(robot: Delta, limits: WorkspaceLimits, point) -> str:
     """What a point beyond the usable workspace breaks, in the config's words."""
     p = np.asarray(point, np.float64).reshape(3)
     theta, status = robot.inverse_status(p[None], elbow=limits.elbow)

@@ -10,7 +10,7 @@ from typing import List, Optional
 import numpy as np
 
 from .cylinder import Cylinder
-from .scan import REACHABLE, USABLE, WORKSPACE, WorkspaceScan, evaluate, plane
+from .grid import REACHABLE, USABLE, WORKSPACE, WorkspaceScan, evaluate, plane
 
 __all__ = ["plot_report", "sections", "meridians", "rings"]
 

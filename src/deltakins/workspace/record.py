@@ -19,7 +19,7 @@ from typing import List, Optional
 import numpy as np
 
 from .cylinder import Cylinder
-from .scan import VALUES, WORKSPACE, WorkspaceScan, evaluate
+from .grid import VALUES, WORKSPACE, WorkspaceScan, evaluate
 
 __all__ = ["record", "colormap", "boundary_voxels"]
 

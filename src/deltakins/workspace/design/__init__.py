@@ -1,9 +1,9 @@
 """Design optimisation (``deltakins design``): the geometry R, r, l1, l2 that meets a
 required regular workspace best.
 
-    >>> from deltakins.workspace import Limits
+    >>> from deltakins.workspace import WorkspaceLimits
     >>> from deltakins.workspace.design import Requirement, design
-    >>> limits = Limits.from_ini("configs/sim.ini")
+    >>> limits = WorkspaceLimits.from_ini("configs/sim.ini")
     >>> res = design(limits, Requirement(1130.0, 250.0), "arms")
     >>> res.feasible, res.geometry, res.best.value        # verified; R, r, l1, l2 (mm); l1 + l2
 
@@ -11,7 +11,7 @@ The problem
 -----------
 Required: an upright cylinder on the z axis, diameter d and height h (its place along z
 free, or its top fixed at ``z_top``), inside the **usable** workspace of
-:mod:`.scan` (every actuated joint within [MIN_LIMIT, MAX_LIMIT], the passive joints
+:mod:`~deltakins.workspace.grid` (every actuated joint within [MIN_LIMIT, MAX_LIMIT], the passive joints
 within SWING_LIMIT, ELBOW_MIN..ELBOW_MAX, 1/cond(J) >= MIN_CONDITIONING: the tests
 ``deltakins check`` makes), and optionally a GCI over the cylinder of at least
 ``min_gci``, a guaranteed speed over it of at least ``min_speed``, arms no longer
@@ -26,7 +26,7 @@ it, the best by one criterion (:data:`CRITERIA`):
 * ``speed``: the largest guaranteed tool speed over the required cylinder, mm/s: the
   least, over its points, of the speed available in *every* direction with every
   joint at its MAX_VELOCITY (the radius of the sphere inscribed in the velocity
-  polytope, :mod:`.scan`), at the cylinder's best place along z.
+  polytope, :mod:`~deltakins.workspace.grid`), at the cylinder's best place along z.
 
 At the same joint rates the tool speed grows with the arms (it is l1 times the joint
 rate times a transmission factor), and the torque and the inertia that would stop it

@@ -11,7 +11,7 @@ from typing import Dict, List, Mapping, Optional, Tuple
 import numpy as np
 
 from ...kinematics import Delta
-from ..scan import Limits, evaluate, ray_exit
+from ..grid import WorkspaceLimits, evaluate, ray_exit
 from ...records import record
 from .problem import CRITERIA, GEOMETRY, Requirement
 
@@ -67,7 +67,7 @@ def _robot(geo: Mapping[str, float], lE: float, frame: str = "seed") -> Delta:
     return Delta(geo["R"], geo["r"], geo["l1"], geo["l2"], lE, frame=frame)
 
 
-def _symmetric(limits: Limits) -> bool:
+def _symmetric(limits: WorkspaceLimits) -> bool:
     return len(set(limits.joint_min)) == 1 and len(set(limits.joint_max)) == 1
 
 
@@ -84,7 +84,7 @@ def _disc(radius: float, across: int, rim: int) -> Tuple[np.ndarray, int]:
     return pts, int(inside.sum())
 
 
-def _profile(robot: Delta, limits: Limits, zs: np.ndarray, dphi: float, step: float, tol: float,
+def _profile(robot: Delta, limits: WorkspaceLimits, zs: np.ndarray, dphi: float, step: float, tol: float,
              reach: float) -> np.ndarray:
     """r(z): the least exit distance of the rays from the axis at heights zs."""
     sector = 60.0 if _symmetric(limits) else 360.0
@@ -99,7 +99,7 @@ def _profile(robot: Delta, limits: Limits, zs: np.ndarray, dphi: float, step: fl
     return e.reshape(len(zs), len(phi)).min(axis=1)
 
 
-def _heights(robot: Delta, limits: Limits, req: Requirement, dz_target: float) -> Tuple[np.ndarray, int]:
+def _heights(robot: Delta, limits: WorkspaceLimits, req: Requirement, dz_target: float) -> Tuple[np.ndarray, int]:
     """The sample heights (multiples of dz = h/n, over the usable stretch of the axis,
     or the n + 1 heights of the fixed cylinder) and n."""
     h = req.height_mm
@@ -123,7 +123,7 @@ def _slide(values: np.ndarray, n: int, how: str) -> np.ndarray:
     return w.min(axis=1) if how == "min" else w.mean(axis=1)
 
 
-def assess(geometry: Mapping[str, float], limits: Limits, req: Requirement, criterion: str = "arms", *,
+def assess(geometry: Mapping[str, float], limits: WorkspaceLimits, req: Requirement, criterion: str = "arms", *,
            lE: float = 0.0, fidelity: str = "fine", margins: bool = True,
            need_values: bool = True, length_mm: Optional[float] = None) -> Assessment:
     """Assess one geometry (R, r, l1, l2 mm) against the requirement (module doc).

@@ -8,7 +8,7 @@ import time
 from dataclasses import replace
 from typing import Tuple
 
-from ..scan import Limits
+from ..grid import WorkspaceLimits
 from .plot import plot_design
 from .problem import Requirement, parse_bounds, requirement_problem, search_problem
 from .report import design_report, design_summary, write_ini
@@ -24,7 +24,7 @@ def design_command(args, default_config) -> int:
 
     from ...config import Ini
     from ...files import InputFileError, OutputError, Outputs
-    from ..scan import GridError
+    from ..grid import GridError
 
     def err(text: str) -> None:
         print(f"deltakins design: {text}", file=sys.stderr)
@@ -54,7 +54,7 @@ def design_command(args, default_config) -> int:
 
     ini = Ini.read(config)
     robot0 = machine_robot(ini)
-    limits = Limits.from_ini(ini)
+    limits = WorkspaceLimits.from_ini(ini)
     try:
         limits = _override(limits, args)
         if robot0.frame != "seed":  # the search builds the seed's robots: its joint sign
@@ -131,7 +131,7 @@ def design_command(args, default_config) -> int:
     return 0
 
 
-def _override(limits: Limits, args) -> Limits:
+def _override(limits: WorkspaceLimits, args) -> WorkspaceLimits:
     kw = {}
     if getattr(args, "joint_range", None):
         lo, hi = _range(args.joint_range, "--joint-range")

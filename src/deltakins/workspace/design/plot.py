@@ -25,7 +25,7 @@ def plot_design(res: DesignResult, path: str, *, config_robot: Optional[Delta] =
     from matplotlib.patches import Patch
 
     from ..plots import CATEGORY_COLOURS, CATEGORY_NAMES, CYL, _category, _lines, _robot_xz
-    from ..scan import USABLE, plane
+    from ..grid import USABLE, plane
 
     robot = res.robot()
     lim = res.limits

@@ -23,7 +23,7 @@ def _num(v):
 def design_report(res: DesignResult, *, config: Optional[str] = None) -> dict:
     """The JSON-ready report of a design (units in the key names)."""
     from ... import __version__
-    from ..report import json_ready
+    from ..analysis import json_ready
 
     best = res.best
     out = {

@@ -11,7 +11,7 @@ from typing import Callable, Dict, List, Mapping, Optional, Tuple
 import numpy as np
 
 from ...kinematics import DEFAULT_GEOMETRY, Delta
-from ..scan import Limits
+from ..grid import WorkspaceLimits
 from ...records import record
 from .assessment import MARGIN_GCI, MARGIN_MM, MARGIN_SPEED, Assessment, _objective, _robot, assess
 from .problem import (CRITERIA, GEOMETRY, Bounds, Requirement, parse_bounds, requirement_problem,
@@ -36,7 +36,7 @@ class DesignResult:
     """What deltakins design found: the design, its assessment and its verification."""
     requirement: Requirement
     criterion: str
-    limits: Limits
+    limits: WorkspaceLimits
     bounds: Bounds
     lE: float
     best: Assessment                     # the design (fine, the requirement without margins)
@@ -106,7 +106,7 @@ def _rounded(geo: Mapping[str, float], bounds: Bounds, step: float = ROUND_MM,
     return out
 
 
-def design(limits: Limits, req: Requirement, criterion: str = "arms", bounds: Optional[Bounds] = None, *,
+def design(limits: WorkspaceLimits, req: Requirement, criterion: str = "arms", bounds: Optional[Bounds] = None, *,
            lE: float = 0.0, start: Optional[Mapping[str, float]] = None, samples: int = 1024,
            starts: int = 3, max_local: int = 80, seed: int = 0, verify_full: bool = True,
            resolution_mm: float = 5.0, progress: Optional[Callable[[str], None]] = None) -> DesignResult:

@@ -11,7 +11,7 @@ from typing import List, Mapping, Optional, Tuple
 import numpy as np
 
 from ..cylinder import Cylinder, largest_cylinder, usable_by_kinematics, why_not_usable
-from ..scan import COARSEST, Limits, WorkspaceScan, evaluate, scan
+from ..grid import COARSEST, WorkspaceLimits, WorkspaceScan, evaluate, scan
 from ...records import record
 from .assessment import _quiet, _robot
 from .problem import Requirement
@@ -61,7 +61,7 @@ def _volume_grid(radius: float, zb: float, zt: float, max_points: int) -> np.nda
     return np.concatenate([np.column_stack([xy, np.full(len(xy), z)]) for z in zs])
 
 
-def verify(geometry: Mapping[str, float], limits: Limits, req: Requirement, z_bottom_mm: float, *,
+def verify(geometry: Mapping[str, float], limits: WorkspaceLimits, req: Requirement, z_bottom_mm: float, *,
            lE: float = 0.0, full: bool = True, resolution_mm: float = 5.0,
            max_points: int = 300_000) -> Verification:
     """Check the required cylinder (bottom at z_bottom_mm) in the design's usable

@@ -11,7 +11,7 @@ from .. import __version__
 from ..config import Ini
 from ..kinematics import Delta
 from .cylinder import Cylinder, largest_cylinder
-from .scan import S, Limits, WorkspaceScan, evaluate, scan
+from .grid import S, WorkspaceLimits, WorkspaceScan, evaluate, scan
 
 __all__ = ["report", "analyse", "summary", "cylinder_values", "json_ready", "CONDITIONING_NOTE"]
 
@@ -137,7 +137,7 @@ def report(ws: WorkspaceScan, cyl: Optional[Cylinder], *, config: Optional[str] 
     return out
 
 
-def analyse(robot_or_config, limits: Optional[Limits] = None, resolution_mm: float = 5.0, *,
+def analyse(robot_or_config, limits: Optional[WorkspaceLimits] = None, resolution_mm: float = 5.0, *,
             height: Optional[float] = None, refine: bool = True, bounds=None,
             config_name: Optional[str] = None) -> Tuple[WorkspaceScan, Optional[Cylinder], dict]:
     """Scan, largest cylinder and report in one call: from a Delta (with limits) or an
@@ -150,7 +150,7 @@ def analyse(robot_or_config, limits: Optional[Limits] = None, resolution_mm: flo
         from ..pipeline import machine_robot
 
         robot = machine_robot(ini)
-        limits = limits or Limits.from_ini(ini)
+        limits = limits or WorkspaceLimits.from_ini(ini)
         config_name = config_name or ini.path
     ws = scan(robot, limits, resolution_mm, bounds)
     t1 = time.perf_counter()

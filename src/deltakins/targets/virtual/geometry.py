@@ -42,10 +42,10 @@ from typing import Dict, List, Optional, Union
 
 import numpy as np
 
-from ..check import Obstacle, obstacles_from_ini
-from ..config import ConfigError, Ini
-from ..kinematics import Delta
-from ..records import record
+from ...check import Obstacle, obstacles_from_ini
+from ...config import ConfigError, Ini
+from ...kinematics import Delta
+from ...records import record
 
 __all__ = [
     "RobotGeometry", "robot_geometry", "parallelogram_width", "joint_axes",

@@ -18,8 +18,8 @@ from __future__ import annotations
 
 from typing import Dict, List
 
-from .._hal import ffi, lib
-from .core import BIT, FLOAT, OUT, RO, RW, S32, U32, Component, Hal, HalError, c_integer
+from ..._hal import ffi, lib
+from ...hal.core import BIT, FLOAT, OUT, RO, RW, S32, U32, Component, Hal, HalError, c_integer
 
 _PINS = (("counts", S32), ("position-fb", FLOAT), ("violations", S32))
 _SETTINGS = (("step-pin", U32, "step_pin"), ("dir-pin", U32, "dir_pin"),

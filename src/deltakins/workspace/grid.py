@@ -29,7 +29,7 @@ from ..config import ConfigError, Ini
 from ..kinematics import Delta
 from ..records import record
 
-__all__ = ["Limits", "Evaluation", "WorkspaceScan", "GridError", "evaluate", "scan", "plane",
+__all__ = ["WorkspaceLimits", "Evaluation", "WorkspaceScan", "GridError", "evaluate", "scan", "plane",
            "REACHABLE", "JOINTS", "PASSIVE", "CONDITIONED", "USABLE", "WORKSPACE"]
 
 REACHABLE = lib.DK_WS_REACHABLE        # the inverse kinematics solves the point
@@ -47,7 +47,7 @@ RAD_S = math.degrees(1.0)  # deg/s in one rad/s
 
 
 @record(frozen=True)
-class Limits:
+class WorkspaceLimits:
     """What bounds the workspace: deg, deg/s, N m; an infinite bound is no bound.
 
     ``max_velocity`` None: speeds per unit joint rate (1 rad/s on every joint);
@@ -64,7 +64,7 @@ class Limits:
     elbow: str = "out"
 
     @classmethod
-    def from_ini(cls, ini: "str | Ini") -> "Limits":
+    def from_ini(cls, ini: "str | Ini") -> "WorkspaceLimits":
         """``[JOINT_0..2]`` MIN_LIMIT, MAX_LIMIT, MAX_VELOCITY and (optional, N m)
         MAX_TORQUE; ``[KINS]`` SWING_LIMIT, ELBOW_MIN, ELBOW_MAX, MIN_CONDITIONING.  A
         missing limit is no limit; MAX_VELOCITY or MAX_TORQUE missing on any joint
@@ -98,7 +98,7 @@ class Limits:
         return cls(jmin, jmax, **lim, max_velocity=per_joint("MAX_VELOCITY"),
                    max_torque=per_joint("MAX_TORQUE"))
 
-    def with_joints_negated(self) -> "Limits":
+    def with_joints_negated(self) -> "WorkspaceLimits":
         """The same limits for angles of the other sign (LinuxCNC's rotarydeltakins
         joint against the seed's): each joint's range mirrored."""
         return replace(self, joint_min=tuple(-v for v in self.joint_max),
@@ -177,9 +177,9 @@ def _split(n: int, call: Callable[[int, int], int], min_per_thread: int) -> int:
     return run_split(n, call, min_per_thread)
 
 
-def evaluate(robot: Delta, limits: Optional[Limits], points) -> Evaluation:
+def evaluate(robot: Delta, limits: Optional[WorkspaceLimits], points) -> Evaluation:
     """Flags and values at tool points ``(..., 3)`` mm (see :class:`Evaluation`)."""
-    limits = limits or Limits()
+    limits = limits or WorkspaceLimits()
     pts = np.ascontiguousarray(np.asarray(points, dtype=np.float64))
     if pts.ndim == 0 or pts.shape[-1] != 3:
         raise ValueError(f"points must have 3 coordinates in the last axis, got {pts.shape}")
@@ -206,13 +206,13 @@ def evaluate(robot: Delta, limits: Optional[Limits], points) -> Evaluation:
     return Evaluation(flags.reshape(lead), *(v.reshape(lead) for v in vals))
 
 
-def ray_exit(robot: Delta, limits: Optional[Limits], origin, direction, r_lo, r_hi, *,
+def ray_exit(robot: Delta, limits: Optional[WorkspaceLimits], origin, direction, r_lo, r_hi, *,
              step: float, tol: float, require: int = USABLE) -> np.ndarray:
     """Where rays ``origin + rho * direction`` (n x 3) leave the set of points whose
     flags include ``require``: marching from ``r_lo`` in steps of ``step`` to ``r_hi``,
     then bisecting to ``tol``.  The last rho found inside; +inf if none of the samples
     up to r_hi is out, NaN if the start already is."""
-    limits = limits or Limits()
+    limits = limits or WorkspaceLimits()
     o = np.ascontiguousarray(np.asarray(origin, np.float64).reshape(-1, 3))
     d = np.ascontiguousarray(np.asarray(direction, np.float64).reshape(-1, 3))
     n = o.shape[0]
@@ -235,7 +235,7 @@ def ray_exit(robot: Delta, limits: Optional[Limits], origin, direction, r_lo, r_
     return out
 
 
-def _grid(robot: Delta, limits: Limits, x: np.ndarray, y: np.ndarray, z: np.ndarray,
+def _grid(robot: Delta, limits: WorkspaceLimits, x: np.ndarray, y: np.ndarray, z: np.ndarray,
           maps: Sequence[str] = (), flags: bool = True, all_values: bool = False):
     """dk_ws_grid over the whole grid, split by z slices over the threads: (flags
     (nz, ny, nx) uint8 or None, {name: float32 map}, stats (nz, NSTATS)).  Without
@@ -267,12 +267,12 @@ def _grid(robot: Delta, limits: Limits, x: np.ndarray, y: np.ndarray, z: np.ndar
     return fl, out, stats
 
 
-def plane(robot: Delta, limits: Optional[Limits], u: np.ndarray, v: np.ndarray, *,
+def plane(robot: Delta, limits: Optional[WorkspaceLimits], u: np.ndarray, v: np.ndarray, *,
           axis: str = "y", at: float = 0.0) -> Evaluation:
     """The values on an axis-aligned plane: ``axis="y"`` is the xz plane y = at, with
     u the x and v the z coordinates; ``"x"``: the yz plane; ``"z"``: the xy plane.
     Arrays of shape (len(v), len(u))."""
-    limits = limits or Limits()
+    limits = limits or WorkspaceLimits()
     u = np.asarray(u, np.float64)
     v = np.asarray(v, np.float64)
     c = np.array([float(at)])
@@ -302,7 +302,7 @@ class WorkspaceScan:
     (see csrc/workspace/dk_workspace.h); ``maps`` the float32 value maps when asked for."""
 
     robot: Delta
-    limits: Limits
+    limits: WorkspaceLimits
     resolution: float
     x: np.ndarray
     y: np.ndarray
@@ -440,7 +440,7 @@ def _ball_box(robot: Delta) -> np.ndarray:
     return np.stack([lo, hi], axis=1)
 
 
-def auto_bounds(robot: Delta, limits: Limits, step: float) -> np.ndarray:
+def auto_bounds(robot: Delta, limits: WorkspaceLimits, step: float) -> np.ndarray:
     """(3, 2) box around the workspace: a coarse scan (``step`` mm) of the box every
     solvable point lies in, the workspace nodes' extent, 1.5 coarse steps wider."""
     box = _ball_box(robot)
@@ -460,7 +460,7 @@ def auto_bounds(robot: Delta, limits: Limits, step: float) -> np.ndarray:
     return out
 
 
-def scan(robot: Delta, limits: Optional[Limits] = None, resolution_mm: float = 5.0,
+def scan(robot: Delta, limits: Optional[WorkspaceLimits] = None, resolution_mm: float = 5.0,
          bounds=None, *, maps: Sequence[str] | bool = False) -> WorkspaceScan:
     """Scan the workspace on a voxel grid of side ``resolution_mm``.
 
@@ -470,7 +470,7 @@ def scan(robot: Delta, limits: Optional[Limits] = None, resolution_mm: float = 5
     each); the flags and the per-slice statistics (volumes, GCI, minimum speed...)
     are always there."""
     t0 = time.perf_counter()
-    limits = limits or Limits()
+    limits = limits or WorkspaceLimits()
     try:
         res = float(resolution_mm)
     except (TypeError, ValueError):

@@ -3,11 +3,11 @@
     loadrt sampler depth=2000 cfg=ffffffffffffb
     addf sampler.0 display-thread
     net j0-pos ... => sampler.0.pin.0          (and the other pins, below)
-    loadusr -Wn vrobot python3 -m deltakins.virtual.vrobot
+    loadusr -Wn vrobot python3 -m deltakins.targets.virtual.vrobot
 
 It reads the robot's state through LinuxCNC's ``sampler`` (the real-time side takes a
 row every period of the thread it is in: the decimation, with each row's exact time)
-and logs it to rerun (deltakins.virtual.recorder), where the run asked for it
+and logs it to rerun (deltakins.targets.virtual.recorder), where the run asked for it
 (``deltakins run --rrd OUT.rrd`` / ``--viewer``); otherwise it only says it is ready.
 The sampler's pins, in order: joint.0-3.motor-pos-fb (deg), axis.x/y/z.pos-cmd (mm),
 motion.current-vel (mm/s), joint.0-3.f-error (deg), the vacuum (hal/sim.hal: the or of
@@ -70,7 +70,7 @@ def _forward(fifo, recorder, seen) -> None:
         return
     if rows.shape[1] != 1 + PINS:
         raise ValueError(f"vrobot: the sampler has {rows.shape[1] - 1} pins, {PINS} expected "
-                         "(see deltakins.virtual.vrobot)")
+                         "(see deltakins.targets.virtual.vrobot)")
     values = rows[:, 1:]
     recorder.add(times_ns * 1e-9, joints=values[:, 0:4], commanded=values[:, 4:7], speed=values[:, 7],
                  ferror=values[:, 8:12], vacuum=values[:, 12] != 0)

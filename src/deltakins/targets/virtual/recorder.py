@@ -29,8 +29,8 @@ from typing import Callable, List, Optional
 
 import numpy as np
 
-from ..config import Ini
-from ..kinematics import Delta
+from ...config import Ini
+from ...kinematics import Delta
 from .geometry import BoxShape, obstacle_shapes, parallelogram_width, robot_geometry
 
 TIMELINE = "sim_time"
@@ -110,7 +110,7 @@ class Recorder:
         self.active = bool(sinks)
         if not self.active:
             return
-        from ..planner.plan import planner_type
+        from ...planner.plan import planner_type
 
         # [TRAJ]PLANNER_TYPE = 1: the joints' jerk is plotted, by third differences of
         # the samples the recording gets (each an average of the servo samples' jerks

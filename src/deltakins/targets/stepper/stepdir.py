@@ -9,10 +9,10 @@ from typing import List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from .config import ConfigError, Ini
-from .hal.core import Hal
-from .hal.parport import CONTROL_INVERTED, CONTROL_PINS, DATA_PINS
-from .records import record
+from ...config import ConfigError, Ini
+from ...hal.core import Hal
+from .parport import CONTROL_INVERTED, CONTROL_PINS, DATA_PINS
+from ...records import record
 
 
 @record

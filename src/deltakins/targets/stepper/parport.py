@@ -17,9 +17,9 @@ from typing import Dict, List, Optional, Tuple
 
 import numpy as np
 
-from .. import limits
-from .._hal import ffi, lib
-from .core import BIT, IN, OUT, RW, U32, Component, Hal, HalError, c_integer
+from ... import limits
+from ..._hal import ffi, lib
+from ...hal.core import BIT, IN, OUT, RW, U32, Component, Hal, HalError, c_integer
 
 DATA_PINS = tuple(range(2, 10))          # bits 0-7 of base+0
 STATUS_PINS = (15, 13, 12, 10, 11)       # bits 3-7 of base+1

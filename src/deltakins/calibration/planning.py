@@ -25,7 +25,7 @@ from . import identify
 from . import observability as obs
 from . import params as P
 from . import poses as PS
-from .calibrate import structure
+from .fit import structure
 from ..records import record
 
 #: candidates drawn per pose asked for (at least CANDIDATES_MIN)
