@@ -51,7 +51,7 @@ typedef struct dk_driver_bank {
     /* the drivers' step_bit and dir_bit are those of their step_pin and dir_pin: the
        port calls on_change at every line change, the pins change only by setp, so
        on_change works the bits out again only when this is 0, which whoever changes
-       a step_pin or dir_pin sets (src/deltakins/hal/stepdriver.py does on every setp
+       a step_pin or dir_pin sets (src/deltakins/targets/stepper/stepdriver.py does on every setp
        of the drivers' parameters; a zeroed bank starts unplanned) */
     _Bool planned;
 } dk_driver_bank;

@@ -50,7 +50,7 @@ typedef struct dk_parport {
        hw_flip and registers once rather than every base period (they change only
        when the HAL is wired or a parameter set): the functions work it out again
        when 'planned' is 0, which whoever changes one of those fields sets
-       (src/deltakins/hal/parport.py does on every link, unlink and setp of the port's
+       (src/deltakins/targets/stepper/parport.py does on every link, unlink and setp of the port's
        pins and parameters; a zeroed port starts unplanned). */
     _Bool planned;
     /* word bits of the out lines whose pin is on no signal, set by the HAL (0: none
