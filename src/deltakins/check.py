@@ -22,7 +22,8 @@ from typing import Dict, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
-from .config import ConfigError, Ini, joint_count, machine_units, mm_per_unit, point_width
+from .config import (ConfigError, Ini, joint_count, machine_units, mm_per_unit, passive_limits,
+                     point_width)
 from ._kins import ffi, lib
 from .kinematics import Delta
 from .planner import Arc, Line
@@ -166,11 +167,7 @@ class CheckConfig:
                          for j in range(width)])
         jmax = np.array([ini.number(f"JOINT_{j}", "MAX_LIMIT", math.inf) if j < joints else 0.0
                          for j in range(width)])
-        return cls(robot, jmin, jmax,
-                   ini.number("KINS", "SWING_LIMIT", math.inf),
-                   ini.number("KINS", "ELBOW_MIN", -math.inf),
-                   ini.number("KINS", "ELBOW_MAX", math.inf),
-                   ini.number("KINS", "MIN_CONDITIONING", 0.0),
+        return cls(robot, jmin, jmax, *passive_limits(ini),
                    ini.number("KINS", "LINK_RADIUS", 0.0),
                    obstacles_from_ini(ini), ini, joints, machine_units(ini),
                    np.array([ini.number(f"AXIS_{a}", "MIN_LIMIT", -math.inf) for a in AXES[:width]]),

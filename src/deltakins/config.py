@@ -236,3 +236,20 @@ def point_width(ini: Ini) -> int:
     the extra axes a b c u v w in joint order; at least 4 (x y z a: a machine without the
     4th joint keeps A at 0)."""
     return max(4, joint_count(ini))
+
+
+def passive_limits(ini: Ini) -> Tuple[float, float, float, float]:
+    """[KINS] SWING_LIMIT, ELBOW_MIN, ELBOW_MAX, MIN_CONDITIONING (deg, deg, deg, 1/cond(J)),
+    a missing one no limit: read here for the check, the workspace and the virtual robot
+    alike, so that none of them flags a pose another accepts.  Raises ConfigError (FILE:LINE)
+    where they contradict each other."""
+    swing = ini.number("KINS", "SWING_LIMIT", math.inf)
+    elbow_min = ini.number("KINS", "ELBOW_MIN", -math.inf)
+    elbow_max = ini.number("KINS", "ELBOW_MAX", math.inf)
+    conditioning = ini.number("KINS", "MIN_CONDITIONING", 0.0)
+    if not 0.0 <= conditioning <= 1.0:
+        raise ConfigError(ini.path, ini.line_of("KINS", "MIN_CONDITIONING"),
+                          "[KINS]MIN_CONDITIONING must be in [0, 1] (it is 1/cond(J))")
+    if elbow_min > elbow_max:
+        raise ConfigError(ini.path, ini.line_of("KINS", "ELBOW_MIN"), "[KINS]ELBOW_MIN is above ELBOW_MAX")
+    return swing, elbow_min, elbow_max, conditioning

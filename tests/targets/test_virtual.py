@@ -1,6 +1,7 @@
 """The virtual robot's recording, read back from the .rrd file: the platform follows the
 trace, the drawn arms keep the kinematics, the outputs and obstacles are there, and the
 recording stays bounded (decimated by the sampler's thread)."""
+import math
 import os
 from pathlib import Path
 
@@ -193,3 +194,23 @@ def test_the_jerk_limited_machine_plots_its_joints_jerk(tmp_path):
 def test_the_trapezoidal_planner_plots_no_jerk(recording):
     _, e, _, _ = recording
     assert "/plots/joint_jerk" not in e
+
+
+@pytest.mark.parametrize("removed", [False, True])
+def test_the_viewer_the_check_and_the_workspace_read_the_same_passive_limits(tmp_path, removed):
+    """[KINS] SWING_LIMIT, ELBOW_MIN, ELBOW_MAX as the check reads them, the workspace
+    too, and the virtual robot: with the keys given, and with none (no limit, where the
+    viewer used to flag 90 deg and [0, 180] that the check accepted)."""
+    from deltakins.check import CheckConfig
+    from deltakins.targets.virtual.recorder import Recorder
+    from deltakins.workspace import WorkspaceLimits
+    from support.hostile import config
+
+    gone = {"KINS": {k: None for k in ("SWING_LIMIT", "ELBOW_MIN", "ELBOW_MAX")}} if removed else {}
+    ini = config(tmp_path, gone)
+    check, ws = CheckConfig.from_ini(ini), WorkspaceLimits.from_ini(ini)
+    rec = Recorder(str(ini), rrd=str(tmp_path / "r.rrd"), say=lambda s: None)
+    expected = (math.inf, -math.inf, math.inf) if removed else (35.0, 10.0, 170.0)
+    assert (check.swing_limit, check.elbow_min, check.elbow_max) == expected
+    assert (ws.swing_limit, ws.elbow_min, ws.elbow_max) == expected
+    assert (rec.swing_limit, *rec.elbow_range) == expected

@@ -25,7 +25,7 @@ import numpy as np
 from .. import limits as resource
 from .._kins import ffi, lib
 from .._parallel import run_split
-from ..config import ConfigError, Ini
+from ..config import ConfigError, Ini, passive_limits
 from ..kinematics import Delta
 from ..records import record
 
@@ -85,17 +85,9 @@ class WorkspaceLimits:
                                       f"[JOINT_{j}]{key} = {v:g} must be positive")
             return None if any(v is None for v in got) else tuple(got)
 
-        lim = dict(swing_limit=ini.number("KINS", "SWING_LIMIT", math.inf),
-                   elbow_min=ini.number("KINS", "ELBOW_MIN", -math.inf),
-                   elbow_max=ini.number("KINS", "ELBOW_MAX", math.inf),
-                   min_conditioning=ini.number("KINS", "MIN_CONDITIONING", 0.0))
-        if not 0.0 <= lim["min_conditioning"] <= 1.0:
-            raise ConfigError(ini.path, ini.line_of("KINS", "MIN_CONDITIONING"),
-                              "[KINS]MIN_CONDITIONING must be in [0, 1] (it is 1/cond(J))")
-        if lim["elbow_min"] > lim["elbow_max"]:
-            raise ConfigError(ini.path, ini.line_of("KINS", "ELBOW_MIN"),
-                              "[KINS]ELBOW_MIN is above ELBOW_MAX")
-        return cls(jmin, jmax, **lim, max_velocity=per_joint("MAX_VELOCITY"),
+        swing, elbow_min, elbow_max, conditioning = passive_limits(ini)
+        return cls(jmin, jmax, swing_limit=swing, elbow_min=elbow_min, elbow_max=elbow_max,
+                   min_conditioning=conditioning, max_velocity=per_joint("MAX_VELOCITY"),
                    max_torque=per_joint("MAX_TORQUE"))
 
     def with_joints_negated(self) -> "WorkspaceLimits":

@@ -29,7 +29,7 @@ from typing import Callable, List, Optional
 
 import numpy as np
 
-from ...config import Ini
+from ...config import Ini, passive_limits
 from ...kinematics import Delta
 from .geometry import BoxShape, obstacle_shapes, parallelogram_width, robot_geometry
 
@@ -92,8 +92,9 @@ class Recorder:
         ini = Ini.read(ini_path)
         self.robot = robot if robot is not None else Delta.from_ini(ini)
         self.width = parallelogram_width(ini)
-        self.swing_limit = ini.number("KINS", "SWING_LIMIT", 90.0)
-        self.elbow_range = (ini.number("KINS", "ELBOW_MIN", 0.0), ini.number("KINS", "ELBOW_MAX", 180.0))
+        # the check's passive limits, read as it reads them: the viewer flags what it refuses
+        self.swing_limit, lo, hi, _ = passive_limits(ini)
+        self.elbow_range = (lo, hi)
         self.rec = rr.RecordingStream("deltakins")
         self.live = False  # a viewer watches: the paths grow as the run goes
         sinks: List = []
@@ -290,7 +291,9 @@ class Recorder:
         if self._t_first is not None:  # the passive limits: lines across the whole run
             lo, hi = self.elbow_range
             ends = [self.rr.TimeColumn(TIMELINE, duration=[self._t_first, self._t_last])]
-            self._series("/plots/passive/limits", ends, np.array([[self.swing_limit, lo, hi]] * 2))
+            limits = np.array([[self.swing_limit, lo, hi]] * 2)
+            limits[~np.isfinite(limits)] = np.nan  # no limit: no line (a gap in rerun's plot)
+            self._series("/plots/passive/limits", ends, limits)
         if aborted and t_end is not None:
             self.violation(t_end, f"run aborted: {aborted}", level="ERROR")
         self._log_paths(self._path_t if t_end is None else t_end, static=True)
