@@ -27,7 +27,7 @@ Rules across keys (blamed on the first key named): MIN_LIMIT < MAX_LIMIT and HOM
 between them, MIN_FERROR <= FERROR, ELBOW_MIN < ELBOW_MAX, an obstacle's Z_MIN < Z_MAX
 and MIN <= MAX, BASE_PERIOD <= SERVO_PERIOD (equal, or BASE_PERIOD = 0: no faster
 thread, as LinuxCNC's motmod).  There is no divisor rule between the periods: the HAL
-runs each thread on the multiples of its own period (hal.core.Hal._run_threads), where
+runs each thread on the multiples of its own period (hal.simtime._SimulatedTime._run_threads), where
 LinuxCNC rounds the servo period to a multiple of the base period.
 
 Bounds that are not physical ones keep the arithmetic finite: lengths within the C

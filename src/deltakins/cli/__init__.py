@@ -13,7 +13,7 @@ from typing import List, Optional
 
 from .parser import COMMANDS, _Parser, _parse, build_parser
 
-# what callers take from deltakins.cli: the command, its parser (and _Parser: tests/test_cli.py),
+# what callers take from deltakins.cli: the command, its parser (and _Parser: tests/cli/test_cli.py),
 # its exit statuses
 __all__ = ["main", "build_parser", "COMMANDS", "_Parser", "Interrupted", "OUTPUT_OPTIONS",
            "EXIT_OK", "EXIT_REFUSED", "EXIT_BAD_INPUT"]

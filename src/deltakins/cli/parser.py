@@ -89,7 +89,7 @@ def _max_lines(p: argparse.ArgumentParser) -> None:
                         f"config's [RS274NGC]MAX_EXECUTED_LINES, else {limits.MAX_EXECUTED_LINES:,})")
 
 
-#: the subcommands, as build_parser adds them (tests/test_cli.py checks the two agree)
+#: the subcommands, as build_parser adds them (tests/cli/test_cli.py checks the two agree)
 COMMANDS = ("ik", "fk", "canon", "check", "preview", "hal", "run", "latency-test", "calibrate",
             "simulate-measurements", "workspace", "design", "linuxcnc")
 
