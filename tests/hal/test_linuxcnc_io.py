@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 from support import lcnc_session
-from test_motmod_io import T, ev, machine, move, run_out, sensor, still
+from support.motion import T, ev, machine, move, run_out, sensor, still
 
 pytestmark = pytest.mark.linuxcnc("session")
 
