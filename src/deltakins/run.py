@@ -215,7 +215,7 @@ def _claim(outputs: Outputs, **named) -> dict:
 
 def _run(machine: Machine, program, paths: dict, realtime: bool, viewer: bool, say,
          outputs: Outputs) -> RunSummary:
-    ini, robot, period = machine.ini, machine.robot, machine.period
+    ini, robot = machine.ini, machine.robot
     # the whole path is verified before the first servo period, exactly as deltakins
     # check verifies it: a program that would leave the workspace, hit a passive-joint
     # limit or an obstacle, or outlast [TRAJ]MAX_PROGRAM_TIME never starts

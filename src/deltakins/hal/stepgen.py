@@ -21,7 +21,6 @@ good: no more steps.  :meth:`Hal.faults` says which channel, what value and when
 """
 from __future__ import annotations
 
-import math
 from typing import Dict, List, Tuple
 
 from .._hal import ffi, lib

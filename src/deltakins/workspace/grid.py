@@ -18,7 +18,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import field, replace
-from typing import Callable, Dict, List, NamedTuple, Optional, Sequence, Tuple
+from typing import Callable, Dict, NamedTuple, Optional, Sequence, Tuple
 
 import numpy as np
 
