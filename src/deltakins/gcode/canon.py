@@ -64,6 +64,7 @@ _FORMAT = {
     "OPTIONAL_PROGRAM_STOP": lambda a: "",
     "PALLET_SHUTTLE": lambda a: "",
     "PROGRAM_END": lambda a: "",
+    "FINISH": lambda a: "",  # a program ended by its closing %
     "ON_RESET": lambda a: "",
     "MIST_ON": lambda a: "",
     "MIST_OFF": lambda a: "",

@@ -28,7 +28,7 @@ from .interp_owords import _OWords
 from .interp_params import _Parameters
 from .interp_source import _Frame, _Source
 from .interp_words import AXES, RS274_AXES, UNSUPPORTED_G, UNSUPPORTED_M
-from .reader import _DIGITS, WORD_LETTERS, Block, LineReader, split_comments
+from .reader import WORD_LETTERS, Block, LineReader, split_comments
 
 # (the module's names from before its split, still importable from it)
 from .._gcode import ffi, lib  # noqa: F401
@@ -124,8 +124,10 @@ class Interpreter(_Parameters, _Offsets, _Motion, _OWords, _FastPath):
         self._sub_lines: Dict[str, List[int]] = {}  # file -> its sub lines (indices)
         self._unreadable: Dict[str, List[Tuple[int, str]]] = {}  # file -> see _skipping
         self.params[5220] = 1.0
+        self.params[5599] = 1.0  # (DEBUG,) comments shown, as LinuxCNC starts
         self.globals.update({"_value": 0.0, "_value_returned": 0.0})
         self.spindle_on = False
+        self.retract_old_z = False  # G98 (else G99, as LinuxCNC starts)
         self.mist = self.flood = False  # M7, M8 until M9 or the end (#<_mist>, #<_flood>)
 
     # -- output --------------------------------------------------------------------
@@ -240,7 +242,8 @@ class Interpreter(_Parameters, _Offsets, _Motion, _OWords, _FastPath):
             if frame is self.frames[0] and not self.percent and self._is_first_code_line(frame):
                 self.percent = True
                 return
-            if self.percent:
+            if self.percent:  # the end of the program, without M2: rs274 says FINISH
+                self.emit("FINISH")
                 self.ended = True
                 return
             raise ProgramError("Bad character '%' used")
@@ -421,6 +424,7 @@ class Interpreter(_Parameters, _Offsets, _Motion, _OWords, _FastPath):
                           + ("absolute" if ijk_absolute else "incremental"))
             self.ijk_absolute = ijk_absolute
         if 10 in groups:
+            self.retract_old_z = groups[10] == 980  # (#<_retract_old_z>)
             self.emit("COMMENT", "interpreter: retract mode set to "
                       + ("old_z" if groups[10] == 980 else "r_plane"))
         if g0 in (100, 280, 281, 300, 301, 920, 921, 922, 923):
@@ -481,45 +485,102 @@ class Interpreter(_Parameters, _Offsets, _Motion, _OWords, _FastPath):
             raise ProgramError("R word with no g code that uses it")
 
     def _comment(self, text: str) -> None:
-        head = text.lstrip(" \t")
-        if not head:
-            return
-        low = head[:6].lower()
+        """A line's last comment, as LinuxCNC's convert_comment reads it: after its
+        leading blanks, ``MSG,`` (the text as it is), ``DEBUG,`` and ``PRINT,`` (the
+        text with its parameters: :meth:`_expand`), ``ABORT,`` (the program stops with
+        that text); ``LOG...`` and ``PY...`` are refused by name; any other comment is
+        a COMMENT call."""
+        if not text:
+            return  # "()": LinuxCNC has no comment; "( )" is an empty COMMENT
+        i = 0
+        while i < len(text) and text[i] in _C_SPACE:
+            i += 1
+        head = text[i:]
+        low = head.lower()
         if low.startswith("msg,"):
             self.emit("MESSAGE", head[4:])
         elif low.startswith("debug,"):
-            self.emit("MESSAGE", self._substitute(head[6:]))
+            text = self._expand(head[6:])
+            if self._param(5599) > 0.0:  # (always: deltakins keeps #5599 at 1)
+                self.emit("MESSAGE", text)
         elif low.startswith("print,"):
-            self.emit("PRINT", self._substitute(head[6:]))
+            self.emit("PRINT", self._expand(head[6:]))
+        elif low.startswith(("log,", "logopen,", "logappend,")) or low == "logclose":
+            word = low.split(",")[0].upper() + ("," if "," in low else "")
+            raise ProgramError(f"({word}) (logging to a file) is not supported")
+        elif low.startswith(("py,", "pyrun,", "pyreload")):
+            word = "PYRELOAD" if low.startswith("pyreload") else low.split(",")[0].upper() + ","
+            raise ProgramError(f"({word}) (embedded Python) is not supported")
+        elif low.startswith("abort,"):
+            message = self._expand(head[6:]).strip()
+            # (rs274 says this of an empty message)
+            raise ProgramError(message or "Unknown error, bad error code")
         else:
             self.emit("COMMENT", head)
 
-    def _substitute(self, text: str) -> str:
-        """LinuxCNC's (DEBUG,) expansion: #n and #<name> by their values, %f."""
-        out, i = [], 0
-        while i < len(text):
+    def _expand(self, text: str) -> str:
+        """The text of a ``(DEBUG,``, ``(PRINT,`` or ``(ABORT,`` comment as LinuxCNC
+        2.9 expands it: ``#n`` (0 to 5601) and ``#<name>`` (blanks in the name
+        dropped, letters folded) by their values, ``######`` for a parameter that does
+        not exist or a value over 29 characters; values within 0.0001 of zero print as
+        0.  The number format is ``%lf`` until a ``%d`` (no decimals), ``%f`` (four) or
+        ``%.Nf`` (N from 0 to 9) in the text sets it for the parameters after it; any
+        other ``%`` is kept, ``%.`` not followed by a format is kept as ``.``.  A ``#``
+        or ``#<`` with no end ends the text there (LinuxCNC stops expanding at it)."""
+        out: List[str] = []
+        fmt = "%f"
+        i, n = 0, len(text)
+        while i < n:
             c = text[i]
-            if c == "#" and i + 1 < len(text):
-                if text[i + 1] == "<":
-                    end = text.find(">", i)
-                    if end > 0:
-                        name = text[i + 2:end].lower().replace(" ", "")
-                        try:
-                            out.append(f"{self.get_param(name):f}")
-                        except ProgramError:
-                            out.append("######")
-                        i = end + 1
-                        continue
-                j = i + 1
-                while j < len(text) and (text[j] in _DIGITS):
-                    j += 1
-                if j > i + 1:
-                    number = int(text[i + 1:j])
-                    out.append(f"{self.get_param(number):f}" if 1 <= number <= 5601 else "######")
-                    i = j
-                    continue
-            out.append(c)
+            if c == "%":
+                i += 1
+                nxt = text[i:i + 1]
+                if nxt == "d":
+                    fmt, i = "%.0f", i + 1
+                elif nxt == "f":
+                    fmt, i = "%.4f", i + 1
+                elif nxt == ".":
+                    i += 1
+                    if text[i:i + 1] in _ONE_DIGIT and text[i + 1:i + 2] == "f":
+                        fmt, i = f"%.{text[i]}f", i + 2
+                    else:
+                        out.append(".")
+                else:
+                    out.append("%")
+                continue
+            if c != "#":
+                out.append(c)
+                i += 1
+                continue
             i += 1
+            if i >= n:
+                break  # a "#" at the end: the text ends before it
+            value: Optional[float] = None
+            if text[i] in _ONE_DIGIT:
+                j = i
+                while j < n and j - i < _LINELEN and text[j] in _ONE_DIGIT:
+                    j += 1
+                number = _c_atoi(text[i:j])
+                i = j
+                if 0 <= number < 5602:
+                    value = self._param(number)
+            elif text[i] == "<":
+                i += 1
+                name: List[str] = []
+                while i < n and len(name) < _LINELEN and text[i] != ">":
+                    if text[i] not in _C_SPACE:
+                        name.append(text[i])
+                    i += 1
+                if i >= n or text[i] != ">":
+                    break  # a name with no ">": the text ends before it
+                i += 1
+                key = "".join(name).translate(_ASCII_LOWER)
+                if self.named_exists(key):
+                    value = self._param(key)
+            else:
+                out.append("#")
+                continue
+            out.append(_param_text(fmt, value))
         return "".join(out)
 
     def _io(self, code: int, words) -> None:
@@ -633,3 +694,32 @@ def _max_lines(value: Optional[int]) -> int:
 def _too_many_lines(limit: int) -> str:
     return (f"more than {limit} lines executed: an endless loop? (a longer program: raise "
             "the limit, [RS274NGC]MAX_EXECUTED_LINES in the INI or --max-lines)")
+
+
+# -- comment text (LinuxCNC's convert_comment, convert_param_comment) -------------------
+
+_C_SPACE = " \t\n\v\f\r"  # C's isspace
+_ONE_DIGIT = frozenset("0123456789")  # C's isdigit (not Python's: no other digits)
+_LINELEN = 255  # LinuxCNC's longest line: a parameter's number or name is read that far
+_ASCII_LOWER = str.maketrans("ABCDEFGHIJKLMNOPQRSTUVWXYZ", "abcdefghijklmnopqrstuvwxyz")
+
+
+def _c_atoi(digits: str) -> int:
+    """The parameter number LinuxCNC reads from the digits: C's atoi on 64-bit Linux
+    (strtol, saturated at LONG_MAX, cut to an int)."""
+    value = min(int(digits), 2**63 - 1) if len(digits) < 25 else 2**63 - 1
+    value &= 0xFFFFFFFF
+    return value - 2**32 if value >= 2**31 else value
+
+
+def _param_text(fmt: str, value: Optional[float]) -> str:
+    """A parameter's value as LinuxCNC prints it in a comment (see _expand)."""
+    if value is None:
+        return "######"
+    if abs(value) < 0.0001:
+        value = 0.0
+    if value != value:
+        text = "-nan" if math.copysign(1.0, value) < 0 else "nan"
+    else:
+        text = fmt % value
+    return "######" if len(text) >= 30 else text

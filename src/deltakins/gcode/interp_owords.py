@@ -33,8 +33,7 @@ class _OWords:
         kw, label = o.keyword, o.name
         here = (frame.index - 1, frame.start)  # this line: index, offset
         source = frame.source
-        if block.comments:
-            self._comment(block.comments[-1])
+        # (LinuxCNC reads no comment of an O-word line: no COMMENT, MSG, DEBUG...)
         if kw == "sub":
             known = self.subs.get(label)
             if known is not None and known[0] is source and known[1] == here[0]:

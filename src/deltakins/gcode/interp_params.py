@@ -5,6 +5,7 @@ around a call.  A mixin of :class:`~deltakins.gcode.interp.Interpreter`, with no
 of its own: the state lives in ``Interpreter.__init__``."""
 from __future__ import annotations
 
+import math
 import operator
 from typing import Optional
 
@@ -52,6 +53,8 @@ class _Parameters:
         k = key[1:]
         if len(k) == 1 and k in AXES:
             return self.pos[AXES.index(k)]
+        if k[:4] == "abs_" and len(k) == 5 and k[4] in "xyzabc":
+            return self._absolute_position(AXES.index(k[4]))
         table = {
             "line": float(self.line),
             "motion_mode": float(self.motion if self.motion is not None else 800),
@@ -69,6 +72,8 @@ class _Parameters:
             "ijk_absolute_mode": 1.0 if self.ijk_absolute else 0.0,
             "call_level": float(len(self.frames) - 1),
             "ccomp": 400.0,
+            "retract_old_z": 1.0 if self.retract_old_z else 0.0,
+            "retract_r_plane": 0.0 if self.retract_old_z else 1.0,
             "vmajor": 2.9, "vminor": 0.0,
             "spindle_on": 1.0 if self.spindle_on else 0.0, "spindle_cw": 0.0,
             "mist": 1.0 if self.mist else 0.0, "flood": 1.0 if self.flood else 0.0,
@@ -80,6 +85,18 @@ class _Parameters:
             "u": 0.0, "v": 0.0, "w": 0.0,
         }
         return table.get(k)
+
+    def _absolute_position(self, i: int) -> float:
+        """#<_abs_x>..#<_abs_c>: the position in machine coordinates, in the program's
+        units (LinuxCNC's: the G92 offset added, then the XY rotation, then the
+        coordinate system's offset)."""
+        if i > 1:
+            return self.pos[i] + self.g92[i] + self.g5x[i]
+        x, y = self.pos[0] + self.g92[0], self.pos[1] + self.g92[1]
+        if self.rotation:
+            t = math.radians(self.rotation)
+            x, y = x * math.cos(t) - y * math.sin(t), x * math.sin(t) + y * math.cos(t)
+        return (x, y)[i] + self.g5x[i]
 
     def named_exists(self, key: str) -> bool:
         if self._named_special(key) is not None:
