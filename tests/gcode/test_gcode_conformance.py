@@ -1,7 +1,8 @@
 """Conformance of ``deltakins canon`` with LinuxCNC's standalone interpreter ``rs274 -g``.
 
 Good programs (tests/gcode/good/*.ngc and the examples gcode/*.ngc) must give the same
-sequence of COMPARED canonical calls, arguments compared as printed.  Bad programs
+sequence of COMPARED canonical calls, arguments compared as printed, and the same lines
+printed by ``(PRINT,...)`` among them.  Bad programs
 (tests/gcode/bad/*.ngc) must fail with exit status 2 and ``FILE:LINE: message`` on stderr,
 LINE being where rs274 reports the error and MESSAGE rs274's message, word for word.  Both interpreters run in :func:`program_cwd`
 (``subs/`` beside the good programs holds their subroutine files) on the absolute path.
@@ -14,7 +15,7 @@ import sys
 from pathlib import Path
 
 import pytest
-from support.rs274 import parse_canon, program_cwd, run_rs274
+from support.rs274 import parse_output, program_cwd, run_rs274
 
 pytestmark = pytest.mark.linuxcnc("rs274")
 
@@ -26,7 +27,8 @@ CONTEXT = 3
 
 #: The calls compared.  Not compared: ON_RESET (rs274's driver, not the program) and
 #: SET_FEED_REFERENCE (emitted once at start-up); COMMENT calls are compared except the
-#: interpreter's own notes ("interpreter: feed mode set to inverse time", ...).
+#: interpreter's own notes ("interpreter: feed mode set to inverse time", ...).  PRINT: a
+#: line ``(PRINT,...)`` printed (not a call: see support.rs274.parse_output).
 COMPARED = {
     "STRAIGHT_TRAVERSE", "STRAIGHT_FEED", "ARC_FEED", "DWELL", "SET_FEED_RATE", "SET_FEED_MODE",
     "SELECT_PLANE", "USE_LENGTH_UNITS", "SET_G5X_OFFSET", "SET_G92_OFFSET", "SET_XY_ROTATION",
@@ -36,7 +38,7 @@ COMPARED = {
     "SET_SPINDLE_SPEED", "START_SPINDLE_CLOCKWISE", "START_SPINDLE_COUNTERCLOCKWISE",
     "STOP_SPINDLE_TURNING", "SET_SPINDLE_MODE", "WAIT", "MESSAGE", "COMMENT",
     "SET_MOTION_OUTPUT_VALUE", "SET_AUX_OUTPUT_VALUE", "MIST_ON", "MIST_OFF", "FLOOD_ON",
-    "FLOOD_OFF",
+    "FLOOD_OFF", "FINISH", "PRINT",
 }
 
 
@@ -109,7 +111,7 @@ def test_good_program(path):
     assert ref.error is None, f"rs274 rejects {path}: {ref.error}"
     ours = run_canon(path)
     assert ours.returncode == 0, f"deltakins canon exit {ours.returncode}:\n{ours.stderr[-3000:]}"
-    message = difference(compared(ref.calls), compared(parse_canon(ours.stdout)))
+    message = difference(compared(ref.events), compared(parse_output(ours.stdout)))
     if message:
         pytest.fail(message)
 

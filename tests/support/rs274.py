@@ -6,7 +6,8 @@
         13 N10    DWELL(1.5000)
 
 (a running count, the block's N word or ``N.....``, the call).  ``(PRINT,...)`` text goes to
-stdout too, on lines of its own, which are not calls.  stderr always starts with a line
+stdout too, on lines of its own, which are not calls: :func:`parse_output` gives them, in
+order among the calls, as ``("PRINT", [text])``.  stderr always starts with a line
 ``executing``; on an error it goes on with the message and the text of the offending source
 line, and the run stops.  The exit code is not reliable: the error is read from stderr.
 
@@ -42,6 +43,7 @@ _LINE_IN_MESSAGE = (re.compile(r"^(\d+): "), re.compile(r"from line: (\d+)"))
 @dataclass
 class Result:
     calls: list[Call]  #: (name, argument strings) of each call, in order
+    events: list[Call]  #: the calls and ("PRINT", [text]) for each other line, in order
     lines: list[str]  #: the raw call texts, e.g. "DWELL(1.5000)"
     error: str | None  #: rs274's error message, None if the program was accepted
     error_line: int | None  #: 1-based line of the error in the program, if found
@@ -77,6 +79,16 @@ def _calls_and_lines(text: str) -> tuple[list[Call], list[str]]:
             calls.append((m.group(1), split_args(m.group(2))))
             lines.append(f"{m.group(1)}({m.group(2)})")
     return calls, lines
+
+
+def parse_output(text: str) -> list[Call]:
+    """The calls, and ("PRINT", [line]) for each line that is not a call (what
+    ``(PRINT,...)`` printed), in the order printed."""
+    out: list[Call] = []
+    for raw in text.splitlines():
+        m = _CALL.match(raw)
+        out.append((m.group(1), split_args(m.group(2))) if m else ("PRINT", [raw]))
+    return out
 
 
 def parse_canon(text: str) -> list[Call]:
@@ -117,4 +129,5 @@ def run_rs274(path: str | Path, cwd: str | Path | None = None) -> Result:
     calls, lines = _calls_and_lines(proc.stdout)
     error, text = parse_error(proc.stderr)
     line = find_error_line(path, error, text) if error else None
-    return Result(calls, lines, error, line, proc.stdout, proc.stderr)
+    return Result(calls, parse_output(proc.stdout), lines, error, line, proc.stdout,
+                  proc.stderr)
