@@ -137,3 +137,56 @@ def test_fast_path_is_used_on_plain_lines(tmp_path):
     it._fast_lines = lambda frame: calls.append(original(frame)) or calls[-1]
     list(it.run())
     assert max(calls) == 100  # one call ran all the plain lines
+
+
+# -- what LinuxCNC accepts and deltakins refuses by name (not in the bad corpus: rs274
+# -- runs these lines), and the comments deltakins reads as LinuxCNC does
+
+def error_at(path):
+    with pytest.raises(GCodeError) as info:
+        list(interpret(path))
+    return info.value
+
+
+@pytest.mark.parametrize("line, message", [
+    ("G10 L1 P1 Z5 R2", "G10 L1 (tool table) is not supported"),
+    ("G10 L10 P1 Z5", "G10 L10 (tool table) is not supported"),
+    ("G10 L11 P3 Z5", "G10 L11 (tool table) is not supported"),
+    ("M19 R90", "M19 (spindle orientation) is not supported"),
+    ("M19", "M19 (spindle orientation) is not supported"),
+    ("(LOG, x #1)", "(LOG,) (logging to a file) is not supported"),
+    ("(logopen, /tmp/x.txt)", "(LOGOPEN,) (logging to a file) is not supported"),
+    ("(LOGAPPEND,/tmp/x.txt)", "(LOGAPPEND,) (logging to a file) is not supported"),
+    ("(LOGCLOSE)", "(LOGCLOSE) (logging to a file) is not supported"),
+    ("(PY, import os)", "(PY,) (embedded Python) is not supported"),
+    ("(pyrun, x = 1)", "(PYRUN,) (embedded Python) is not supported"),
+    ("(PYRELOAD)", "(PYRELOAD) (embedded Python) is not supported"),
+])
+def test_features_a_delta_lacks_are_refused_by_name_at_their_line(tmp_path, line, message):
+    path = write(tmp_path, f"G21 G90\nG0 X0 Y0 Z-900\n{line}\nG0 X1\nM2\n")
+    error = error_at(path)
+    assert (error.line, error.message) == (3, message)
+
+
+def test_abort_comments(tmp_path):
+    # the text as LinuxCNC expands it, blanks around it dropped; none: rs274's words
+    for comment, message in [("(ABORT, at #<_x> %d#<_x>  )", "at 2.000000 2"),
+                             ("(abort,)", "Unknown error, bad error code"),
+                             ("(Abort,   \t )", "Unknown error, bad error code"),
+                             ("(ABORT, cut short #<open)", "cut short")]:
+        path = write(tmp_path, f"G21 G90\nG0 X2 Y0 Z-900\n{comment}\nG0 X1\nM2\n")
+        error = error_at(path)
+        assert (error.line, error.message) == (3, message), comment
+        moves = []
+        with pytest.raises(GCodeError):
+            for c in interpret(path):
+                moves += [c.args[0]] if c.name == "STRAIGHT_TRAVERSE" else []
+        assert moves == [2.0]  # (stopped before the line after it)
+
+
+def test_debug_and_print_text(tmp_path):
+    # the text ends at a "#" or "#<" with no end (LinuxCNC stops expanding there)
+    path = write(tmp_path, "#1=1.5\n(DEBUG, a #1 #)\n(PRINT, b %.3f#1 #<x)\n(DEBUG,#<_abs_z>)\n"
+                           "G10 L2 P1 Z-5\n(DEBUG,%d#<_abs_z> #<_z>)\nM2\n")
+    texts = [c.args[0] for c in interpret(path) if c.name in ("MESSAGE", "PRINT")]
+    assert texts == [" a 1.500000 ", " b 1.500 ", "0.000000", "0 5"]

@@ -888,3 +888,82 @@ def test_hostile_programs_give_finite_commands_or_a_gcode_error(tmp_path, text, 
         assert str(exc).startswith(f"{exc.file}:") and exc.message
         assert not re.search(r"[\x00-\x1f\x7f-\x9f]", str(exc))
     assert time.perf_counter() - t0 < 5
+
+
+# -- comments: DEBUG/PRINT/ABORT text, #<_abs_*>, O-word line comments, % end --------
+#
+# The text of a comment is expanded as LinuxCNC expands it whatever the parameter's
+# number (digits beyond an int wrap as C's atoi wraps them), value (too long for
+# LinuxCNC's 30-character buffer: ######) or name; a line is at most 252 characters,
+# so a comment's text is bounded; an ABORT stops a loop or a recursion at once.
+
+COMMENT_TEXTS = [
+    "(DEBUG, #4294967297 #4294967298 #18446744073709551617 #9223372036854775807)",
+    "(DEBUG, #" + "9" * 120 + " #" + "0" * 100 + "1)",
+    "(DEBUG, #-1 #+1 #.5 #1.5 #[1] ## #<> #< > #<_> #<" + "a" * 180 + ">)",
+    "(DEBUG, big #<big> %d#<big> %.9f#<big> neg %d#<neg> %d#<fits> tiny %.9f#<tiny>)",
+    "(DEBUG, %.0f#1 %.9f#1 %.10f#1 %.f#1 %..4f#1 %%d#1 %d%f#1 %)",
+]
+
+
+@pytest.mark.linuxcnc("rs274")
+@pytest.mark.parametrize("comment", COMMENT_TEXTS, ids=range(len(COMMENT_TEXTS)))
+def test_comment_text_of_out_of_range_parameters_is_rs274s(tmp_path, comment):
+    path = write(tmp_path, "#1=2.5\n#2=-7\n#<big>=[10**300]\n#<neg>=[-10**28]\n"
+                           f"#<fits>=[-10**27]\n#<tiny>=[10**-300]\n{comment}\nM2\n")
+    ref = run_rs274(path)
+    assert ref.error is None, ref.error
+    ours, error = run(path)
+    assert error is None, error
+    assert ([c.args[0] for c in ours if c.name == "MESSAGE"]
+            == [a[0][1:-1] for n, a in ref.calls if n == "MESSAGE"])
+
+
+def test_a_line_full_of_parameters_expands_within_bounds(tmp_path):
+    # 125 parameters of 29 characters each: some 3.6 kB of text, at once
+    comment = "(PRINT," + "#1" * 122 + ")"
+    path = write(tmp_path, f"#1=[10**21]\n{comment}\n(ABORT,{'%d#1' * 58})\nM2\n")
+    t0 = time.perf_counter()
+    commands, error = run(path)
+    assert time.perf_counter() - t0 < 1
+    assert commands[-1].args[0] == "1000000000000000000000.000000" * 122
+    assert error.line == 3 and error.message == "1000000000000000000000" * 58
+
+
+def test_abort_stops_an_endless_loop_and_a_runaway_recursion(tmp_path):
+    loop = write(tmp_path, "#1=0\no1 while [1]\n#1=[#1+1]\no2 if [#1 GT 3]\n"
+                           "(ABORT, pass #1 %d#1)\no2 endif\no1 endwhile\nM2\n", "loop.ngc")
+    assert error_of(loop) == f"{loop}:5: pass 4.000000 4"
+    deep = write(tmp_path, "o<r> sub\n(PRINT, level #<_call_level>)\no<r> call\no<r> endsub\n"
+                           "o<r> call\nM2\n", "deep.ngc")
+    commands, error = run(deep)
+    assert error is not None and "(ABORT" not in str(error)
+    assert len([c for c in commands if c.name == "PRINT"]) <= 20
+
+
+def test_abort_text_control_characters_are_escaped(tmp_path):
+    path = write(tmp_path, "G0 X1\n(ABORT, a\tb\x1b[31m red\x7f #<_x>)\nM2\n")
+    assert error_of(path) == f"{path}:2: a\\x09b\\x1b[31m red\\x7f 1.000000"
+
+
+@pytest.mark.parametrize("comment", ["(MSG, x)", "(ABORT, not read)", "(LOGOPEN, /x)",
+                                     "(PY, import os)", "(DEBUG, #<open)"])
+def test_a_comment_on_an_oword_line_is_not_read(tmp_path, comment):
+    path = write(tmp_path, f"o1 sub {comment}\nG0 X1\no1 endsub {comment}\n"
+                           f"o1 call {comment}\no2 if [1] {comment}\no2 endif\nM2\n")
+    commands, error = run(path)
+    assert error is None and [c.name for c in commands if c.name in (
+        "MESSAGE", "COMMENT", "PRINT")] == []
+
+
+def test_abs_position_of_huge_offsets_is_refused_or_finite(tmp_path):
+    # a position and offsets near the double's limit: the sum in #<_abs_x> overflows
+    path = write(tmp_path, "G10 L2 P1 X[10**307*9] R45\nG0 X[10**307*9]\n"
+                           "#1=#<_abs_x>\n(DEBUG, #<_abs_x> #<_abs_y>)\nM2\n")
+    commands, error = run(path)
+    if error is None:
+        for c in commands:
+            for a in c.args:
+                assert not isinstance(a, float) or math.isfinite(a), c
+    else:
+        assert error.line >= 1 and error.message

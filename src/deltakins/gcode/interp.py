@@ -512,7 +512,7 @@ class Interpreter(_Parameters, _Offsets, _Motion, _OWords, _FastPath):
             word = "PYRELOAD" if low.startswith("pyreload") else low.split(",")[0].upper() + ","
             raise ProgramError(f"({word}) (embedded Python) is not supported")
         elif low.startswith("abort,"):
-            message = self._expand(head[6:]).strip()
+            message = self._expand(head[6:]).strip(_C_SPACE)
             # (rs274 says this of an empty message)
             raise ProgramError(message or "Unknown error, bad error code")
         else:
@@ -707,7 +707,7 @@ _ASCII_LOWER = str.maketrans("ABCDEFGHIJKLMNOPQRSTUVWXYZ", "abcdefghijklmnopqrst
 def _c_atoi(digits: str) -> int:
     """The parameter number LinuxCNC reads from the digits: C's atoi on 64-bit Linux
     (strtol, saturated at LONG_MAX, cut to an int)."""
-    value = min(int(digits), 2**63 - 1) if len(digits) < 25 else 2**63 - 1
+    value = min(int(digits), 2**63 - 1)  # (at most _LINELEN digits)
     value &= 0xFFFFFFFF
     return value - 2**32 if value >= 2**31 else value
 
