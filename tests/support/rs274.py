@@ -30,6 +30,9 @@ from pathlib import Path
 
 RS274 = "rs274"
 TIMEOUT = 60
+#: rs274 killed by a signal (a SIGBUS now and then when several run at once on a loaded
+#: machine, before it prints anything of the program) is run again, this many times at most
+CRASH_RETRIES = 5
 
 Call = tuple[str, list[str]]
 
@@ -123,9 +126,13 @@ def find_error_line(path: str | Path, message: str, text: str | None) -> int | N
 def run_rs274(path: str | Path, cwd: str | Path | None = None) -> Result:
     """Run ``rs274 -g`` on a program, in ``cwd`` (default :func:`program_cwd`)."""
     path = Path(path).resolve()
-    proc = subprocess.run([RS274, "-g", str(path)], check=False, cwd=cwd or program_cwd(path),
-                          stdin=subprocess.DEVNULL, capture_output=True, text=True,
-                          errors="replace", timeout=TIMEOUT)
+    for _ in range(CRASH_RETRIES):
+        proc = subprocess.run([RS274, "-g", str(path)], check=False,
+                              cwd=cwd or program_cwd(path), stdin=subprocess.DEVNULL,
+                              capture_output=True, text=True, errors="replace",
+                              timeout=TIMEOUT)
+        if proc.returncode >= 0:
+            break
     calls, lines = _calls_and_lines(proc.stdout)
     error, text = parse_error(proc.stderr)
     line = find_error_line(path, error, text) if error else None

@@ -55,6 +55,7 @@ class _Parameters:
             return self.pos[AXES.index(k)]
         if k[:4] == "abs_" and len(k) == 5 and k[4] in "xyzabc":
             return self._absolute_position(AXES.index(k[4]))
+        # (the values LinuxCNC 2.9's standalone rs274 gives those it has no state for)
         table = {
             "line": float(self.line),
             "motion_mode": float(self.motion if self.motion is not None else 800),
@@ -78,8 +79,8 @@ class _Parameters:
             "spindle_on": 1.0 if self.spindle_on else 0.0, "spindle_cw": 0.0,
             "mist": 1.0 if self.mist else 0.0, "flood": 1.0 if self.flood else 0.0,
             "speed_override": 1.0, "feed_override": 1.0, "adaptive_feed": 0.0,
-            "feed_hold": 0.0, "current_tool": 0.0, "current_pocket": 0.0,
-            "selected_tool": -1.0, "selected_pocket": -1.0, "task": 0.0, "remap_level": 0.0,
+            "feed_hold": 1.0, "current_tool": 0.0, "current_pocket": 1.0,
+            "selected_tool": 0.0, "selected_pocket": -1.0, "task": 0.0, "remap_level": 0.0,
             "tool_offset": 0.0, "lathe_diameter_mode": 0.0, "lathe_radius_mode": 1.0,
             "units_per_rev": 0.0, "spindle_rpm_mode": 1.0, "spindle_css_mode": 0.0,
             "u": 0.0, "v": 0.0, "w": 0.0,
