@@ -956,14 +956,12 @@ def test_a_comment_on_an_oword_line_is_not_read(tmp_path, comment):
         "MESSAGE", "COMMENT", "PRINT")] == []
 
 
-def test_abs_position_of_huge_offsets_is_refused_or_finite(tmp_path):
-    # a position and offsets near the double's limit: the sum in #<_abs_x> overflows
-    path = write(tmp_path, "G10 L2 P1 X[10**307*9] R45\nG0 X[10**307*9]\n"
-                           "#1=#<_abs_x>\n(DEBUG, #<_abs_x> #<_abs_y>)\nM2\n")
+def test_abs_position_that_overflows(tmp_path):
+    # a position and an offset near the double's limit: #<_abs_x> is inf; DEBUG text
+    # prints it as rs274 does, reading it into a parameter is refused at that line
+    # (rs274 too: "Calculation resulted in 'infinity'")
+    path = write(tmp_path, "G10 L2 P1 X[10**308*1.5]\nG0 X[10**308*1.5]\n"
+                           "(DEBUG, %d#<_abs_x> #<_abs_y>)\n#1=#<_abs_x>\nG0 X#1\nM2\n")
     commands, error = run(path)
-    if error is None:
-        for c in commands:
-            for a in c.args:
-                assert not isinstance(a, float) or math.isfinite(a), c
-    else:
-        assert error.line >= 1 and error.message
+    assert [c.args[0] for c in commands if c.name == "MESSAGE"] == [" inf 0"]
+    assert (error.line, error.message) == (4, "parameter #<_abs_x> is not finite (inf)")
