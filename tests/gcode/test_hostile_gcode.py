@@ -890,12 +890,14 @@ def test_hostile_programs_give_finite_commands_or_a_gcode_error(tmp_path, text, 
     assert time.perf_counter() - t0 < 5
 
 
-# -- comments: DEBUG/PRINT/ABORT text, #<_abs_*>, O-word line comments, % end --------
+# -- comments (c20-comments): DEBUG/PRINT/MSG text and #<_abs_*>, which comments give a
+# -- COMMENT (none on an O-word line), FINISH at a closing %, (ABORT,), refused by name --
 #
 # The text of a comment is expanded as LinuxCNC expands it whatever the parameter's
 # number (digits beyond an int wrap as C's atoi wraps them), value (too long for
 # LinuxCNC's 30-character buffer: ######) or name; a line is at most 252 characters,
-# so a comment's text is bounded; an ABORT stops a loop or a recursion at once.
+# so a comment's text is bounded; an ABORT stops a loop at once, PRINT in a runaway recursion
+# ends at the recursion limit.
 
 COMMENT_TEXTS = [
     "(DEBUG, #4294967297 #4294967298 #18446744073709551617 #9223372036854775807)",
@@ -965,3 +967,16 @@ def test_abs_position_that_overflows(tmp_path):
     commands, error = run(path)
     assert [c.args[0] for c in commands if c.name == "MESSAGE"] == [" inf 0"]
     assert (error.line, error.message) == (4, "parameter #<_abs_x> is not finite (inf)")
+
+
+def test_a_percent_program_ends_with_finish_once_and_an_endless_one_is_bounded(tmp_path):
+    ended = write(tmp_path, "%\nG0 X1\n%\n%\nG0 X2\n", "ended.ngc")
+    commands, error = run(ended)
+    names = [c.name for c in commands if c.name != "ON_RESET"]
+    assert error is None and names[-2:] == ["STRAIGHT_TRAVERSE", "FINISH"]
+    assert names.count("FINISH") == 1
+    assert [c.args[0] for c in commands if c.name == "STRAIGHT_TRAVERSE"] == [1.0]
+    endless = write(tmp_path, "%\no1 while [1]\nG0 X1 (PRINT, #5420)\no1 endwhile\n%\n",
+                    "endless.ngc")
+    commands, error = run(endless, max_lines=500)
+    assert "FINISH" not in [c.name for c in commands] and error.message == endless(500)
