@@ -976,7 +976,7 @@ def test_a_percent_program_ends_with_finish_once_and_an_endless_one_is_bounded(t
     assert error is None and names[-2:] == ["STRAIGHT_TRAVERSE", "FINISH"]
     assert names.count("FINISH") == 1
     assert [c.args[0] for c in commands if c.name == "STRAIGHT_TRAVERSE"] == [1.0]
-    endless = write(tmp_path, "%\no1 while [1]\nG0 X1 (PRINT, #5420)\no1 endwhile\n%\n",
+    looping = write(tmp_path, "%\no1 while [1]\nG0 X1 (PRINT, #5420)\no1 endwhile\n%\n",
                     "endless.ngc")
-    commands, error = run(endless, max_lines=500)
+    commands, error = run(looping, max_lines=500)
     assert "FINISH" not in [c.name for c in commands] and error.message == endless(500)
