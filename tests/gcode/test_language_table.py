@@ -631,6 +631,14 @@ CASES: Dict[str, Case] = {
     "M2": Case("path", "", "M2\nG1 X50 F3000\n", "G1 X50 F3000\n", ends_program),
     "M30": Case("path", "", "M30\nG1 X50 F3000\n", "G1 X50 F3000\n", ends_program),
     "M99": Case("path", "", "M99\nG1 X50 F3000\n", "G1 X50 F3000\n", ends_program),
+    # Fanuc-style subprograms: O<n> ... M99, called by M98 P<n>, L times
+    "M98": Case("path", "", "M98 P7\nM2\nO7\n" + MOVE + "M99\n", "M2\nO7\n" + MOVE + "M99\n",
+                ends_at(20, 0)),
+    "M98 P": Case("path", "", "M98 P7\nM2\nO7\n" + MOVE + "M99\nO8\nG1 X-20 F3000\nM99\n",
+                  "M98 P8\nM2\nO7\n" + MOVE + "M99\nO8\nG1 X-20 F3000\nM99\n",
+                  ends_at(20, -20)),
+    "M98 L": Case("path", "", "G91\nM98 P7 L3\nG90\nM2\nO7\nG1 X10 F3000\nM99\n",
+                  "G91\nM98 P7 L1\nG90\nM2\nO7\nG1 X10 F3000\nM99\n", ends_at(30, 10)),
     # the end effector: the spindle's pins
     "M3": Case("pins", "", "S1000 M3\nG4 P0.1\n", "S1000\nG4 P0.1\n",
                both(pin_takes("spindle.0.on", True), pin_takes("spindle.0.forward", True),
@@ -933,7 +941,7 @@ LINES = {
     "G28": "G28", "G30": "G30 Z{z}", "G53": "G53 G0 X{x}", "G64": "G64 P{p} Q{q}",
     "G92": "G92 X{x} Y{y}", "M3": "M3 S{s}", "S": "S{s}", "M62": "M62 P{k}", "M63": "M63 P{k}",
     "M64": "M64 P{k}", "M65": "M65 P{k}", "M66": "M66 P{k} L{l} Q{q}", "M67": "M67 E{k} Q{q}",
-    "M68": "M68 E{k} Q{q}",
+    "M68": "M68 E{k} Q{q}", "M98": "M98 P{k} L0",
 }
 FIELDS = "xyzrijpqfs"
 number = st.one_of(st.integers(-1200, 1200), st.floats(-1200, 1200, allow_nan=False).map(

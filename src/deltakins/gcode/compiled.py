@@ -846,7 +846,7 @@ def run_lines(interp, frame):
                 args = entry.fn(P, L, G, I)
                 I._call(label, args, frame)
             elif kind == RETURN:
-                if len(I.frames) == 1 or frame.sub_name != entry.label:
+                if len(I.frames) == 1 or frame.sub_name != entry.label or frame.m98:
                     raise _Fallback()
                 if entry.fn is not None:
                     value = entry.fn(P, L, G, I)

@@ -120,6 +120,8 @@ class Interpreter(_Parameters, _Offsets, _Motion, _OWords, _FastPath):
         self.ended = False
         self.percent = False
         self.subs: Dict[str, Tuple[_Source, int, int]] = {}  # label -> source, line, offset
+        # Fanuc-style subprograms (a bare O line, found by an M98): label -> the same
+        self.fanuc_subs: Dict[str, Tuple[_Source, int, int]] = {}
         self.files_read: List[str] = []  # the subroutine files read, in order
         self._sub_lines: Dict[str, List[int]] = {}  # file -> its sub lines (indices)
         self._unreadable: Dict[str, List[Tuple[int, str]]] = {}  # file -> see _skipping
@@ -254,8 +256,8 @@ class Interpreter(_Parameters, _Offsets, _Motion, _OWords, _FastPath):
             for letter in block.words:
                 if letter in self.axes_off:
                     raise ProgramError(f"Bad character '{letter}' used")
-        if block.o is not None:
-            self._o_word(block, frame)
+        if block.o is not None and (block.o.keyword != "m99" or len(self.frames) > 1):
+            self._o_word(block, frame)  # (an M99 in the main program: its end, below)
             return
         for key, value in block.settings:
             self.set_param(key, value)
@@ -587,8 +589,8 @@ class Interpreter(_Parameters, _Offsets, _Motion, _OWords, _FastPath):
             self.emit("PALLET_SHUTTLE")
             self.emit("PROGRAM_STOP")
         else:
-            if code == 99 and len(self.frames) > 1:
-                raise ProgramError("M99 in a subroutine is not supported")
+            if code == 99 and len(self.frames) > 1:  # (not first on its line: LinuxCNC's)
+                raise ProgramError("Bug:  Reached convert_stop() from M99 as subprogram return")
             self._program_end(code == 30)
 
     def _program_end(self, pallet: bool) -> None:

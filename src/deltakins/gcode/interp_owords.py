@@ -33,8 +33,30 @@ class _OWords:
         kw, label = o.keyword, o.name
         here = (frame.index - 1, frame.start)  # this line: index, offset
         source = frame.source
+        if kw == "m98":
+            self._m98(block, frame)
+            return
+        if kw == "":  # a bare O line: a Fanuc-style program or subprogram, run through
+            if len(self.frames) > 1 and not frame.m98:
+                raise ProgramError("Fanuc 'O....' subroutine must be called with 'M98'")
+            return
+        if kw == "m99":  # (first on its line, in a subprogram: see Interpreter._block)
+            if not frame.m98:
+                raise ProgramError("'O.... endsub' or 'O.... return' must follow 'O.... sub' "
+                                   "subroutine definition")
+            self.globals["_value"] = 0.0
+            self.globals["_value_returned"] = 0.0
+            self._return(frame)
+            return
+        # (LinuxCNC passes on the comment of an O-word line, not of M98, M99 and bare O)
         if block.comments:
             self._comment(block.comments[-1])
+        if kw == "sub" and len(self.frames) > 1:
+            # in a call, LinuxCNC defines nothing: the line is passed (and the sub's
+            # lines after it run, its endsub returning from the call)
+            if frame.m98:
+                raise ProgramError("'O.... sub' subroutine must be called with 'O.... call'")
+            return
         if kw == "sub":
             known = self.subs.get(label)
             if known is not None and known[0] is source and known[1] == here[0]:
@@ -62,8 +84,9 @@ class _OWords:
             if len(self.frames) == 1:
                 raise ProgramError(f"{frame.index}: not in a subroutine definition: "
                                    f"'{_line_text(block.text)}'")
-            if frame.sub_name != label:
-                raise ProgramError(f"{kw} o<{label}> outside its sub")
+            if frame.m98:
+                raise ProgramError("Fanuc 'O....' subroutine definition must end with 'M99'")
+            # (whatever its label: LinuxCNC returns from the sub it is in)
             if o.expr_text:
                 self.globals["_value"] = self.reader.evaluate(o.expr_text)
                 self.globals["_value_returned"] = 1.0
@@ -221,8 +244,9 @@ class _OWords:
         """The index of the first ``sub`` line at or after line index ``begin``."""
         lines = self._sub_lines.get(source.path)
         if lines is None:
-            lines = sorted(i for table in source.owords.values() if "sub" in table
-                           for i in table["sub"][0])
+            # (a bare O line too: a Fanuc-style program is a definition as well)
+            lines = sorted(i for table in source.owords.values() for kw in ("sub", "")
+                           if kw in table for i in table[kw][0])
             self._sub_lines[source.path] = lines
         k = bisect_left(lines, begin)
         return lines[k] if k < len(lines) else None
@@ -294,10 +318,14 @@ class _OWords:
         if label in self.subs:
             source, index, offset = self.subs[label]
         else:
-            here = frame.source.find(label, ("sub",), 0)
+            if label in self.fanuc_subs:
+                self._wrong_kind(self.fanuc_subs[label], False)
+            here = frame.source.find(label, ("sub", ""), 0)
             if here is not None:
                 source = frame.source
                 index, offset = here[0] + 1, source.after(here[1])
+                if here[2] == "":
+                    self._wrong_kind((source, index, offset), False)
                 self.subs[label] = (source, index, offset)
             else:
                 source, index, offset = self._external(label)
@@ -316,9 +344,10 @@ class _OWords:
         self.globals["_value_returned"] = 0.0
         self.frames.append(new)
 
-    def _external(self, label: str) -> Tuple[_Source, int, int]:
+    def _external(self, label: str, fanuc: bool = False) -> Tuple[_Source, int, int]:
         """o<label> from the file label.ngc, looked up in the program's folder and the
-        search path only: a name that is a path is refused."""
+        search path only: a name that is a path is refused.  ``fanuc``: for an M98
+        (the file's O<label> line; None if there is no such file)."""
         bad = next((c for c in ("/", "\\", "\x00") if c in label), None)
         if bad is not None:
             raise ProgramError(f"o<{label}> call: a subroutine name cannot contain "
@@ -334,20 +363,89 @@ class _OWords:
             except files.InputFileError as exc:
                 raise ProgramError(f"o<{label}> call: {exc}") from None
             self.files_read.append(candidate)
-            start = source.find(label, ("sub",), 0)
+            start = source.find(label, ("sub", ""), 0)
             if start is None:  # LinuxCNC reads the file to its end for it
                 self.file, self.line = candidate, source.last_line
                 raise ProgramError(f"EOF in file:{candidate} seeking o-word: o<{label}> "
                                    "from line: 0")
-            self.subs[label] = (source, start[0] + 1, source.after(start[1]))
-            return self.subs[label]
+            found = (source, start[0] + 1, source.after(start[1]))
+            if start[2] == "" or fanuc:
+                if (start[2] == "") != fanuc:
+                    self._wrong_kind(found, fanuc)
+                self.fanuc_subs[label] = found
+                return found
+            self.subs[label] = found
+            return found
+        if fanuc:
+            return None
         # LinuxCNC reads on to the end of the file for it
         frame = self.frames[-1]
         raise ProgramError(f"EOF in file:{frame.path} seeking o-word: o<{label}> from line: "
                            f"{frame.index}")
 
+    def _wrong_kind(self, found: Tuple[_Source, int, int], fanuc: bool):
+        """LinuxCNC's error at the definition line of a sub called the other way: an
+        ``o<n> sub`` by an M98 (``fanuc``), a bare O<n> by an ``o<n> call``."""
+        source, index = found[0], found[1]
+        self.file, self.line = source.path, index
+        raise ProgramError("'O.... sub' subroutine must be called with 'O.... call'" if fanuc
+                           else "Fanuc 'O....' subroutine must be called with 'M98'")
+
+    # -- Fanuc-style subprograms: M98 P<n> [L<count>], O<n> ... M99 ---------------
+
+    def _m98(self, block: Block, frame: _Frame) -> None:
+        """M98 P<n> L<count> (first on its line): the subprogram O<n>, count times (L0:
+        none; no L: once), #1-#30 shared with the caller, as LinuxCNC runs it: the
+        line's other words are read, not run.  Found where LinuxCNC finds it: known
+        already, in the file <n>.ngc on the search path, or after this line in this
+        file."""
+        label = block.o.name
+        if len(self.frames) > limits.MAX_CALL_DEPTH:
+            raise ProgramError("Too many subroutine levels")
+        if any(letter in block.words for letter in "xyzabcuvw") and \
+                (self.motion is None or self.motion == 800):
+            raise ProgramError("Cannot use axis values without a g code that uses them")
+        count = block.words.get("l")
+        again = False
+        if count is not None:
+            if frame.m98_loop == -1:  # the first of its runs
+                frame.m98_loop = int(count)
+            frame.m98_loop -= 1
+            again = frame.m98_loop > 0
+            if not again:
+                frame.m98_loop = -1
+            if count == 0:
+                return
+        if label in self.fanuc_subs:
+            found = self.fanuc_subs[label]
+        elif label in self.subs:
+            found = self.subs[label]
+            self._wrong_kind(found, True)
+        else:
+            found = self._external(label, fanuc=True) if label.isdigit() else None
+            if found is None:
+                source = frame.source
+                here = source.find(label, ("", "sub"), frame.index)
+                self._skipping(source, frame.index, None if here is None else here[0])
+                if here is None:  # LinuxCNC reads on to the end of the file for it
+                    raise ProgramError(f"EOF in file:{frame.path} seeking o-word: "
+                                       f"o<{label}> from line: {frame.index}")
+                found = (source, here[0] + 1, source.after(here[1]))
+                if here[2] == "sub":
+                    self._wrong_kind(found, True)
+                self.fanuc_subs[label] = found
+        if again:  # back to this line when the subprogram returns
+            frame.goto(frame.index - 1, frame.start)
+        source, index, offset = found
+        new = _Frame(source, index, offset)
+        new.sub_name = label
+        new.m98 = True
+        new.call_line = frame.index
+        self.frames.append(new)
+
     def _return(self, frame: _Frame) -> None:
-        self.params.update(zip(_CALL_PARAMS, frame.saved))
+        if not frame.m98:  # (an M98's subprogram shares #1-#30 with its caller)
+            self.params.update(zip(_CALL_PARAMS, frame.saved))
         self.frames.pop()
 
 

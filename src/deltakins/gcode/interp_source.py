@@ -69,7 +69,7 @@ class _Frame:
     """One level of the call stack: a file, where we are in it, its locals."""
 
     __slots__ = ("source", "index", "offset", "start", "call_line", "saved", "locals",
-                 "controls", "sub_name")
+                 "controls", "sub_name", "m98", "m98_loop")
 
     def __init__(self, source: _Source, index: int, offset: int):
         self.source = source
@@ -81,6 +81,8 @@ class _Frame:
         # open O-word blocks, innermost last: [kind, label, line index, offset, extra]
         self.controls: List[list] = []
         self.sub_name: Optional[str] = None
+        self.m98 = False  # a Fanuc-style subprogram's frame (called by M98, ends at M99)
+        self.m98_loop = -1  # the M98 L count still to run from this frame (-1: none)
 
     @property
     def path(self) -> str:
@@ -157,6 +159,8 @@ def _oword_of(raw: str) -> Optional[Tuple[str, str]]:
     for kw in _OWORD_KEYWORDS:
         if rest.startswith(kw):
             return label, kw
+    if not rest.strip("("):  # a bare O-word: a Fanuc-style program (keyword "")
+        return label, ""
     return None
 
 
@@ -236,6 +240,6 @@ def _skipped_line_error(code: str) -> Optional[str]:
                 return "Non integer value for integer"
             j = k
         i = j
-    if not code.startswith(_OWORD_KEYWORDS, i):
+    if not code.startswith(_OWORD_KEYWORDS, i) and code[i:].strip("("):
         return "Unknown control command in o word"
     return None

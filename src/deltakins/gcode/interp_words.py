@@ -55,8 +55,7 @@ UNSUPPORTED_M = {6: "M6 (tool change)", 61: "M61 (tool change)",
                  52: "M52 (adaptive feed control)", 53: "M53 (feed stop control)",
                  19: "M19 (spindle orientation)", 70: "M70 (save modal state)",
                  71: "M71 (invalidate modal state)", 72: "M72 (restore modal state)",
-                 73: "M73 (save and autorestore modal state)",
-                 98: "M98 (Fanuc-style subroutine call)"}
+                 73: "M73 (save and autorestore modal state)"}
 
 
 def _g(code: int) -> str:

@@ -186,6 +186,8 @@ class LineReader:
         if self.peek() == "o":
             block.o = self.o_word()
             return block
+        if self.peek() == "m" and self._fanuc_sub(block):
+            return block
         if self.i == 0 and _PLAIN_LINE.fullmatch(code):
             for letter, text in _PLAIN_WORD.findall(code):
                 store_word(block, letter, float(text))
@@ -214,6 +216,54 @@ class LineReader:
 
     def peek(self) -> str:
         return self.s[self.i] if self.i < len(self.s) else ""
+
+    def _fanuc_sub(self, block: Block) -> bool:
+        """A line that starts with M98 or M99 (after its N word), as LinuxCNC reads it:
+        an O-word line (keyword "m98": the call, its P and L words and any others read
+        as words; "m99": the return, the line's other words read as words, run as any
+        line where it is not a return, in the main program).  Else False, nothing read."""
+        start = self.i
+        self.i += 1
+        try:
+            code = self.integer_value()
+        except ProgramError:
+            code = None
+        if code not in (98, 99):
+            self.i = start
+            return False
+        if code == 99:
+            block.m.append(99)
+        while self.i < len(self.s):
+            c = self.s[self.i]
+            if c == "(":
+                self.i += 1
+            elif c in self.letters:
+                self.i += 1
+                self.word(block, c)
+            elif c == "#":
+                self.i += 1
+                key = self.parameter_key()
+                if self.peek() != "=":
+                    raise ProgramError("Equal sign missing in parameter setting")
+                self.i += 1
+                block.settings.append((key, self.real_value()))
+            else:
+                raise ProgramError(f"Bad character '{c}' used")
+        if code == 99:
+            block.o = OWord("", "m99", [], "")
+            return True
+        p = block.words.get("p")
+        if p is None:
+            raise ProgramError("Found 'm98' code with no P-word")
+        n = math.floor(p)
+        if p - n > 0.9999:
+            n = math.ceil(p)
+        elif p - n > 0.0001:
+            raise ProgramError("Non integer value for integer")
+        if abs(n) > 2147483647:
+            raise ProgramError(f"M98 P{p:g}: the subprogram number is out of range")
+        block.o = OWord(str(int(n)), "m98", [], "")
+        return True
 
     def line_number(self) -> int:
         j = self.i
@@ -309,9 +359,9 @@ class LineReader:
             self.i += 1
             if self.peek() == "<":
                 found = self.exists(self.bracketed_name())
-            else:  # a numbered parameter always exists, as LinuxCNC says (#0 too)
-                _whole(self.real_value(), None)
-                found = True
+            else:  # a numbered parameter exists from #1 to #5601, as LinuxCNC says
+                number = _whole(self.real_value(), None)
+                found = 1 <= number <= MAX_PARAMETER
             if self.peek() != "]":
                 raise ProgramError("Expected ] reading bracketed parameter")
             self.i += 1
@@ -376,8 +426,7 @@ class LineReader:
             while j < len(s) and (s[j] in _DIGITS):
                 j += 1
             if j == self.i:
-                raise ProgramError("O-word labels computed from a parameter or an expression "
-                                   "(o#1, o[...]) are not supported")
+                return self._computed_o_word()
             name = str(int(s[self.i:j]))
             if s.startswith(".", j):  # LinuxCNC reads the number as a whole number
                 k = j + 1
@@ -392,6 +441,8 @@ class LineReader:
                 self.i += len(keyword)
                 break
         else:
+            if s[self.i:].strip("(") == "":  # a bare O-word: a Fanuc-style program
+                return OWord(name, "", [], "")
             raise ProgramError("Unknown control command in o word")
         args: List[float] = []
         if keyword == "call":
@@ -415,6 +466,37 @@ class LineReader:
         elif rest and not (keyword in ("endsub", "return") and rest.startswith("[")):
             raise ProgramError("Unexpected character after O-word")
         return OWord(name, keyword, args, rest)
+
+    def _computed_o_word(self) -> OWord:
+        """``o#1 call``, ``o[expression] call``: the label is the value's whole number,
+        as LinuxCNC reads it; other keywords with a computed label are refused (the
+        lines they jump to are found by their written labels)."""
+        if self.peek() not in ("#", "["):
+            raise ProgramError("O-word labels must be a number or a <name>")
+        value = self.real_value()
+        near = math.floor(value + 0.5)
+        if abs(value - near) > 0.0001:
+            raise ProgramError("Non integer value for integer")
+        if abs(near) > 2147483647:
+            raise ProgramError(f"an O-word number of {value:g} is out of range")
+        name = str(int(near))
+        if not self.s.startswith("call", self.i):
+            raise ProgramError("O-word labels computed from a parameter or an expression "
+                               "(o#1, o[...]) are supported with call only")
+        # the rest of the line as a call's: its arguments
+        rest = OWord(name, "call", [], "")
+        self.i += 4
+        while True:
+            while self.peek() == "(":
+                self.i += 1
+            if self.peek() != "[":
+                break
+            if len(rest.args) == 30:
+                raise ProgramError("Too many subroutine parameters")
+            rest.args.append(self.expression())
+        if self.i < len(self.s):
+            raise ProgramError("Unexpected character after O-word")
+        return rest
 
     def evaluate(self, text: str) -> float:
         """The value of an O-word's condition or argument, read now."""
