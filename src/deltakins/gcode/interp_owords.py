@@ -415,6 +415,14 @@ class _OWords:
             if not again:
                 frame.m98_loop = -1
             if count == 0:
+                # LinuxCNC enters the call's level and then calls nothing: the lines
+                # after this one run at that level (#<_call_level> one more; an M99
+                # returns to the line after this one, running them again)
+                new = _Frame(frame.source, frame.index, frame.offset)
+                new.sub_name = label
+                new.m98 = True
+                new.call_line = frame.index
+                self.frames.append(new)
                 return
         if label in self.fanuc_subs:
             found = self.fanuc_subs[label]

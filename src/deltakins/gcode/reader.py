@@ -260,9 +260,7 @@ class LineReader:
             n = math.ceil(p)
         elif p - n > 0.0001:
             raise ProgramError("Non integer value for integer")
-        if abs(n) > 2147483647:
-            raise ProgramError(f"M98 P{p:g}: the subprogram number is out of range")
-        block.o = OWord(str(int(n)), "m98", [], "")
+        block.o = OWord(_c_int(n), "m98", [], "")
         return True
 
     def line_number(self) -> int:
@@ -477,9 +475,7 @@ class LineReader:
         near = math.floor(value + 0.5)
         if abs(value - near) > 0.0001:
             raise ProgramError("Non integer value for integer")
-        if abs(near) > 2147483647:
-            raise ProgramError(f"an O-word number of {value:g} is out of range")
-        name = str(int(near))
+        name = _c_int(near)
         if not self.s.startswith("call", self.i):
             raise ProgramError("O-word labels computed from a parameter or an expression "
                                "(o#1, o[...]) are supported with call only")
@@ -507,6 +503,12 @@ class LineReader:
         if self.i != len(self.s):
             raise ProgramError("Unexpected character after O-word")
         return value
+
+
+def _c_int(value: float) -> str:
+    """A whole number as LinuxCNC's C int holds it, written: one beyond an int is the
+    int's lowest (LinuxCNC's conversion of such a number), -2147483648."""
+    return str(int(value)) if -2147483648 <= value <= 2147483647 else "-2147483648"
 
 
 def parameter_number(value: float) -> int:
@@ -564,6 +566,8 @@ def store_word(block: Block, letter: str, value: float) -> None:
             raise ProgramError("Negative spindle speed used")
         if letter in _WHOLE_WORDS:  # LinuxCNC reads L, H and T as whole numbers
             value = float(_whole(value, _WHOLE_WORDS[letter]))
+            if letter == "l" and value > 2147483647:  # beyond its int: negative there
+                raise ProgramError("Negative l word used")
         block.words[letter] = value
 
 
