@@ -888,3 +888,160 @@ def test_hostile_programs_give_finite_commands_or_a_gcode_error(tmp_path, text, 
         assert str(exc).startswith(f"{exc.file}:") and exc.message
         assert not re.search(r"[\x00-\x1f\x7f-\x9f]", str(exc))
     assert time.perf_counter() - t0 < 5
+
+
+# -- 9. Fanuc-style subprograms (M98/M99), computed call numbers, EXISTS of numbered ----
+# --    parameters, returned values, a sub line in a call ---------------------------------
+#
+# Each refused as LinuxCNC 2.9's rs274 refuses it (checked against it when installed):
+# (lines after "G21 F100", the error's line, its message).  Numbers beyond a C int are
+# its lowest, -2147483648, as LinuxCNC converts them (a P or an o[...] of 10**20 names
+# o<-2147483648>, an L of 2**31 is "Negative l word used").
+
+FANUC_REFUSED = [
+    ("M98", 2, "Found 'm98' code with no P-word"),
+    ("M98 P[10**400]", 2, INF),
+    ("M98 P[0/0]", 2, "Attempt to divide by zero"),
+    ("M98 P7.5", 2, "Non integer value for integer"),
+    ("M98 P7 L[10**400]\nM2\nO7\nM99", 2, INF),
+    ("M98 P7 L-1\nM2\nO7\nM99", 2, "Negative l word used"),
+    ("M98 P7 L0.5\nM2\nO7\nM99", 2, "Non integer value for integer"),
+    ("M98 P7 L[2**31]\nM2\nO7\nM99", 2, "Negative l word used"),
+    ("M98 P[10**20]", 2, "EOF in file:{path} seeking o-word: o<-2147483648> from line: 2"),
+    ("M98 P[-10**20]", 2, "EOF in file:{path} seeking o-word: o<-2147483648> from line: 2"),
+    ("M98 P7", 2, "EOF in file:{path} seeking o-word: o<7> from line: 2"),
+    # the subprogram before the call is not found: LinuxCNC looks after it
+    ("o1 if [0]\nO7\nM99\no1 endif\nM98 P7", 6,
+     "EOF in file:{path} seeking o-word: o<7> from line: 6"),
+    ("M98 P7 X1\nM2\nO7\nM99", 2, "Cannot use axis values without a g code that uses them"),
+    ("G0 X1 M98 P7\nM2\nO7\nM99", 2, "Unknown m code used: M98"),
+    ("M98 P7\nM2\nO7\nM98 P7 (for ever)\nM99", 5, "Too many subroutine levels"),
+    ("M98 P7\nM2\no7 sub\no7 endsub", 4,
+     "'O.... sub' subroutine must be called with 'O.... call'"),
+    ("o7 call\nM2\nO7\nM99", 4, "Fanuc 'O....' subroutine must be called with 'M98'"),
+    ("M98 P7\nM2\nO7\no7 endsub", 5, "Fanuc 'O....' subroutine definition must end with 'M99'"),
+    ("o7 call\nM2\no7 sub\nM99\no7 endsub", 5,
+     "'O.... endsub' or 'O.... return' must follow 'O.... sub' subroutine definition"),
+    ("M98 P7\nM2\nO7\nG0 X1 M99", 5, "Bug:  Reached convert_stop() from M99 as subprogram return"),
+    ("o1 sub\nO2\no1 endsub", 3, "Nested subroutine definition"),
+    ("O7 G0 X1", 2, "Unknown control command in o word"),
+    # an M98 L0 enters the call's level, calls nothing and never leaves it (LinuxCNC's)
+    ("M98 P7 L0\n" * 9 + "M98 P7 L0 (the tenth)", 11, "Too many subroutine levels"),
+    # computed call numbers
+    ("o[10**400] call", 2, INF),
+    ("o[1/0] call", 2, "Attempt to divide by zero"),
+    ("o[0.5] call", 2, "Non integer value for integer"),
+    ("o#5602 call", 2, "Parameter number out of range"),
+    ("o[10**20] call", 2, "EOF in file:{path} seeking o-word: o<-2147483648> from line: 2"),
+    # EXISTS of a numbered parameter: its number is read as any
+    ("#1 = [EXISTS[#[10**400]]]", 2, INF),
+    ("#1 = [EXISTS[#1.5]]", 2, "Non integer value for integer"),
+    ("#1 = [EXISTS[#[1/0]]]", 2, "Attempt to divide by zero"),
+]
+
+
+@pytest.mark.parametrize("lines, line, message", FANUC_REFUSED, ids=[c[0] for c in FANUC_REFUSED])
+@pytest.mark.parametrize("fast", [True, False], ids=["fast", "python"])
+def test_fanuc_subprograms_and_computed_calls_refused(tmp_path, lines, line, message, fast):
+    path = numbers_program(tmp_path, lines)
+    assert error_of(path, fast=fast) == f"{path}:{line}: {message.format(path=path)}"
+
+
+@pytest.mark.linuxcnc("rs274")
+@pytest.mark.parametrize("lines, line, message", FANUC_REFUSED, ids=[c[0] for c in FANUC_REFUSED])
+def test_rs274_refuses_fanuc_subprograms_the_same_way(tmp_path, lines, line, message):
+    path = numbers_program(tmp_path, lines)
+    ref = run_rs274(path, cwd=tmp_path)
+    assert (ref.error, ref.error_line) == (message.format(path=path.resolve()), line)
+
+
+@pytest.mark.parametrize("fast", [True, False], ids=["fast", "python"])
+def test_an_endless_m98_loop_stops_at_the_executed_lines_limit(tmp_path, fast):
+    """M98 L2147483647: the subprogram runs until the executed-lines limit, at the line
+    the (limit+1)-th is, quickly and in constant memory."""
+    path = numbers_program(tmp_path, "M98 P7 L2147483647\nM2\nO7\nG1 X1\nG1 X2\nM99")
+    t0 = time.perf_counter()
+    commands, error = run(path, fast=fast, max_lines=3001)
+    assert time.perf_counter() - t0 < 10
+    assert error is not None and error.message == endless(3001)
+    # line 1, then (M98, O7 G1 G1 M99... ) a turn of 4 lines: M98 2, G1 5, G1 6, M99 7
+    assert error.line in (2, 5, 6, 7)
+    moves = [c for c in commands if c.name == "STRAIGHT_FEED"]
+    assert 1400 <= len(moves) <= 1500
+
+
+@pytest.mark.parametrize("fast", [True, False], ids=["fast", "python"])
+def test_m99_first_on_its_line_in_the_main_program_ends_it(tmp_path, fast):
+    """M99 in the main program is its end (rs274's, as M2): never a loop."""
+    path = numbers_program(tmp_path, "G1 X1\nM99\nG1 X2")
+    commands, error = run(path, fast=fast)
+    assert error is None
+    assert [c.args[0] for c in commands if c.name == "STRAIGHT_FEED"] == [1.0]
+    assert commands[-3].name == "PROGRAM_END"
+
+
+def fanuc_tree(tmp_path):
+    """A program calling an O-word sub whose file defines a sub inside it, then that inner
+    sub; an M98 of a subprogram in its own file 123.ngc."""
+    write(tmp_path, "o<outer> sub\nG1 X#1\no<inner> sub\nG1 Y#1\no<inner> endsub\n"
+                    "G1 X-100\no<outer> endsub\n", "outer.ngc")
+    write(tmp_path, "O123\nG1 Z-1\nM98 P124\nM99\nO124\nG1 Z-2\nM99\n", "123.ngc")
+    return (write(tmp_path, "G21 F100\no<outer> call [5]\nM98 P123 L2\no<inner> call\nM2\n"),
+            write(tmp_path, "G21 F100\nM98 P123 L2\nM2\n", "q.ngc"))
+
+
+def test_a_sub_inside_a_sub_file_is_no_definition(tmp_path):
+    """In a call, LinuxCNC passes a sub line (the inner sub's lines run, its endsub
+    returns from the call) and defines nothing: the inner sub called later is looked
+    for to the end of the program, and not found."""
+    main, _ = fanuc_tree(tmp_path)
+    commands, error = run(main)
+    assert str(error) == (f"{main}:4: EOF in file:{main} seeking o-word: o<inner> from line: 4")
+    moves = [c.args[:3] for c in commands if c.name == "STRAIGHT_FEED"]
+    assert moves[:2] == [(5.0, 0.0, 0.0), (5.0, 5.0, 0.0)]  # never X-100
+    assert [m[2] for m in moves[2:]] == [-1.0, -2.0, -1.0, -2.0]  # 123.ngc twice, and 124
+
+
+def test_an_m98_subprogram_file_is_read_from_the_program_folder(tmp_path):
+    _, program = fanuc_tree(tmp_path)
+    commands, error = run(program)
+    assert error is None
+    assert [c.args[2] for c in commands if c.name == "STRAIGHT_FEED"] == [-1.0, -2.0, -1.0, -2.0]
+
+
+@pytest.mark.linuxcnc("rs274")
+def test_rs274_reads_the_sub_files_the_same_way(tmp_path):
+    main, program = fanuc_tree(tmp_path)
+    ref = run_rs274(main, cwd=tmp_path)
+    assert (ref.error, ref.error_line) == (
+        f"EOF in file:{main.resolve()} seeking o-word: o<inner> from line: 4", 4)
+    ours = list(rs274_lines(interpret(program, machine_units="in", search_path=[str(tmp_path)])))
+    theirs = run_rs274(program, cwd=tmp_path).stdout.splitlines()
+    assert ours == theirs
+
+
+FANUC_PIECES = st.sampled_from([
+    "M98 P7\n", "M98 P7 L2147483647\n", "M98 P7 L0\n", "M98 P8 L3\n", "M99\n", "O7\n", "O8\n",
+    "G1 X1 F100 M99\n", "M98 P[10**20]\n", "M98 P#7 L#7\n", "o#7 call\n", "o[7] call\n",
+    "o[10**400] call\n", "#1=[EXISTS[#7]]\n", "o7 sub\n", "o7 endsub [10**400]\n",
+    "o7 return [#1]\n", "o7 endsub\n",
+])
+
+
+@settings(max_examples=150, deadline=None,
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
+@given(st.lists(FANUC_PIECES, min_size=1, max_size=14), st.booleans())
+def test_random_fanuc_subprograms_end_or_give_a_gcode_error(tmp_path, pieces, fast):
+    """Any mix of M98, M99, bare O lines and computed calls: finite commands and an end,
+    or a GCodeError at one of the program's lines, within the limits: no traceback."""
+    text = "G21 F100\n" + "".join(pieces) + "M2\n"
+    path = write(tmp_path, text)
+    t0 = time.perf_counter()
+    try:
+        for c in Interpreter(path, max_lines=3000, fast=fast).run():
+            for a in c.args:
+                if isinstance(a, float):
+                    assert math.isfinite(a), c
+    except GCodeError as exc:
+        assert exc.file == str(path) and 1 <= exc.line <= text.count("\n"), str(exc)
+    assert time.perf_counter() - t0 < 5
