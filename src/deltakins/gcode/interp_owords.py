@@ -48,7 +48,7 @@ class _OWords:
             self.globals["_value_returned"] = 0.0
             self._return(frame)
             return
-        # (LinuxCNC passes on the comment of an O-word line, not of M98, M99 and bare O)
+        # (an O-word line's comment, passed on; of M98, M99 and bare O lines none, as rs274)
         if block.comments:
             self._comment(block.comments[-1])
         if kw == "sub" and len(self.frames) > 1:
@@ -320,7 +320,10 @@ class _OWords:
         else:
             if label in self.fanuc_subs:
                 self._wrong_kind(self.fanuc_subs[label], False)
-            here = frame.source.find(label, ("sub", ""), 0)
+            # (LinuxCNC looks after the call: a bare O<label> there is its error)
+            here = frame.source.find(label, ("sub", ""), frame.index)
+            if here is None:
+                here = frame.source.find(label, ("sub",), 0)
             if here is not None:
                 source = frame.source
                 index, offset = here[0] + 1, source.after(here[1])
