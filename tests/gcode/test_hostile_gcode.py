@@ -933,6 +933,10 @@ FANUC_REFUSED = [
     ("o[0.5] call", 2, "Non integer value for integer"),
     ("o#5602 call", 2, "Parameter number out of range"),
     ("o[10**20] call", 2, "EOF in file:{path} seeking o-word: o<-2147483648> from line: 2"),
+    # a computed label is read where the line is skipped past, as LinuxCNC reads it
+    ("o[1/0] if [1]\no1 endif", 2, "Attempt to divide by zero"),
+    ("o1 if [0]\no[1/0] endif\no1 endif", 3, "Attempt to divide by zero"),
+    ("o1 while [0]\no[10**400] endwhile\no1 endwhile", 3, INF),
     # EXISTS of a numbered parameter: its number is read as any
     ("#1 = [EXISTS[#[10**400]]]", 2, INF),
     ("#1 = [EXISTS[#1.5]]", 2, "Non integer value for integer"),
@@ -1024,7 +1028,8 @@ FANUC_PIECES = st.sampled_from([
     "M98 P7\n", "M98 P7 L2147483647\n", "M98 P7 L0\n", "M98 P8 L3\n", "M99\n", "O7\n", "O8\n",
     "G1 X1 F100 M99\n", "M98 P[10**20]\n", "M98 P#7 L#7\n", "o#7 call\n", "o[7] call\n",
     "o[10**400] call\n", "#1=[EXISTS[#7]]\n", "o7 sub\n", "o7 endsub [10**400]\n",
-    "o7 return [#1]\n", "o7 endsub\n",
+    "o7 return [#1]\n", "o7 endsub\n", "o#7 if [1]\n", "o[7] endif\n", "o[#7] while [1]\n",
+    "o7 endwhile\n", "o[1/0] endif\n",
 ])
 
 

@@ -43,6 +43,7 @@ from typing import Any, Dict, List, Optional, Tuple
 from .. import limits
 from .canon import Canon
 from .errors import ProgramError
+from .interp_source import COMPUTED
 from .reader import (_LETTERS, _NUMBER_START, FUNCTIONS, MAX_LINE, TOLERANCE_EQUAL, Block,
                      LineReader, OWord, _atan2d, _cosd, _is_integer, _power, _sind, _tand,
                      parameter_number, split_comments, store_word, unary)
@@ -614,6 +615,8 @@ def _move(interp, line: _Line, parsed, raw) -> _Line:
 def _control(interp, source, index, offset, nxt, o, raw) -> Optional[_Line]:
     """An O-word line of control flow, or None (made a block instead)."""
     name, keyword, args, expr_text = o
+    if COMPUTED in source.owords:  # (its jumps may land on them: the interpreter's)
+        return None
     block = _reader(interp).read(raw)
     if block.o is None or (block.o.name, block.o.keyword, block.o.expr_text) != \
             (name, keyword, expr_text):

@@ -13,7 +13,7 @@ from typing import List, Optional, Tuple
 from .. import files, limits
 from .errors import ProgramError
 from .interp_params import _CALL_PARAMS, _CALL_SAVE, _CALL_ZEROS, _ZEROS
-from .interp_source import _OWORD_KEYWORDS, _Frame, _Source, _unreadable_lines
+from .interp_source import _OWORD_KEYWORDS, COMPUTED, _Frame, _Source, _unreadable_lines
 from .reader import Block
 
 
@@ -298,6 +298,17 @@ class _OWords:
         begin = frame.index
         while True:
             nxt = source.find(label, _OWORD_KEYWORDS, begin)
+            computed = source.find(COMPUTED, ("computed",), begin)
+            if computed is not None and (nxt is None or computed[0] < nxt[0]):
+                # a computed label, read as LinuxCNC reads it there: is it this one?
+                self._skipping(source, begin, computed[0])
+                self.line = computed[0] + 1
+                o = self.reader.read(source.line_at(computed[1])[0]).o
+                self.line = frame.index
+                if o is None or o.name != label:
+                    begin = computed[0] + 1
+                    continue
+                nxt = (computed[0], computed[1], o.keyword)
             self._skipping(source, begin, None if nxt is None else nxt[0])
             if nxt is None:
                 self._no_end(source)

@@ -97,6 +97,9 @@ class _Frame:
         self.index, self.offset = index + 1, self.source.after(offset)
 
 
+#: the index's label of the O-word lines whose label is computed (o#1, o[...]), under
+#: the keyword "computed": read where the interpreter skips past them (no label is this)
+COMPUTED = "\x00computed"
 _OWORD_KEYWORDS = ("endsub", "endif", "endwhile", "endrepeat", "elseif", "else", "sub",
                    "call", "return", "if", "do", "while", "repeat", "break", "continue")
 _LETTER_O = re.compile(rb"[oO]")
@@ -153,8 +156,8 @@ def _oword_of(raw: str) -> Optional[Tuple[str, str]]:
         j = 1
         while j < len(code) and (code[j] in _DIGITS):
             j += 1
-        if j == 1:
-            return None
+        if j == 1:  # o#1, o[...]: a label known when the line is read
+            return (COMPUTED, "computed") if code[1:2] in ("#", "[") else None
         label, rest = str(int(code[1:j])), code[j:]
     for kw in _OWORD_KEYWORDS:
         if rest.startswith(kw):

@@ -424,8 +424,10 @@ class LineReader:
             while j < len(s) and (s[j] in _DIGITS):
                 j += 1
             if j == self.i:
-                return self._computed_o_word()
-            name = str(int(s[self.i:j]))
+                name = self._computed_label()
+                j = self.i
+            else:
+                name = str(int(s[self.i:j]))
             if s.startswith(".", j):  # LinuxCNC reads the number as a whole number
                 k = j + 1
                 while k < len(s) and (s[k] in _DIGITS):
@@ -465,34 +467,16 @@ class LineReader:
             raise ProgramError("Unexpected character after O-word")
         return OWord(name, keyword, args, rest)
 
-    def _computed_o_word(self) -> OWord:
-        """``o#1 call``, ``o[expression] call``: the label is the value's whole number,
-        as LinuxCNC reads it; other keywords with a computed label are refused (the
-        lines they jump to are found by their written labels)."""
+    def _computed_label(self) -> str:
+        """``o#1 ...``, ``o[expression] ...``: the label is the value's whole number,
+        as LinuxCNC reads it (when the line is read, skipped or not)."""
         if self.peek() not in ("#", "["):
             raise ProgramError("O-word labels must be a number or a <name>")
         value = self.real_value()
         near = math.floor(value + 0.5)
         if abs(value - near) > 0.0001:
             raise ProgramError("Non integer value for integer")
-        name = _c_int(near)
-        if not self.s.startswith("call", self.i):
-            raise ProgramError("O-word labels computed from a parameter or an expression "
-                               "(o#1, o[...]) are supported with call only")
-        # the rest of the line as a call's: its arguments
-        rest = OWord(name, "call", [], "")
-        self.i += 4
-        while True:
-            while self.peek() == "(":
-                self.i += 1
-            if self.peek() != "[":
-                break
-            if len(rest.args) == 30:
-                raise ProgramError("Too many subroutine parameters")
-            rest.args.append(self.expression())
-        if self.i < len(self.s):
-            raise ProgramError("Unexpected character after O-word")
-        return rest
+        return _c_int(near)
 
     def evaluate(self, text: str) -> float:
         """The value of an O-word's condition or argument, read now."""
