@@ -937,6 +937,7 @@ FANUC_REFUSED = [
     ("o[1/0] if [1]\no1 endif", 2, "Attempt to divide by zero"),
     ("o1 if [0]\no[1/0] endif\no1 endif", 3, "Attempt to divide by zero"),
     ("o1 while [0]\no[10**400] endwhile\no1 endwhile", 3, INF),
+    ("o1 sub\no[1/0] endsub\no1 endsub", 3, "Attempt to divide by zero"),
     # EXISTS of a numbered parameter: its number is read as any
     ("#1 = [EXISTS[#[10**400]]]", 2, INF),
     ("#1 = [EXISTS[#1.5]]", 2, "Non integer value for integer"),

@@ -66,7 +66,8 @@ class _OWords:
                 raise ProgramError(f"File:{frame.path} line:{frame.index} redefining sub: "
                                    f"o|{label}| already defined in file:{known[0].path}")
             self.subs[label] = (source, frame.index, frame.offset)
-            end = source.find(label, ("endsub",), frame.index)
+            end = self._computed(source, label, ("endsub",), frame.index,
+                                 source.find(label, ("endsub",), frame.index))
             inner = self._next_sub(source, frame.index)
             self._skipping(source, frame.index, inner if end is None else
                            end[0] if inner is None else min(inner, end[0]))
@@ -298,17 +299,7 @@ class _OWords:
         begin = frame.index
         while True:
             nxt = source.find(label, _OWORD_KEYWORDS, begin)
-            computed = source.find(COMPUTED, ("computed",), begin)
-            if computed is not None and (nxt is None or computed[0] < nxt[0]):
-                # a computed label, read as LinuxCNC reads it there: is it this one?
-                self._skipping(source, begin, computed[0])
-                self.line = computed[0] + 1
-                o = self.reader.read(source.line_at(computed[1])[0]).o
-                self.line = frame.index
-                if o is None or o.name != label:
-                    begin = computed[0] + 1
-                    continue
-                nxt = (computed[0], computed[1], o.keyword)
+            nxt = self._computed(source, label, _OWORD_KEYWORDS, begin, nxt)
             self._skipping(source, begin, None if nxt is None else nxt[0])
             if nxt is None:
                 self._no_end(source)
@@ -320,6 +311,22 @@ class _OWords:
                 raise ProgramError(_wrong_label(kw, label, index + 1,
                                                 source.line_at(offset)[0], entry))
             begin = index + 1
+
+    def _computed(self, source: _Source, label: str, keywords, begin: int, found):
+        """``found`` (the next line ``o<label> KEYWORD`` from line index ``begin``, or
+        None), or a line before it whose label is computed (o#1, o[...]) and is this
+        one, read as LinuxCNC reads the lines it passes (its errors at that line)."""
+        while True:
+            computed = source.find(COMPUTED, ("computed",), begin)
+            if computed is None or (found is not None and computed[0] > found[0]):
+                return found
+            self._skipping(source, begin, computed[0])
+            line, self.line = self.line, computed[0] + 1
+            o = self.reader.read(source.line_at(computed[1])[0]).o
+            self.line = line
+            if o is not None and o.name == label and o.keyword in keywords:
+                return computed[0], computed[1], o.keyword
+            begin = computed[0] + 1
 
     def _call(self, label: str, args: List[float], frame: _Frame) -> None:
         # LinuxCNC 2.9 runs 9 nested calls and refuses the 10th (rs274 -g, a recursive
