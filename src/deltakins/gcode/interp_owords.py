@@ -454,7 +454,8 @@ class _OWords:
             found = self._external(label, fanuc=True) if label.isdigit() else None
             if found is None:
                 source = frame.source
-                here = source.find(label, ("", "sub"), frame.index)
+                here = self._computed(source, label, ("", "sub"), frame.index,
+                                      source.find(label, ("", "sub"), frame.index))
                 self._skipping(source, frame.index, None if here is None else here[0])
                 if here is None:  # LinuxCNC reads on to the end of the file for it
                     raise ProgramError(f"EOF in file:{frame.path} seeking o-word: "
