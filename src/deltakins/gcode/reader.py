@@ -186,6 +186,8 @@ class LineReader:
         if self.peek() == "o":
             block.o = self.o_word()
             return block
+        if self.peek() == "m" and self._fanuc_sub(block):
+            return block
         if self.i == 0 and _PLAIN_LINE.fullmatch(code):
             for letter, text in _PLAIN_WORD.findall(code):
                 store_word(block, letter, float(text))
@@ -214,6 +216,52 @@ class LineReader:
 
     def peek(self) -> str:
         return self.s[self.i] if self.i < len(self.s) else ""
+
+    def _fanuc_sub(self, block: Block) -> bool:
+        """A line that starts with M98 or M99 (after its N word), as LinuxCNC reads it:
+        an O-word line (keyword "m98": the call, its P and L words and any others read
+        as words; "m99": the return, the line's other words read as words, run as any
+        line where it is not a return, in the main program).  Else False, nothing read."""
+        start = self.i
+        self.i += 1
+        try:
+            code = self.integer_value()
+        except ProgramError:
+            code = None
+        if code not in (98, 99):
+            self.i = start
+            return False
+        if code == 99:
+            block.m.append(99)
+        while self.i < len(self.s):
+            c = self.s[self.i]
+            if c == "(":
+                self.i += 1
+            elif c in self.letters:
+                self.i += 1
+                self.word(block, c)
+            elif c == "#":
+                self.i += 1
+                key = self.parameter_key()
+                if self.peek() != "=":
+                    raise ProgramError("Equal sign missing in parameter setting")
+                self.i += 1
+                block.settings.append((key, self.real_value()))
+            else:
+                raise ProgramError(f"Bad character '{c}' used")
+        if code == 99:
+            block.o = OWord("", "m99", [], "")
+            return True
+        p = block.words.get("p")
+        if p is None:
+            raise ProgramError("Found 'm98' code with no P-word")
+        n = math.floor(p)
+        if p - n > 0.9999:
+            n = math.ceil(p)
+        elif p - n > 0.0001:
+            raise ProgramError("Non integer value for integer")
+        block.o = OWord(_c_int(n), "m98", [], "")
+        return True
 
     def line_number(self) -> int:
         j = self.i
@@ -309,9 +357,9 @@ class LineReader:
             self.i += 1
             if self.peek() == "<":
                 found = self.exists(self.bracketed_name())
-            else:  # a numbered parameter always exists, as LinuxCNC says (#0 too)
-                _whole(self.real_value(), None)
-                found = True
+            else:  # a numbered parameter exists from #1 to #5601, as LinuxCNC says
+                number = _whole(self.real_value(), None)
+                found = 1 <= number <= MAX_PARAMETER
             if self.peek() != "]":
                 raise ProgramError("Expected ] reading bracketed parameter")
             self.i += 1
@@ -376,9 +424,10 @@ class LineReader:
             while j < len(s) and (s[j] in _DIGITS):
                 j += 1
             if j == self.i:
-                raise ProgramError("O-word labels computed from a parameter or an expression "
-                                   "(o#1, o[...]) are not supported")
-            name = str(int(s[self.i:j]))
+                name = self._computed_label()
+                j = self.i
+            else:
+                name = str(int(s[self.i:j]))
             if s.startswith(".", j):  # LinuxCNC reads the number as a whole number
                 k = j + 1
                 while k < len(s) and (s[k] in _DIGITS):
@@ -392,6 +441,8 @@ class LineReader:
                 self.i += len(keyword)
                 break
         else:
+            if s[self.i:].strip("(") == "":  # a bare O-word: a Fanuc-style program
+                return OWord(name, "", [], "")
             raise ProgramError("Unknown control command in o word")
         args: List[float] = []
         if keyword == "call":
@@ -416,6 +467,17 @@ class LineReader:
             raise ProgramError("Unexpected character after O-word")
         return OWord(name, keyword, args, rest)
 
+    def _computed_label(self) -> str:
+        """``o#1 ...``, ``o[expression] ...``: the label is the value's whole number,
+        as LinuxCNC reads it (when the line is read, skipped or not)."""
+        if self.peek() not in ("#", "["):
+            raise ProgramError("O-word labels must be a number or a <name>")
+        value = self.real_value()
+        near = math.floor(value + 0.5)
+        if abs(value - near) > 0.0001:
+            raise ProgramError("Non integer value for integer")
+        return _c_int(near)
+
     def evaluate(self, text: str) -> float:
         """The value of an O-word's condition or argument, read now."""
         self.s, self.i = text, 0
@@ -425,6 +487,12 @@ class LineReader:
         if self.i != len(self.s):
             raise ProgramError("Unexpected character after O-word")
         return value
+
+
+def _c_int(value: float) -> str:
+    """A whole number as LinuxCNC's C int holds it, written: one beyond an int is the
+    int's lowest (LinuxCNC's conversion of such a number), -2147483648."""
+    return str(int(value)) if -2147483648 <= value <= 2147483647 else "-2147483648"
 
 
 def parameter_number(value: float) -> int:
@@ -482,6 +550,8 @@ def store_word(block: Block, letter: str, value: float) -> None:
             raise ProgramError("Negative spindle speed used")
         if letter in _WHOLE_WORDS:  # LinuxCNC reads L, H and T as whole numbers
             value = float(_whole(value, _WHOLE_WORDS[letter]))
+            if letter == "l" and value > 2147483647:  # beyond its int: negative there
+                raise ProgramError("Negative l word used")
         block.words[letter] = value
 
 
