@@ -221,7 +221,9 @@ static int run_plain(dk_gstate *st, const plain_words *w, int line, dk_gcmd *out
             c1 = st->ijk_absolute ? i1 : s1 + i1;
             c2 = st->ijk_absolute ? i2 : s2 + i2;
             double r1 = hypot(c1 - s1, c2 - s2), r2 = hypot(c1 - e1, c2 - e2);
-            if (r1 < 0.1 * st->arc_tolerance || r2 < 0.1 * st->arc_tolerance ||
+            /* LinuxCNC's zero radius; a mismatch past the tolerance goes to the
+               interpreter, whose own (larger, and relative) limits decide it */
+            if (r1 < st->arc_tolerance || r2 < st->arc_tolerance ||
                 fabs(r1 - r2) > st->arc_tolerance)
                 return 0;
         }

@@ -19,7 +19,8 @@ typedef struct dk_gstate {
     int plane;             /* 170, 180, 190 */
     int absolute;          /* G90 (else G91) */
     int ijk_absolute;      /* G90.1 (else G91.1) */
-    double arc_tolerance;  /* radius mismatch allowed, program units */
+    double arc_tolerance;  /* LinuxCNC's RADIUS_TOLERANCE, program units: an R arc's
+                              reach, an IJK arc's zero radius */
     unsigned axes_off;     /* bit (letter - 'a') of each axis the machine has not: a line
                               naming one is not plain (the interpreter refuses it) */
 } dk_gstate;

@@ -888,3 +888,39 @@ def test_hostile_programs_give_finite_commands_or_a_gcode_error(tmp_path, text, 
         assert str(exc).startswith(f"{exc.file}:") and exc.message
         assert not re.search(r"[\x00-\x1f\x7f-\x9f]", str(exc))
     assert time.perf_counter() - t0 < 5
+
+
+# -- c20-geometry: G10 L20 under rotation and G92, the arc tolerances, G52 --------------
+
+ARC_EDGES = [  # (program, accepted): each just inside or just outside LinuxCNC 2.9's limits
+    ("G21\nG2 X200.1001 I100", True), ("G21\nG2 X200.1002 I100", False),
+    ("G21\nG2 X2.0282 I1", True), ("G21\nG2 X2.0283 I1", False),
+    ("G20\nG2 X2.0028 I1", True), ("G20\nG2 X2.0029 I1", False),
+    ("G20\nG2 X20.01 I10", True), ("G20\nG2 X20.0101 I10", False),
+    ("G21\nG2 X0.0026 I0.0013", True), ("G21\nG2 X0.0024 I0.0012", False),
+    ("G20\nG2 X0.0001 I0.00005", True), ("G20\nG2 X0.00008 I0.00004", False),
+    ("G21\nG2 X2.0025 R1", True), ("G21\nG2 X2.0026 R1", False),
+]
+
+
+@pytest.mark.parametrize("fast", [True, False], ids=["fast", "python"])
+@pytest.mark.parametrize("body,accepted", ARC_EDGES)
+def test_arc_tolerances_are_linuxcncs_on_both_paths(tmp_path, body, accepted, fast):
+    # the C fast path hands an arc past its own (smaller) limit to the interpreter: the
+    # two decide alike, at LinuxCNC's edges
+    path = write(tmp_path, f"G90 F100\nG0 X0 Y0\n{body}\nM2\n")
+    commands, error = run(path, fast=fast)
+    assert (error is None) == accepted, error
+    if accepted:
+        assert [c.name for c in commands].count("ARC_FEED") == 1
+
+
+@pytest.mark.parametrize("fast", [True, False], ids=["fast", "python"])
+@pytest.mark.parametrize("words", ["I#1 J#1", "I[0-#1] J#1", "I#1 J[0-#1] X[0-#1]"])
+def test_arc_radii_that_overflow_give_finite_commands_or_an_error(tmp_path, words, fast):
+    # radii past the largest double (inf - inf: no mismatch to compare) as rs274 takes them
+    path = write(tmp_path, f"G21 G90 F100\n#1=[1.7*10**308]\nG2 X0.001 {words}\nM2\n")
+    commands, error = run(path, fast=fast)
+    assert error is None or str(error).startswith(f"{path}:3:")
+    for c in commands:
+        assert all(math.isfinite(a) for a in c.args if isinstance(a, float)), c.text()

@@ -12,7 +12,15 @@ from .._gcode import ffi, lib
 from .errors import ProgramError
 from .interp_words import AXES
 
-ARC_TOLERANCE = {"mm": 0.005, "in": 0.0005}  # LinuxCNC's radius mismatch tolerance
+# LinuxCNC 2.9's arc tolerances, by program units.  ARC_TOLERANCE (RADIUS_TOLERANCE
+# there): an R arc may be this much short of reaching its end point, and an IJK arc
+# with a radius below it is a zero-radius arc.  An IJK arc's end radius may differ
+# from its start radius by up to ARC_SPIRAL_ABS (2 * 0.01 mm * sqrt 2, a centre
+# rounded to 0.01 mm, or 0.001 in) OR up to ARC_SPIRAL_REL of the larger radius: it
+# is refused only when it is past both.  The arc then runs as given (centre, end).
+ARC_TOLERANCE = {"mm": 0.00005 * 25.4, "in": 0.00005}
+ARC_SPIRAL_ABS = {"mm": 2 * 0.01 * math.sqrt(2.0), "in": 2 * 0.001 * math.sqrt(2.0)}
+ARC_SPIRAL_REL = 0.001
 
 
 class _Motion:
@@ -143,10 +151,10 @@ class _Motion:
             A, B = a1.upper(), a2.upper()
             points = (f"start=({A}{s1:.4f},{B}{s2:.4f}) center=({A}{c1:.4f},{B}{c2:.4f}) "
                       f"end=({A}{e1:.4f},{B}{e2:.4f}) r1={r1:.4f} r2={r2:.4f}")
-            if r1 < 0.1 * tol or r2 < 0.1 * tol:
+            if r1 < tol or r2 < tol:
                 raise ProgramError(f"Zero-radius arc: {points}")
-            if abs(r1 - r2) > tol:
-                error = abs(r1 - r2)
+            error = abs(r1 - r2)
+            if error > ARC_SPIRAL_ABS[self.units] and error / max(r1, r2) > ARC_SPIRAL_REL:
                 raise ProgramError("Radius to end of arc differs from radius to start: "
                                    f"{points} abs_err={error:.4g} "
                                    f"rel_err={100.0 * error / max(r1, r2):.4f}%")
