@@ -924,3 +924,40 @@ def test_arc_radii_that_overflow_give_finite_commands_or_an_error(tmp_path, word
     assert error is None or str(error).startswith(f"{path}:3:")
     for c in commands:
         assert all(math.isfinite(a) for a in c.args if isinstance(a, float)), c.text()
+
+
+@pytest.mark.parametrize("fast", [True, False], ids=["fast", "python"])
+@pytest.mark.parametrize("lines", [
+    "G52 X#1\nG52 X[0-#1]\nG0 X0",            # the shift of the point overflows
+    "G52 X#1 Y#1\nG92 X[0-#1]\nG0 X0",        # G92 on G52's offsets overflows
+    "G52 Z#1\nG53 G0 Z[0-#1]",                # G53 less the offsets
+    "G10 L2 P1 R45 X#1\nG10 L20 P1 X[0-#1] Y#1",
+    "G10 L2 P1 R[#1]\nG10 L20 P1 X#1",        # a huge rotation: cos and sin of it
+    "G52 X#1\nG10 L2 P0 R30 X[0-#1]\nG0 X0",
+    "G20\nG52 X#1\nG21\nG0 X0",               # in mm the offset is past the largest double
+])
+def test_g52_and_g10_out_of_range_give_finite_commands_or_an_error(tmp_path, lines, fast):
+    path = write(tmp_path, f"G21 G90 F100\n#1=[1.7*10**308]\n{lines}\nM2\n")
+    commands, error = run(path, fast=fast)
+    if error is not None:
+        assert str(error).startswith(f"{path}:") and error.line >= 3, str(error)
+    for c in commands:
+        assert all(math.isfinite(a) for a in c.args if isinstance(a, float)), c.text()
+
+
+def test_g52_in_a_loop_stays_bounded(tmp_path):
+    # G52 on every turn of an endless loop: the executed-line limit stops it
+    path = write(tmp_path, "G21\no1 while [1]\nG52 X[#5211 + 1]\no1 endwhile\nM2\n")
+    commands, error = run(path, max_lines=5000)
+    assert error is not None and endless(5000) in str(error)
+
+
+@pytest.mark.parametrize("fast", [True, False], ids=["fast", "python"])
+def test_g10_l20_under_rotation_sets_both_offsets_from_one_axis(tmp_path, fast):
+    # the reported case: G10 L20 X alone, its system rotated, moves the Y offset too
+    path = write(tmp_path, "G21 G90\nG0 X1 Y0\nG10 L2 P1 R45\nG10 L20 P1 X0 Y0\n"
+                           "G0 X0 Y0\nG10 L20 P1 X2\nM2\n")
+    commands, error = run(path, fast=fast)
+    assert error is None
+    g5x = [c.args for c in commands if c.name == "SET_G5X_OFFSET"]
+    assert [round(v, 4) for v in g5x[-1][1:3]] == [-0.4142, -1.4142]

@@ -618,6 +618,9 @@ CASES: Dict[str, Case] = {
                   ends_at(20 + 5 * (k + 1), 30 if code == "G54" else 25))
        for k, code in enumerate(SYSTEMS)},
     "G92": Case("path", "", "G92 X10\n" + MOVE, MOVE, ends_at(10, 20)),
+    # G52: the offsets themselves (G92's, #5211), the program's X20 is machine X30
+    "G52": Case("path, parameter", "", "G52 X10\n(PRINT, #5211)\n" + MOVE,
+                "(PRINT, #5211)\n" + MOVE, both(ends_at(30, 20), printed(10, 0))),
     # G92.1 clears the offset and its parameters (#5211 0), G92.2 the offset only
     "G92.1": Case("path, parameter", "G92 X10\n", "G92.1\n(PRINT, #5211)\n" + MOVE,
                   "(PRINT, #5211)\n" + MOVE, both(ends_at(20, 10), printed(0, -10))),
@@ -931,7 +934,7 @@ LINES = {
     "G0": "G0 X{x} Y{y} Z{z}", "G1": "G1 X{x} Y{y} F{f}", "G2": "G2 X{x} Y{y} R{r} F{f}",
     "G3": "G3 X{x} Y{y} I{i} J{j} F{f}", "G4": "G4 P{p}", "G10": "G10 L{g10} P{k} X{x} R{r}",
     "G28": "G28", "G30": "G30 Z{z}", "G53": "G53 G0 X{x}", "G64": "G64 P{p} Q{q}",
-    "G92": "G92 X{x} Y{y}", "M3": "M3 S{s}", "S": "S{s}", "M62": "M62 P{k}", "M63": "M63 P{k}",
+    "G52": "G52 X{x} Y{y}", "G92": "G92 X{x} Y{y}", "M3": "M3 S{s}", "S": "S{s}", "M62": "M62 P{k}", "M63": "M63 P{k}",
     "M64": "M64 P{k}", "M65": "M65 P{k}", "M66": "M66 P{k} L{l} Q{q}", "M67": "M67 E{k} Q{q}",
     "M68": "M68 E{k} Q{q}",
 }

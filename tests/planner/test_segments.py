@@ -39,6 +39,26 @@ def test_lines_in_machine_coordinates_with_offsets_units_and_rotation(tmp_path):
     assert c.feed == pytest.approx(10.0)  # F600 mm/min stays 600 mm/min: the number was mm
 
 
+def test_g52_local_offsets_move_the_machine_as_g92_does(tmp_path):
+    # G52 sets the axis offsets (LinuxCNC's G92 ones) to its values: machine =
+    # R(p + g52) + g5x; G92 then shifts the same offsets, G92.1 clears them
+    its = items(tmp_path, "G21\nG10 L2 P1 X100 Y-50 Z-900 R90\nG0 X0 Y0 Z0\n"
+                          "G52 X10 Y5 Z-20\nG1 X1 Y2 F600\nG92 X0\nG1 X3\n"
+                          "G20 G52 X1\nG1 X0.5\nG21 G92.1\nG1 X0 Y0 Z0\nM2\n")
+    a, b, c, d, e = moves(its)
+    np.testing.assert_allclose(a.end, [100, -50, -900, 0], atol=1e-12)
+    # G52 X10 Y5 Z-20 moves nothing (the program point reads Z20 where it was Z0);
+    # rotated 90 deg, program (1, 2) is (11, 7) before the rotation
+    np.testing.assert_allclose(b.end, [100 - 7, -50 + 11, -900, 0], atol=1e-9)
+    # G92 X0 at program X1 makes the X offset 11: program X3 is 14 before the rotation
+    np.testing.assert_allclose(c.end, [100 - 7, -50 + 14, -900, 0], atol=1e-9)
+    # G52 X1 in inches: the X offset is 25.4 mm; program X0.5 in is 12.7 mm
+    np.testing.assert_allclose(d.end, [100 - 7, -50 + 38.1, -900, 0], atol=1e-9)
+    # G92.1: no offsets, program (0, 0, 0) is the coordinate system's origin
+    np.testing.assert_allclose(e.end, [100, -50, -900, 0], atol=1e-9)
+    assert all(np.allclose(n.start, p.end) for p, n in zip([a, b, c, d], [b, c, d, e]))
+
+
 @pytest.mark.parametrize("plane,start,move,normal", [
     ("G17", "X100 Y0", "G3 X0 Y100 I-100 J0", [0, 0, 1]),
     ("G17", "X100 Y0", "G2 X0 Y-100 I-100 J0", [0, 0, -1]),

@@ -13,8 +13,12 @@ from .common import _default_config
 def _canon_options(args) -> dict:
     """The interpreter's options of ``deltakins canon``: rs274's, or with --config the
     machine's (the flags over them)."""
+    from ..gcode.interp_words import RS274_LENGTH_UNITS
+
+    # rs274's machine: inches, by its own (rounded) factor, unless the units are given
     options = {"search_path": list(args.path), "block_delete": args.block_delete,
-               "machine_units": args.machine_units or "in", "max_lines": args.max_lines}
+               "machine_units": args.machine_units or "in", "max_lines": args.max_lines,
+               "length_units": None if args.machine_units else RS274_LENGTH_UNITS}
     if args.config is not None:
         from ..config import Ini
         from ..gcode import options_from_ini
@@ -22,6 +26,7 @@ def _canon_options(args) -> dict:
         machine = options_from_ini(Ini.read(args.config))
         options.update(search_path=[*args.path, *machine["search_path"]],
                        machine_units=args.machine_units or "mm", axes=machine["axes"],
+                       length_units=None,
                        max_lines=args.max_lines if args.max_lines is not None
                        else machine["max_lines"])
     return options

@@ -32,7 +32,8 @@ def __getattr__(name: str):
 def interpret(path: "str | os.PathLike[str]", *, search_path: Sequence[str] = (),
               block_delete: bool = False, machine_units: str = "mm",
               max_lines: Optional[int] = None, axes: Optional[str] = None,
-              wait_result=None, units: str = "mm") -> Iterator[Canon]:
+              wait_result=None, units: str = "mm",
+              length_units: Optional[float] = None) -> Iterator[Canon]:
     """The canonical commands of a program, in order, as they are interpreted.
 
     Raises :class:`GCodeError` (``FILE:LINE: message``) where LinuxCNC would stop, and
@@ -40,12 +41,13 @@ def interpret(path: "str | os.PathLike[str]", *, search_path: Sequence[str] = ()
     default, :data:`deltakins.limits.MAX_EXECUTED_LINES`).  Subroutine files are looked
     up in the program's folder, then in ``search_path``.  ``axes``: the machine's
     axis letters ([TRAJ]COORDINATES; None: all nine), a word for another axis is an
-    error.  ``wait_result``: see :class:`Interpreter`.  The keyword arguments from a
+    error.  ``wait_result``, ``length_units``: see :class:`Interpreter`.  The keyword arguments from a
     machine's INI: ``interpret(path, **options_from_ini(ini))``."""
     extra = {} if axes is None else {"axes": axes}
     return Interpreter(path, search_path=search_path, block_delete=block_delete,
                        machine_units=machine_units, max_lines=max_lines,
-                       wait_result=wait_result, units=units, **extra).run()
+                       wait_result=wait_result, units=units, length_units=length_units,
+                       **extra).run()
 
 
 #: the motion calls printed in C, in batches (csrc/gcode/dk_canon_text.c)

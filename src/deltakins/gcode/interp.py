@@ -34,6 +34,7 @@ from .reader import _DIGITS, WORD_LETTERS, Block, LineReader, split_comments
 from .._gcode import ffi, lib  # noqa: F401
 from .interp_motion import ARC_TOLERANCE  # noqa: F401
 from .interp_words import G_GROUPS, LINEAR, M_GROUPS, MM_PER_INCH  # noqa: F401
+from .interp_words import LENGTH_UNITS
 
 # bound here, not imported by name: CPython compiles a method call on an imported name
 # (GROUP_OF_G.get(code) in _check) as a module function's, without the LOAD_METHOD
@@ -55,7 +56,8 @@ class Interpreter(_Parameters, _Offsets, _Motion, _OWords, _FastPath):
                  block_delete: bool = False, machine_units: str = "mm",
                  preamble: bool = True, max_lines: Optional[int] = None,
                  fast: bool = True, wait_result: Optional[Callable[[tuple], float]] = None,
-                 axes: str = RS274_AXES, units: str = "mm", compiled: bool = True):
+                 axes: str = RS274_AXES, units: str = "mm", compiled: bool = True,
+                 length_units: Optional[float] = None):
         """``wait_result``: what an M66 wait ended with, for #5399, asked of it (with
         the wait's (index, analog, mode, timeout)) when the line after the M66 is read,
         that is once the wait is over where the interpreter runs ahead of motion no
@@ -64,7 +66,10 @@ class Interpreter(_Parameters, _Offsets, _Motion, _OWords, _FastPath):
         ``units``: the program's length units until a G20 or G21 ("mm" as rs274's; a
         LinuxCNC machine starts in its [TRAJ]LINEAR_UNITS, see options_from_ini).
         ``compiled``: lines that run again run compiled (.compiled; False: every line
-        read from its text, as the tests compare)."""
+        read from its text, as the tests compare).  ``length_units``: the machine's
+        length unit per mm, which the offsets' parameters are stored in (None: as
+        ``machine_units``, 1 or 1/25.4; LinuxCNC's standalone rs274 has
+        interp_words.RS274_LENGTH_UNITS, a rounded 1/25.4)."""
         self.path = os.fspath(path)
         self.wait_result = wait_result
         # the machine's axes ([TRAJ]COORDINATES): another axis' word is "Bad character",
@@ -85,6 +90,10 @@ class Interpreter(_Parameters, _Offsets, _Motion, _OWords, _FastPath):
         if machine_units not in ("mm", "in"):
             raise ValueError("machine_units must be 'mm' or 'in'")
         self.machine_units = machine_units
+        self.length_units = (LENGTH_UNITS[machine_units] if length_units is None
+                             else float(length_units))
+        if not (self.length_units > 0.0 and math.isfinite(self.length_units)):
+            raise ValueError("length_units must be a positive finite number")
         self.preamble = preamble
         # lines executed before an endless loop is assumed (None: the default limit)
         self.max_lines = _max_lines(max_lines)
@@ -313,18 +322,18 @@ class Interpreter(_Parameters, _Offsets, _Motion, _OWords, _FastPath):
         words = block.words
         axes = [a for a in AXES if a in words]
         g0 = groups.get(0)
-        uses_axes_0 = g0 in (100, 280, 300, 920)
+        uses_axes_0 = g0 in (100, 280, 300, 520, 920)
         # LinuxCNC's checks of a line read, in its order: the axis words ...
         if 1 in groups:
             if groups[1] == 800:
                 if axes and not uses_axes_0:
                     raise ProgramError("Cannot use axis values with g80")
-                if not axes and g0 == 920:
+                if not axes and g0 in (520, 920):
                     raise ProgramError("All axes missing with g52 or g92")
             elif uses_axes_0:
                 raise ProgramError("Cannot use two g codes that both use axis values")
         elif uses_axes_0:
-            if not axes and g0 == 920:
+            if not axes and g0 in (520, 920):
                 raise ProgramError("All axes missing with g52 or g92")
         elif axes and (self.motion is None or self.motion == 800):
             raise ProgramError("Cannot use axis values without a g code that uses them")
@@ -423,7 +432,7 @@ class Interpreter(_Parameters, _Offsets, _Motion, _OWords, _FastPath):
         if 10 in groups:
             self.emit("COMMENT", "interpreter: retract mode set to "
                       + ("old_z" if groups[10] == 980 else "r_plane"))
-        if g0 in (100, 280, 281, 300, 301, 920, 921, 922, 923):
+        if g0 in (100, 280, 281, 300, 301, 520, 920, 921, 922, 923):
             self._group0(g0, words, axes)
         if 11 in groups:
             self._group0(groups[11], words, axes)
@@ -505,7 +514,7 @@ class Interpreter(_Parameters, _Offsets, _Motion, _OWords, _FastPath):
                     if end > 0:
                         name = text[i + 2:end].lower().replace(" ", "")
                         try:
-                            out.append(f"{self.get_param(name):f}")
+                            out.append(_debug_number(self.get_param(name)))
                         except ProgramError:
                             out.append("######")
                         i = end + 1
@@ -515,7 +524,8 @@ class Interpreter(_Parameters, _Offsets, _Motion, _OWords, _FastPath):
                     j += 1
                 if j > i + 1:
                     number = int(text[i + 1:j])
-                    out.append(f"{self.get_param(number):f}" if 1 <= number <= 5601 else "######")
+                    out.append(_debug_number(self.get_param(number)) if 1 <= number <= 5601
+                               else "######")
                     i = j
                     continue
             out.append(c)
@@ -633,3 +643,9 @@ def _max_lines(value: Optional[int]) -> int:
 def _too_many_lines(limit: int) -> str:
     return (f"more than {limit} lines executed: an endless loop? (a longer program: raise "
             "the limit, [RS274NGC]MAX_EXECUTED_LINES in the INI or --max-lines)")
+
+
+def _debug_number(value: float) -> str:
+    """A value as LinuxCNC's (DEBUG,) prints it: %f, within 0.0001 of 0 printed as 0
+    (its equal(), so that -0 and a rounding residue read 0.000000)."""
+    return f"{0.0 if abs(value) < 0.0001 else value:f}"

@@ -10,6 +10,7 @@ from typing import List, Tuple
 
 from .._gcode import ffi, lib
 from .errors import ProgramError
+from .interp_offsets import _rotate
 from .interp_words import AXES
 
 # LinuxCNC 2.9's arc tolerances, by program units.  ARC_TOLERANCE (RADIUS_TOLERANCE
@@ -57,11 +58,18 @@ class _Motion:
     def _end_point(self, words, machine: bool) -> List[float]:
         end = list(self.pos)
         if machine:  # (G53 in G91 is refused before the line runs)
-            target = self._machine_pos()
-            for i, a in enumerate(AXES):
-                if a in words:
-                    target[i] = words[a]
-            return self._to_program_point(target)
+            # as LinuxCNC's find_ends: an axis not given stays where it is (X and Y turned
+            # out of and back into the rotation, by the G92/G52 offsets alone)
+            g5x, g92 = self.g5x, self.g92
+            cx, cy = _rotate(end[0] + g92[0], end[1] + g92[1], self.rotation)
+            x = words["x"] - g5x[0] if "x" in words else cx
+            y = words["y"] - g5x[1] if "y" in words else cy
+            x, y = _rotate(x, y, -self.rotation)
+            end[0], end[1] = x - g92[0], y - g92[1]
+            for i in range(2, 9):
+                if AXES[i] in words:
+                    end[i] = words[AXES[i]] - g5x[i] - g92[i]
+            return end
         for i, a in enumerate(AXES):
             if a not in words:
                 continue

@@ -1,13 +1,13 @@
 """The units and coordinate systems of the RS274/NGC interpreter
 (:mod:`deltakins.gcode.interp`): G20/G21 and machine units, G54-G59.3 and their XY
-rotation, G10 L2/L20, G92 and its parameters, G28/G30 and G28.1/G30.1, and the
+rotation, G10 L2/L20, G52 and G92 and their parameters, G28/G30 and G28.1/G30.1, and the
 conversions between program and machine points.  A mixin of
 :class:`~deltakins.gcode.interp.Interpreter`, with no state of its own: the state
 lives in ``Interpreter.__init__``."""
 from __future__ import annotations
 
 import math
-from typing import List, Sequence
+from typing import List, Sequence, Tuple
 
 from .errors import ProgramError
 from .interp_words import AXES, LINEAR, MM_PER_INCH
@@ -19,14 +19,15 @@ class _Offsets:
     # -- units and coordinate systems ------------------------------------------------
 
     def _to_machine(self, v: float) -> float:
-        if self.units == self.machine_units:
-            return v
-        return v * MM_PER_INCH if self.units == "in" else v / MM_PER_INCH
+        """A length in program units in the machine's (the parameters' units), as
+        LinuxCNC's PROGRAM_TO_USER_LEN computes it: to mm, then times the machine's
+        units per mm (``length_units``; rs274's own is not quite 1/25.4)."""
+        return (v * MM_PER_INCH if self.units == "in" else v) * self.length_units
 
     def _from_machine(self, v: float) -> float:
-        if self.units == self.machine_units:
-            return v
-        return v / MM_PER_INCH if self.units == "in" else v * MM_PER_INCH
+        """USER_TO_PROGRAM_LEN: the inverse, computed as LinuxCNC does."""
+        mm = v / self.length_units
+        return mm / MM_PER_INCH if self.units == "in" else mm
 
     def _units(self, units: str) -> None:
         self.emit("USE_LENGTH_UNITS", units)
@@ -68,18 +69,15 @@ class _Offsets:
         g5x = self.g5x if g5x is None else g5x
         rotation = self.rotation if rotation is None else rotation
         q = [p[i] + self.g92[i] for i in range(9)]
-        if rotation:
-            c, s_ = math.cos(math.radians(rotation)), math.sin(math.radians(rotation))
-            q[0], q[1] = q[0] * c - q[1] * s_, q[0] * s_ + q[1] * c
+        # (turned by a rotation of 0 too, as LinuxCNC: a -0 comes out +0 as there)
+        q[0], q[1] = _rotate(q[0], q[1], rotation)
         return [q[i] + g5x[i] for i in range(9)]
 
     def _to_program_point(self, m: Sequence[float], g5x=None, rotation=None) -> List[float]:
         g5x = self.g5x if g5x is None else g5x
         rotation = self.rotation if rotation is None else rotation
         q = [m[i] - g5x[i] for i in range(9)]
-        if rotation:
-            c, s_ = math.cos(math.radians(rotation)), math.sin(math.radians(rotation))
-            q[0], q[1] = q[0] * c + q[1] * s_, -q[0] * s_ + q[1] * c
+        q[0], q[1] = _rotate(q[0], q[1], -rotation)
         return [q[i] - self.g92[i] for i in range(9)]
 
     def _machine_pos(self) -> List[float]:
@@ -95,11 +93,19 @@ class _Offsets:
             machine = self._machine_pos()
             for i in range(9):
                 self.params[base + i] = self._to_machine(machine[i]) if i in LINEAR else machine[i]
-        elif code == 920:
+        elif code in (520, 920):
             if not axes:
                 raise ProgramError("All axes missing with g52 or g92")
+            # G92: the offsets that make the current point read the given values; G52
+            # (local offsets): the given values are the offsets.  LinuxCNC's one set of
+            # axis offsets for both (SET_G92_OFFSET, #5210-#5219, cleared by G92.1/.2)
             for i, a in enumerate(AXES):
-                if a in words:
+                if a not in words:
+                    continue
+                if code == 520:
+                    self.pos[i] += self.g92[i] - words[a]
+                    self.g92[i] = words[a]
+                else:
                     self.g92[i] = self.pos[i] + self.g92[i] - words[a]
                     self.pos[i] = words[a]
             self._store_g92(True)
@@ -108,10 +114,12 @@ class _Offsets:
             for i in range(9):
                 self.pos[i] += self.g92[i]
                 self.g92[i] = 0.0
+            self.params[5210] = 0.0  # (G92.2 keeps #5211-#5219, G92.1 zeroes them)
             if code == 921:
                 self._store_g92(False)
             self.emit("SET_G92_OFFSET", *self.g92[:self.width])
         elif code == 923:
+            self.params[5210] = 1.0
             for i in range(9):
                 stored = self.params.get(5211 + i, 0.0)
                 value = self._from_machine(stored) if i in LINEAR else stored
@@ -155,35 +163,63 @@ class _Offsets:
         if index == 0:
             index = self.g5x_index
         base = 5221 + 20 * (index - 1)
-        current = self._system_params(index)
-        rotation = self.params.get(base + 9, 0.0)
+        here = self._current_in_system(index)
         if "r" in words:
-            rotation = words["r"]
-        if int(round(l_word)) == 2:
-            for i, a in enumerate(AXES):
-                if a in words:
-                    current[i] = words[a]
-        else:  # L20: the offsets that make the current point read the given values
-            machine = self._machine_pos()
-            wanted = list(self._to_program_point(machine, current, rotation))
-            for i, a in enumerate(AXES):
-                if a in words:
-                    wanted[i] = words[a]
-            placed = self._to_machine_point(wanted, [0.0] * 9, rotation)
-            for i, a in enumerate(AXES):
-                if a in words:
-                    current[i] = machine[i] - placed[i]
-        for i in range(9):
-            self.params[base + i] = self._to_machine(current[i]) if i in LINEAR else current[i]
-        self.params[base + 9] = rotation
+            rotation = self.params[base + 9] = words["r"]
+        else:
+            rotation = self.params.get(base + 9, 0.0)
+        stored = self._system_params(index)
+        new = list(stored)
+        written = [i for i, a in enumerate(AXES) if a in words]
+        if l_word == 20:
+            # as LinuxCNC: the point wanted and the point now, both turned out of the
+            # system's rotation; X and Y are set together (under a rotation an X alone
+            # moves both), the other axes one by one
+            old_x, old_y = _rotate(here[0], here[1], rotation)
+            x, y = _rotate(words.get("x", here[0]), words.get("y", here[1]), rotation)
+            new[0] = old_x + stored[0] - x
+            new[1] = old_y + stored[1] - y
+            for i in written:
+                if i > 1:
+                    new[i] = here[i] + stored[i] - words[AXES[i]]
+            written = sorted({0, 1, *written})
+            if index == self.g5x_index:
+                self.pos[0], self.pos[1] = _rotate(self.pos[0], self.pos[1], self.rotation)
+                self.rotation = 0.0
+        else:
+            for i in written:
+                new[i] = words[AXES[i]]
+        for i in written:
+            self.params[base + i] = self._to_machine(new[i]) if i in LINEAR else new[i]
         if index == self.g5x_index:
-            machine = self._machine_pos()
-            self.g5x, self.rotation = current, rotation
-            self.pos = self._to_program_point(machine)
+            # LinuxCNC moves the current point out of the old system and into the new
+            # one by the rotations and the origins alone (the G92 offsets stay out of it)
+            self.pos[0], self.pos[1] = _rotate(self.pos[0], self.pos[1], self.rotation)
+            for i in range(9):
+                self.pos[i] = self.pos[i] + self.g5x[i] - new[i]
+            self.g5x = new
             self.emit("SET_G5X_OFFSET", index, *self.g5x[:self.width])
+            self.pos[0], self.pos[1] = _rotate(self.pos[0], self.pos[1], -rotation)
+            self.rotation = rotation
             self.emit("SET_XY_ROTATION", self.rotation)
         else:
             self.emit("COMMENT", "interpreter: setting coordinate system origin")
+
+    def _current_in_system(self, index: int) -> List[float]:
+        """The current point in coordinate system ``index`` as LinuxCNC finds it: into
+        machine coordinates by the live offsets and rotation, out by the system's stored
+        ones, less the stored G92 offsets (#5211-#5219) where #5210 is set."""
+        q = [self.pos[i] + self.g92[i] for i in range(9)]
+        q[0], q[1] = _rotate(q[0], q[1], self.rotation)
+        q = [q[i] + self.g5x[i] for i in range(9)]
+        stored = self._system_params(index)
+        q = [q[i] - stored[i] for i in range(9)]
+        q[0], q[1] = _rotate(q[0], q[1], -self.params.get(5230 + 20 * (index - 1), 0.0))
+        if self.params.get(5210, 0.0):
+            for i in range(9):
+                g92 = self.params.get(5211 + i, 0.0)
+                q[i] -= self._from_machine(g92) if i in LINEAR else g92
+        return q
 
     def _home(self, code: int, words, axes) -> None:
         """G28/G30: through the given point to the stored position (given axes only)."""
@@ -194,12 +230,16 @@ class _Offsets:
         self.emit("STRAIGHT_TRAVERSE", *target[:self.width])
         self.pos = target
         base = 5161 if code == 280 else 5181
-        machine = self._machine_pos()
-        for i, a in enumerate(AXES):
-            if axes and a not in words:
-                continue
-            stored = self.params.get(base + i, 0.0)
-            machine[i] = self._from_machine(stored) if i in LINEAR else stored
-        home = self._to_program_point(machine)
+        stored = [self.params.get(base + i, 0.0) for i in range(9)]
+        home = self._to_program_point([self._from_machine(v) if i in LINEAR else v
+                                       for i, v in enumerate(stored)])
+        if axes:  # only those axes go to the stored position; the others stay as they are
+            home = [home[i] if a in words else target[i] for i, a in enumerate(AXES)]
         self.emit("STRAIGHT_TRAVERSE", *home[:self.width])
         self.pos = home
+
+
+def _rotate(x: float, y: float, degrees: float) -> Tuple[float, float]:
+    """(x, y) turned by ``degrees`` about the origin, as LinuxCNC's Interp::rotate."""
+    t = math.radians(degrees)
+    return x * math.cos(t) - y * math.sin(t), x * math.sin(t) + y * math.cos(t)

@@ -8,10 +8,14 @@ AXES = "xyzabcuvw"  # every axis LinuxCNC has, in its order (positions, #5161..,
 RS274_AXES = "xyzabc"  # the standalone rs274's machine: a U V W word is "Bad character"
 LINEAR = (0, 1, 2, 6, 7, 8)  # lengths (program units); the others are angles (deg)
 MM_PER_INCH = 25.4
+# the machine's length unit per mm (LinuxCNC's GET_EXTERNAL_LENGTH_UNITS): 1/25.4 for an
+# inch machine ([TRAJ]LINEAR_UNITS), and as LinuxCNC's standalone rs274 answers it
+LENGTH_UNITS = {"mm": 1.0, "in": 1.0 / 25.4}
+RS274_LENGTH_UNITS = 0.03937007874016
 
 # G codes (in tenths) by modal group, as LinuxCNC groups them
 G_GROUPS = {
-    0: (40, 53, 100, 280, 281, 300, 301, 530, 920),
+    0: (40, 53, 100, 280, 281, 300, 301, 520, 530, 920),
     1: (0, 10, 20, 30, 800),
     2: (170, 180, 190),
     3: (900, 910),
@@ -44,7 +48,7 @@ UNSUPPORTED_G = {
     80: "G8", 730: "G73 (canned cycle)", 760: "G76", 810: "G81 (canned cycle)",
     820: "G82", 830: "G83", 840: "G84", 850: "G85", 860: "G86", 870: "G87", 880: "G88",
     890: "G89", 950: "G95 (feed per revolution)", 960: "G96", 970: "G97",
-    171: "G17.1", 181: "G18.1", 191: "G19.1", 520: "G52 (local offsets)",
+    171: "G17.1", 181: "G18.1", 191: "G19.1",
     700: "G70 (lathe cycle)", 710: "G71 (lathe cycle)", 711: "G71.1", 712: "G71.2",
     720: "G72 (lathe cycle)", 721: "G72.1", 722: "G72.2", 740: "G74 (canned cycle)",
 }
