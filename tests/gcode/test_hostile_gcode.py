@@ -900,6 +900,8 @@ ARC_EDGES = [  # (program, accepted): each just inside or just outside LinuxCNC 
     ("G21\nG2 X0.0026 I0.0013", True), ("G21\nG2 X0.0024 I0.0012", False),
     ("G20\nG2 X0.0001 I0.00005", True), ("G20\nG2 X0.00008 I0.00004", False),
     ("G21\nG2 X2.0025 R1", True), ("G21\nG2 X2.0026 R1", False),
+    ("G21\nG2 X10002.8284 I5000", True), ("G21\nG2 X10002.8285 I5000", False),
+    ("G20\nG2 X1000.2828 I500", True), ("G20\nG2 X1000.2829 I500", False),
 ]
 
 

@@ -17,8 +17,9 @@ from .interp_words import AXES
 # there): an R arc may be this much short of reaching its end point, and an IJK arc
 # with a radius below it is a zero-radius arc.  An IJK arc's end radius may differ
 # from its start radius by up to ARC_SPIRAL_ABS (2 * 0.01 mm * sqrt 2, a centre
-# rounded to 0.01 mm, or 0.001 in) OR up to ARC_SPIRAL_REL of the larger radius: it
-# is refused only when it is past both.  The arc then runs as given (centre, end).
+# rounded to 0.01 mm, or 0.001 in) or up to ARC_SPIRAL_REL of the larger radius: it
+# is refused when it is past both, or past 100 times ARC_SPIRAL_ABS whatever the
+# radius.  The arc then runs as given (centre, end).
 ARC_TOLERANCE = {"mm": 0.00005 * 25.4, "in": 0.00005}
 ARC_SPIRAL_ABS = {"mm": 2 * 0.01 * math.sqrt(2.0), "in": 2 * 0.001 * math.sqrt(2.0)}
 ARC_SPIRAL_REL = 0.001
@@ -162,7 +163,9 @@ class _Motion:
             if r1 < tol or r2 < tol:
                 raise ProgramError(f"Zero-radius arc: {points}")
             error = abs(r1 - r2)
-            if error > ARC_SPIRAL_ABS[self.units] and error / max(r1, r2) > ARC_SPIRAL_REL:
+            spiral = ARC_SPIRAL_ABS[self.units]
+            if error > spiral * 100.0 or (error / max(r1, r2) > ARC_SPIRAL_REL
+                                          and error > spiral):
                 raise ProgramError("Radius to end of arc differs from radius to start: "
                                    f"{points} abs_err={error:.4g} "
                                    f"rel_err={100.0 * error / max(r1, r2):.4f}%")
