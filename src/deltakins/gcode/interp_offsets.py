@@ -55,12 +55,11 @@ class _Offsets:
         self.emit("SET_XY_ROTATION", self.rotation)
 
     def _select_system(self, index: int) -> None:
-        machine = self._machine_pos()
+        self.pos = self._current_in_system(index)  # (before the system changes)
         self.g5x = self._system_params(index)
         self.rotation = self.params.get(5230 + 20 * (index - 1), 0.0)
         self.g5x_index = index
         self.params[5220] = float(index)
-        self.pos = self._to_program_point(machine)
 
     # -- G10, G28, G30, G92 --------------------------------------------------------
 
