@@ -1143,3 +1143,78 @@ def test_random_fanuc_subprograms_end_or_give_a_gcode_error(tmp_path, pieces, fa
     except GCodeError as exc:
         assert exc.file == str(path) and 1 <= exc.line <= text.count("\n"), str(exc)
     assert time.perf_counter() - t0 < 5
+
+
+# -- c20-geometry: G10 L20 under rotation and G92, the arc tolerances, G52 --------------
+
+ARC_EDGES = [  # (program, accepted): each just inside or just outside LinuxCNC 2.9's limits
+    ("G21\nG2 X200.1001 I100", True), ("G21\nG2 X200.1002 I100", False),
+    ("G21\nG2 X2.0282 I1", True), ("G21\nG2 X2.0283 I1", False),
+    ("G20\nG2 X2.0028 I1", True), ("G20\nG2 X2.0029 I1", False),
+    ("G20\nG2 X20.01 I10", True), ("G20\nG2 X20.0101 I10", False),
+    ("G21\nG2 X0.0026 I0.0013", True), ("G21\nG2 X0.0024 I0.0012", False),
+    ("G20\nG2 X0.0001 I0.00005", True), ("G20\nG2 X0.00008 I0.00004", False),
+    ("G21\nG2 X2.0025 R1", True), ("G21\nG2 X2.0026 R1", False),
+    ("G21\nG2 X10002.8284 I5000", True), ("G21\nG2 X10002.8285 I5000", False),
+    ("G20\nG2 X1000.2828 I500", True), ("G20\nG2 X1000.2829 I500", False),
+]
+
+
+@pytest.mark.parametrize("fast", [True, False], ids=["fast", "python"])
+@pytest.mark.parametrize("body,accepted", ARC_EDGES)
+def test_arc_tolerances_are_linuxcncs_on_both_paths(tmp_path, body, accepted, fast):
+    # the C fast path hands an arc past its own (smaller) limit to the interpreter: the
+    # two decide alike, at LinuxCNC's edges
+    path = write(tmp_path, f"G90 F100\nG0 X0 Y0\n{body}\nM2\n")
+    commands, error = run(path, fast=fast)
+    assert (error is None) == accepted, error
+    if accepted:
+        assert [c.name for c in commands].count("ARC_FEED") == 1
+
+
+@pytest.mark.parametrize("fast", [True, False], ids=["fast", "python"])
+@pytest.mark.parametrize("words", ["I#1 J#1", "I[0-#1] J#1", "I#1 J[0-#1] X[0-#1]"])
+def test_arc_radii_that_overflow_give_finite_commands_or_an_error(tmp_path, words, fast):
+    # radii past the largest double (inf - inf: no mismatch to compare) as rs274 takes them
+    path = write(tmp_path, f"G21 G90 F100\n#1=[1.7*10**308]\nG2 X0.001 {words}\nM2\n")
+    commands, error = run(path, fast=fast)
+    assert error is None or str(error).startswith(f"{path}:3:")
+    for c in commands:
+        assert all(math.isfinite(a) for a in c.args if isinstance(a, float)), c.text()
+
+
+@pytest.mark.parametrize("fast", [True, False], ids=["fast", "python"])
+@pytest.mark.parametrize("lines", [
+    "G52 X#1\nG52 X[0-#1]\nG0 X0",            # the shift of the point overflows
+    "G52 X#1 Y#1\nG92 X[0-#1]\nG0 X0",        # G92 on G52's offsets overflows
+    "G52 Z#1\nG53 G0 Z[0-#1]",                # G53 less the offsets
+    "G10 L2 P1 R45 X#1\nG10 L20 P1 X[0-#1] Y#1",
+    "G10 L2 P1 R[#1]\nG10 L20 P1 X#1",        # a huge rotation: cos and sin of it
+    "G52 X#1\nG10 L2 P0 R30 X[0-#1]\nG0 X0",
+    "G20\nG52 X#1\nG21\nG0 X0",               # in mm the offset is past the largest double
+])
+def test_g52_and_g10_out_of_range_give_finite_commands_or_an_error(tmp_path, lines, fast):
+    path = write(tmp_path, f"G21 G90 F100\n#1=[1.7*10**308]\n{lines}\nM2\n")
+    commands, error = run(path, fast=fast)
+    if error is not None:
+        assert str(error).startswith(f"{path}:") and error.line >= 3, str(error)
+    for c in commands:
+        assert all(math.isfinite(a) for a in c.args if isinstance(a, float)), c.text()
+
+
+def test_g52_in_a_loop_stays_bounded(tmp_path):
+    # G52 on every turn of an endless loop: the executed-line limit stops it
+    path = write(tmp_path, "G21\no1 while [1]\nG52 X[#5211 + 1]\no1 endwhile\nM2\n")
+    commands, error = run(path, max_lines=5000)
+    assert error is not None and endless(5000) in str(error)
+
+
+@pytest.mark.parametrize("fast", [True, False], ids=["fast", "python"])
+def test_g10_l20_under_rotation_sets_both_offsets_from_one_axis(tmp_path, fast):
+    # the reported case: G10 L20 X alone, its system rotated, moves the Y offset too
+    path = write(tmp_path, "G21 G90\nG0 X1 Y0\nG10 L2 P1 R45\nG10 L20 P1 X0 Y0\n"
+                           "G0 X0 Y0\nG10 L20 P1 X2\nM2\n")
+    commands, error = run(path, fast=fast)
+    assert error is None
+    g5x = [c.args for c in commands if c.name == "SET_G5X_OFFSET"]
+    assert [round(v, 4) for v in g5x[-1][1:3]] == [-0.4142, -1.4142]

@@ -10,9 +10,19 @@ from typing import List, Tuple
 
 from .._gcode import ffi, lib
 from .errors import ProgramError
+from .interp_offsets import _rotate
 from .interp_words import AXES
 
-ARC_TOLERANCE = {"mm": 0.005, "in": 0.0005}  # LinuxCNC's radius mismatch tolerance
+# LinuxCNC 2.9's arc tolerances, by program units.  ARC_TOLERANCE (RADIUS_TOLERANCE
+# there): an R arc may be this much short of reaching its end point, and an IJK arc
+# with a radius below it is a zero-radius arc.  An IJK arc's end radius may differ
+# from its start radius by up to ARC_SPIRAL_ABS (2 * 0.01 mm * sqrt 2, a centre
+# rounded to 0.01 mm, or 0.001 in) or up to ARC_SPIRAL_REL of the larger radius: it
+# is refused when it is past both, or past 100 times ARC_SPIRAL_ABS whatever the
+# radius.  The arc then runs as given (centre, end).
+ARC_TOLERANCE = {"mm": 0.00005 * 25.4, "in": 0.00005}
+ARC_SPIRAL_ABS = {"mm": 2 * 0.01 * math.sqrt(2.0), "in": 2 * 0.001 * math.sqrt(2.0)}
+ARC_SPIRAL_REL = 0.001
 
 
 class _Motion:
@@ -49,11 +59,18 @@ class _Motion:
     def _end_point(self, words, machine: bool) -> List[float]:
         end = list(self.pos)
         if machine:  # (G53 in G91 is refused before the line runs)
-            target = self._machine_pos()
-            for i, a in enumerate(AXES):
-                if a in words:
-                    target[i] = words[a]
-            return self._to_program_point(target)
+            # as LinuxCNC's find_ends: an axis not given stays where it is (X and Y turned
+            # out of and back into the rotation, by the G92/G52 offsets alone)
+            g5x, g92 = self.g5x, self.g92
+            cx, cy = _rotate(end[0] + g92[0], end[1] + g92[1], self.rotation)
+            x = words["x"] - g5x[0] if "x" in words else cx
+            y = words["y"] - g5x[1] if "y" in words else cy
+            x, y = _rotate(x, y, -self.rotation)
+            end[0], end[1] = x - g92[0], y - g92[1]
+            for i in range(2, 9):
+                if AXES[i] in words:
+                    end[i] = words[AXES[i]] - g5x[i] - g92[i]
+            return end
         for i, a in enumerate(AXES):
             if a not in words:
                 continue
@@ -143,10 +160,12 @@ class _Motion:
             A, B = a1.upper(), a2.upper()
             points = (f"start=({A}{s1:.4f},{B}{s2:.4f}) center=({A}{c1:.4f},{B}{c2:.4f}) "
                       f"end=({A}{e1:.4f},{B}{e2:.4f}) r1={r1:.4f} r2={r2:.4f}")
-            if r1 < 0.1 * tol or r2 < 0.1 * tol:
+            if r1 < tol or r2 < tol:
                 raise ProgramError(f"Zero-radius arc: {points}")
-            if abs(r1 - r2) > tol:
-                error = abs(r1 - r2)
+            error = abs(r1 - r2)
+            spiral = ARC_SPIRAL_ABS[self.units]
+            if error > spiral * 100.0 or (error / max(r1, r2) > ARC_SPIRAL_REL
+                                          and error > spiral):
                 raise ProgramError("Radius to end of arc differs from radius to start: "
                                    f"{points} abs_err={error:.4g} "
                                    f"rel_err={100.0 * error / max(r1, r2):.4f}%")
