@@ -1218,3 +1218,18 @@ def test_g10_l20_under_rotation_sets_both_offsets_from_one_axis(tmp_path, fast):
     assert error is None
     g5x = [c.args for c in commands if c.name == "SET_G5X_OFFSET"]
     assert [round(v, 4) for v in g5x[-1][1:3]] == [-0.4142, -1.4142]
+
+
+# -- a block skipped to the program's closing % -----------------------------------------
+
+@pytest.mark.parametrize("opening", ["o1 sub", "o<lift> if [0]", "o7 while [0]"])
+def test_a_block_skipped_past_many_percent_signs_stops_at_the_closing_one(tmp_path, opening):
+    """A block without its end in a long program: the error is at the closing %
+    (not at a % inside a comment, not at the end of the file), in bounded time."""
+    body = "G0 X1 (100 %)\n" * 200_000
+    path = tmp_path / "p.ngc"
+    path.write_text(f"%\nG21\n{opening}\n{body}%\n" + "G0 X2\n%\n" * 1000)
+    t0 = time.perf_counter()
+    err = error_of(path)
+    assert time.perf_counter() - t0 < 20
+    assert err.startswith(f"{path}:200004: Failed to find sub 'O"), err

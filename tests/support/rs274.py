@@ -120,6 +120,8 @@ def find_error_line(path: str | Path, message: str, text: str | None) -> int | N
         return None
     source = Path(path).read_text(errors="replace").splitlines()
     hits = [i for i, s in enumerate(source, 1) if s.strip() == text.strip()]
+    if text.strip() == "%" and len(hits) >= 2:
+        return hits[1]  # the closing "%", where rs274 stops (the first one opens the program)
     return hits[0] if len(hits) == 1 else None
 
 

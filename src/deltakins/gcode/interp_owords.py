@@ -7,6 +7,7 @@ with no state of its own: the state (frames, subroutines, the files' indices) li
 from __future__ import annotations
 
 import os
+import re
 from bisect import bisect_left
 from typing import List, Optional, Tuple
 
@@ -14,7 +15,7 @@ from .. import files, limits
 from .errors import ProgramError
 from .interp_params import _CALL_PARAMS, _CALL_SAVE, _CALL_ZEROS, _ZEROS
 from .interp_source import _OWORD_KEYWORDS, COMPUTED, _Frame, _Source, _unreadable_lines
-from .reader import Block
+from .reader import Block, split_comments
 
 
 class _OWords:
@@ -73,7 +74,7 @@ class _OWords:
                 self.line = inner + 1
                 raise ProgramError("Nested subroutine definition")
             if end is None:  # LinuxCNC skips to the end of the file looking for it
-                self._no_end(source)
+                self._no_end(source, frame.index, label, sub=True)
             frame.goto_after(end[0], end[1])
             return
         if kw == "call":
@@ -262,9 +263,16 @@ class _OWords:
             self.line = bad[k][0] + 1
             raise ProgramError(bad[k][1])
 
-    def _no_end(self, source: _Source):
-        """A block skipped to its end, which the file does not have: LinuxCNC reads on
-        to the end of the file."""
+    def _no_end(self, source: _Source, begin: int, label: str, sub: bool = False):
+        """A block skipped from line index ``begin`` to its end, which the file does not
+        have: LinuxCNC reads on to the end of the file, or to the program's closing
+        ``%``, where it says which block it looked for (``O<label>`` for a sub's
+        definition, ``O#<label>`` for another block)."""
+        end = (_closing_percent(source, begin)
+               if self.percent and source is self.frames[0].source else None)
+        if end is not None:
+            self.line = end + 1
+            raise ProgramError(f"Failed to find sub 'O{'' if sub else '#'}{label}' before EOF")
         self.line = source.last_line
         raise ProgramError("File ended with no percent sign or program end")
 
@@ -300,7 +308,7 @@ class _OWords:
             nxt = self._computed(source, label, _OWORD_KEYWORDS, begin, nxt)
             self._skipping(source, begin, None if nxt is None else nxt[0])
             if nxt is None:
-                self._no_end(source)
+                self._no_end(source, begin, label)
             index, offset, kw = nxt
             if kw in targets:
                 return nxt
@@ -320,7 +328,11 @@ class _OWords:
                 return found
             self._skipping(source, begin, computed[0])
             line, self.line = self.line, computed[0] + 1
-            o = self.reader.read(source.line_at(computed[1])[0]).o
+            self.reader.label_only = True  # its label and keyword, not what follows
+            try:  # (an error is this line's)
+                o = self.reader.read(source.line_at(computed[1])[0]).o
+            finally:
+                self.reader.label_only = False
             self.line = line
             if o is not None and o.name == label and o.keyword in keywords:
                 return computed[0], computed[1], o.keyword
@@ -506,3 +518,19 @@ def _position(controls: List[list], entry) -> int:
         if controls[k] is entry:
             return k
     raise ProgramError("internal: lost O-word block")  # pragma: no cover
+
+
+_PERCENT = re.compile(rb"(?m)^[ \t\r\f\v]*%")
+
+
+def _closing_percent(source: _Source, begin: int) -> Optional[int]:
+    """The line index of the first ``%`` line (the program's closing one) at or after
+    line index ``begin``, or None."""
+    data, index, at = source.data, 0, 0
+    for m in _PERCENT.finditer(data):
+        index += data.count(b"\n", at, m.start())
+        at = m.start()
+        raw = source.line_at(m.start())[0]
+        if index >= begin and raw.strip().startswith("%") and split_comments(raw)[0] == "%":
+            return index
+    return None

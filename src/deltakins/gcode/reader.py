@@ -169,6 +169,7 @@ class LineReader:
         self.letters = letters
         self.s = ""
         self.i = 0
+        self.label_only = False  # an O-word line read for its label alone (skipped past)
 
     # -- entry point ---------------------------------------------------------------
 
@@ -444,6 +445,8 @@ class LineReader:
             if s[self.i:].strip("(") == "":  # a bare O-word: a Fanuc-style program
                 return OWord(name, "", [], "")
             raise ProgramError("Unknown control command in o word")
+        if self.label_only:  # a line skipped past: LinuxCNC reads no further
+            return OWord(name, keyword, [], "")
         args: List[float] = []
         if keyword == "call":
             while True:
