@@ -65,9 +65,10 @@ class _OWords:
                 raise ProgramError(f"File:{frame.path} line:{frame.index} redefining sub: "
                                    f"o|{label}| already defined in file:{known[0].path}")
             self.subs[label] = (source, frame.index, frame.offset)
-            end = self._computed(source, label, ("endsub",), frame.index,
-                                 source.find(label, ("endsub",), frame.index))
             inner = self._next_sub(source, frame.index)
+            end = self._computed(source, label, ("endsub",), frame.index,
+                                 source.find(label, ("endsub",), frame.index),
+                                 nested=-1 if inner is None else inner)
             self._skipping(source, frame.index, inner if end is None else
                            end[0] if inner is None else min(inner, end[0]))
             if inner is not None and (end is None or inner < end[0]):
@@ -318,10 +319,13 @@ class _OWords:
                                                 source.line_at(offset)[0], entry))
             begin = index + 1
 
-    def _computed(self, source: _Source, label: str, keywords, begin: int, found):
+    def _computed(self, source: _Source, label: str, keywords, begin: int, found,
+                  nested: Optional[int] = None):
         """``found`` (the next line ``o<label> KEYWORD`` from line index ``begin``, or
         None), or a line before it whose label is computed (o#1, o[...]) and is this
-        one, read as LinuxCNC reads the lines it passes (its errors at that line)."""
+        one, read as LinuxCNC reads the lines it passes (its errors at that line).
+        ``nested``: in a sub's definition, the index of the first sub line of a label
+        not computed (-1: none): a computed one before it is a nested definition."""
         while True:
             computed = source.find(COMPUTED, ("computed",), begin)
             if computed is None or (found is not None and computed[0] > found[0]):
@@ -336,6 +340,10 @@ class _OWords:
             self.line = line
             if o is not None and o.name == label and o.keyword in keywords:
                 return computed[0], computed[1], o.keyword
+            if (nested is not None and o is not None and o.keyword in ("sub", "")
+                    and (nested < 0 or computed[0] < nested)):
+                self.line = computed[0] + 1
+                raise ProgramError("Nested subroutine definition")
             begin = computed[0] + 1
 
     def _call(self, label: str, args: List[float], frame: _Frame) -> None:
