@@ -471,7 +471,7 @@ OVERFLOWS = [
      "Zero radius arc",  # the end within the tolerance of the start: LinuxCNC's centre is nan
      (4, "ARC_FEED(0.0020, 0.0000, -nan, -nan, -1, 0.0000, 0.0000, 0.0000, 0.0000)")),
     (f"N10 G20\nN20 G0 X[10**307*5]\nN30 G28.1\nN40 #1=#5161\nN50 G28\nN60 M2\n", 4,
-     "parameter #5161 is not finite (inf)", None),
+     "Calculation resulted in 'infinity'", None),
 ]
 
 
@@ -966,7 +966,7 @@ def test_abs_position_that_overflows(tmp_path):
                            "(DEBUG, %d#<_abs_x> #<_abs_y>)\n#1=#<_abs_x>\nG0 X#1\nM2\n")
     commands, error = run(path)
     assert [c.args[0] for c in commands if c.name == "MESSAGE"] == [" inf 0"]
-    assert (error.line, error.message) == (4, "parameter #<_abs_x> is not finite (inf)")
+    assert (error.line, error.message) == (4, "Calculation resulted in 'infinity'")
 
 
 def test_a_percent_program_ends_with_finish_once_and_an_endless_one_is_bounded(tmp_path):

@@ -11,7 +11,7 @@ from typing import Optional
 
 from . import interp_words
 from .errors import ProgramError
-from .reader import ParamKey
+from .reader import INFINITY, NOT_A_NUMBER, ParamKey
 
 # bound, not imported by name: AXES.index(...) compiles with LOAD_METHOD (see interp.py)
 AXES = interp_words.AXES
@@ -30,8 +30,7 @@ class _Parameters:
     def get_param(self, key: ParamKey) -> float:
         value = self._param(key)
         if value - value != 0.0:  # a stored offset that overflowed: never read as a number
-            name = f"#{key}" if isinstance(key, int) else f"#<{key}>"
-            raise ProgramError(f"parameter {name} is not finite ({value})")
+            raise ProgramError(NOT_A_NUMBER if value != value else INFINITY)  # (LinuxCNC's words)
         return value
 
     def _param(self, key: ParamKey) -> float:
