@@ -28,28 +28,14 @@ import tempfile
 import time
 from pathlib import Path
 
+from programs import adept_program
+
 ROOT = Path(__file__).resolve().parents[1]
 CONFIGS = {"sim.ini": ROOT / "configs" / "sim.ini", "parport.ini": ROOT / "configs" / "parport.ini"}
 
 #: the Adept cycle, 30 times, with a 35 ms dwell at pick and at place
-ADEPT30 = """(adept30: the Adept cycle 30 times, a 35 ms dwell at pick and at place)
-G21 G90 G17 G54 G94
-G0 X-152.5 Y0 Z-1000
-G64 P1
-F30000
-o10 repeat [30]
-  G1 Z-975
-  G1 X152.5
-  G1 Z-1000
-  G4 P0.035
-  G1 Z-975
-  G1 X-152.5
-  G1 Z-1000
-  G4 P0.035
-o10 endrepeat
-G0 X0 Y0 Z-900
-M2
-"""
+ADEPT30 = adept_program(30, "adept30: the Adept cycle 30 times, a 35 ms dwell at pick and at place",
+                        park=True)
 
 
 #: the processes' environment: with the bytecode cache

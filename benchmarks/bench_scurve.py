@@ -36,29 +36,14 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
 
 from deltakins.pipeline import Machine, Program  # noqa: E402
+from programs import adept_program  # noqa: E402
 from deltakins.planner.path import Line, Source  # noqa: E402
 
 PERIOD = 0.001
 LINEAR_JERK = 1e6   # mm/s^3
 JOINT_JERK = 1e5    # deg/s^3
 
-ADEPT = """(the Adept cycle, CYCLES times, G64 P1, 35 ms dwells at pick and at place)
-G21 G90 G17 G54 G94
-G0 X-152.5 Y0 Z-1000
-G64 P1
-F30000
-o10 repeat [CYCLES]
-  G1 Z-975
-  G1 X152.5
-  G1 Z-1000
-  G4 P0.035
-  G1 Z-975
-  G1 X-152.5
-  G1 Z-1000
-  G4 P0.035
-o10 endrepeat
-M2
-"""
+ADEPT_TITLE = "the Adept cycle, {} times, G64 P1, 35 ms dwells at pick and at place"
 
 
 def with_jerk(config: Path, folder: Path, joints: bool = True) -> Path:
@@ -143,7 +128,7 @@ def jerks(points, joints):
 
 def adept_cycle(folder: Path, cycles: int) -> None:
     program = folder / "adept.ngc"
-    program.write_text(ADEPT.replace("CYCLES", str(cycles)))
+    program.write_text(adept_program(cycles, ADEPT_TITLE.format(cycles)))
     sim = ROOT / "configs" / "sim.ini"
     zero, p0, j0 = planned(sim, program)
     one, p1, j1 = planned(with_jerk(sim, folder), program)
@@ -163,7 +148,7 @@ def adept_cycle(folder: Path, cycles: int) -> None:
 
 def stepper(folder: Path, cycles: int) -> None:
     program = folder / "adept_steps.ngc"
-    program.write_text(ADEPT.replace("CYCLES", str(cycles)))
+    program.write_text(adept_program(cycles, ADEPT_TITLE.format(cycles)))
     parport = ROOT / "configs" / "parport.ini"
     scale = [float(v) for v in re.findall(r"^SCALE = (\S+)", parport.read_text(), flags=re.M)[:3]]
     rows = []

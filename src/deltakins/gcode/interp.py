@@ -26,7 +26,7 @@ from .interp_motion import _Motion
 from .interp_offsets import _Offsets
 from .interp_owords import _OWords
 from .interp_params import _Parameters
-from .interp_source import _Frame, _Source
+from .interp_source import _Frame, _Source, percent_line
 from .interp_words import AXES, RS274_AXES, UNSUPPORTED_G, UNSUPPORTED_M
 from .reader import WORD_LETTERS, Block, LineReader, split_comments
 
@@ -248,8 +248,7 @@ class Interpreter(_Parameters, _Offsets, _Motion, _OWords, _FastPath):
     # -- one line ------------------------------------------------------------------
 
     def _line(self, raw: str, frame: _Frame) -> None:
-        stripped = raw.strip()
-        if stripped.startswith("%") and split_comments(raw)[0] == "%":
+        if percent_line(raw):
             if frame is self.frames[0] and not self.percent and self._is_first_code_line(frame):
                 self.percent = True
                 return

@@ -14,8 +14,9 @@ from typing import List, Optional, Tuple
 from .. import files, limits
 from .errors import ProgramError
 from .interp_params import _CALL_PARAMS, _CALL_SAVE, _CALL_ZEROS, _ZEROS
-from .interp_source import _OWORD_KEYWORDS, COMPUTED, _Frame, _Source, _unreadable_lines
-from .reader import Block, split_comments
+from .interp_source import (_OWORD_KEYWORDS, COMPUTED, _Frame, _Source, _unreadable_lines,
+                            percent_line)
+from .reader import Block
 
 
 class _OWords:
@@ -539,6 +540,6 @@ def _closing_percent(source: _Source, begin: int) -> Optional[int]:
         index += data.count(b"\n", at, m.start())
         at = m.start()
         raw = source.line_at(m.start())[0]
-        if index >= begin and raw.strip().startswith("%") and split_comments(raw)[0] == "%":
+        if index >= begin and percent_line(raw):
             return index
     return None

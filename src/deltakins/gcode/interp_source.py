@@ -246,3 +246,8 @@ def _skipped_line_error(code: str) -> Optional[str]:
     if not code.startswith(_OWORD_KEYWORDS, i) and code[i:].strip("("):
         return "Unknown control command in o word"
     return None
+
+
+def percent_line(raw: str) -> bool:
+    """Whether a line is a ``%`` delimiter (the program's opening or closing one)."""
+    return raw.strip().startswith("%") and split_comments(raw)[0] == "%"
