@@ -70,15 +70,21 @@ def one_run(program: Path, config: Path, extra=()) -> tuple:
 TARGETS = {"sim.ini": 200.0, "parport.ini": 100.0, "parport.ini --vcd": 25.0}
 
 
+#: how the reference processes end: as the command does (deltakins.cli.main), their
+#: objects left out of the collection Python makes at exit (gc.freeze), so that the
+#: reference is the least such a process costs, not 10-20 ms of numpy's teardown more
+_END_AS_THE_COMMAND = "; import gc; gc.freeze()"
+
+
 def floor_run() -> float:
     """The least a fresh `deltakins run` costs before its program: Python, numpy and
     deltakins' command line imported."""
-    return fresh([sys.executable, "-c", "import numpy, deltakins.cli"])[0]
+    return fresh([sys.executable, "-c", "import numpy, deltakins.cli" + _END_AS_THE_COMMAND])[0]
 
 
 def numpy_run() -> float:
     """The least any fresh Python process with numpy costs: Python and numpy alone."""
-    return fresh([sys.executable, "-c", "import numpy"])[0]
+    return fresh([sys.executable, "-c", "import numpy" + _END_AS_THE_COMMAND])[0]
 
 
 def best_of_rounds(jobs: list, repeats: int) -> tuple:

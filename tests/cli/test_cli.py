@@ -175,3 +175,22 @@ def test_the_command_line_runs_blas_on_one_thread_unless_told(preset, numpy_firs
     assert variable == expected
     if expected == "1":
         assert threads == "1"  # no BLAS thread besides the main one
+
+
+def test_the_command_leaves_its_objects_out_of_the_last_collection(monkeypatch, capsys):
+    """The command itself (main(), argv from sys.argv) freezes what is alive as it
+    returns, so that Python's collection at exit skips it; a script calling
+    main(argv) keeps its collector as it was."""
+    import gc
+
+    gc.unfreeze()
+    try:
+        assert main(["ik", "0", "0", "-900"]) == 0
+        assert gc.get_freeze_count() == 0
+        as_script = capsys.readouterr().out
+        monkeypatch.setattr(sys, "argv", ["deltakins", "ik", "0", "0", "-900"])
+        assert main() == 0
+        assert gc.get_freeze_count() > 0
+        assert capsys.readouterr().out == as_script != ""
+    finally:
+        gc.unfreeze()

@@ -57,6 +57,25 @@ def _one_blas_thread() -> None:
 
 
 def main(argv: Optional[List[str]] = None) -> int:
+    try:
+        return _main(argv)
+    finally:
+        if argv is None:  # the process itself: it ends when main returns
+            _no_collection_at_exit()
+
+
+def _no_collection_at_exit() -> None:
+    """Leave every live object out of the collection Python makes as it exits: the
+    process ends when main returns and its memory goes with it, and that last pass
+    over numpy's and deltakins' objects is 12-25 ms of a 200 ms run (measured; a
+    program's own outputs are closed by then, before main returns).  Only for the
+    command itself (argv None): a script calling main keeps its collector whole."""
+    import gc
+
+    gc.freeze()
+
+
+def _main(argv: Optional[List[str]]) -> int:
     # Leading negative numbers ("deltakins ik 0 0 -900") are values, not options.
     args = _parse(sys.argv[1:] if argv is None else list(argv))
     _one_blas_thread()
