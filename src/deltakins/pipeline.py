@@ -14,7 +14,9 @@ one of them accepts the others accept, with the same messages at the same lines.
 
 Everything streams: a program of any length, or with any dwell, is verified in
 bounded memory; the planned trajectory is kept for the run only while it is short
-(``keep_samples``), and planned again otherwise (the planner is deterministic).
+(``keep_samples``), and planned again otherwise (the planner is deterministic).  A
+program that reads its waits' results (#5399) runs what was kept while each wait ends
+as the check assumed, and is planned again from the first that does not.
 """
 from __future__ import annotations
 
@@ -245,6 +247,10 @@ class Verified:
     files: List[str]
     waits: int = 0              # M66 waits: their time is known only when the program runs
     wait_time: float = 0.0      # s: their timeouts added up (the longest they may take)
+    # each wait result the program read (#5399), in order: (blocks planned before it was
+    # read, the wait, the result the check assumed); what the run replays the kept
+    # blocks against (:func:`plan`)
+    reads: List[tuple] = field(default_factory=list)
 
     @property
     def ok(self) -> bool:
@@ -263,7 +269,14 @@ def verify(machine: Machine, program, *, start: Union[str, Sequence[float], None
     ``keep_samples``: keep the planned blocks while they hold at most this many servo
     samples (for the run that follows).  ``planner_limits``: plan with other limits
     than the machine's (a test of the timing checks)."""
-    prog = Program(machine, program, start, wait_result=assumed_wait_result)
+    reads: List[tuple] = []
+    planned_blocks = [0]  # blocks the planner has given so far (where a result is read)
+
+    def assumed(wait: tuple) -> float:
+        value = assumed_wait_result(wait)
+        reads.append((planned_blocks[0], wait, value))
+        return value
+    prog = Program(machine, program, start, wait_result=assumed)
     report = Report()
     waits = _Waits()
     items = _verified_items(machine, prog.items(), report, waits)
@@ -286,6 +299,7 @@ def verify(machine: Machine, program, *, start: Union[str, Sequence[float], None
                     kept.append(block)
                     if samples > keep_samples:
                         kept = None
+                planned_blocks[0] += 1
             duration = planner.time
         except PlanError as exc:
             planned = False
@@ -298,10 +312,10 @@ def verify(machine: Machine, program, *, start: Union[str, Sequence[float], None
         planned = False
     violations = report.violations()
     # a program that waits on inputs may take another way when it runs (#5399): the run
-    # plans it again as it goes, checking it again, rather than run what was kept
-    keep = planned and not violations and not waits.count
+    # replays what was kept while each wait ends as assumed here (:func:`plan`)
+    keep = planned and not violations
     return Verified(violations, kept if keep else None, duration, planned, prog.files,
-                    waits.count, waits.seconds)
+                    waits.count, waits.seconds, reads)
 
 
 def assumed_wait_result(wait: tuple) -> float:
@@ -406,12 +420,61 @@ def plan(machine: Machine, program, verified: Verified,
     Unverified, raised before it is planned.  ``interp``: more of the interpreter's
     options (the run's source of #5399)."""
     if verified.blocks is not None:
-        return iter(verified.blocks)
+        if not verified.reads or interp.get("wait_result") is None:
+            return iter(verified.blocks)  # (no input to read: the way the check assumed)
+        return _replayed(machine, program, verified, start, interp)
     prog = Program(machine, program, start, **interp)
     items = prog.items()
     if verified.waits:
         items = _rechecked(machine, items)
     return machine.planner().plan(items)
+
+
+def _replayed(machine: Machine, program, verified: Verified, start, interp: dict
+              ) -> Iterator[Block]:
+    """The kept blocks of a program that reads its waits' results (#5399), while every
+    wait ends with the result the check assumed: the program reads the same values,
+    so it takes the same way and the planner (deterministic, the waits' time apart:
+    motion holds the later samples back by it) gives the same blocks.  Where a wait
+    ends otherwise, the program from there is what it now reads: it is planned again
+    from its start with the results its waits had (the blocks already sent passed
+    over), and checked again on the way (_rechecked), as a program whose blocks were
+    not kept."""
+    live = interp["wait_result"]
+    results: List[float] = []
+    reads = iter(verified.reads)
+    read = next(reads, None)
+    for index, block in enumerate([*verified.blocks, None]):
+        while read is not None and read[0] <= index:
+            results.append(float(live(read[1])))
+            if not results[-1] == read[2]:  # (NaN: not as assumed either)
+                yield from _replanned(machine, program, start, interp, results,
+                                      verified.blocks[:index])
+                return
+            read = next(reads, None)
+        if block is not None:
+            yield block
+
+
+def _replanned(machine: Machine, program, start, interp: dict, results: List[float],
+               sent: List[Block]) -> Iterator[Block]:
+    """The program planned again with its waits' results so far (then the live ones),
+    checked again as it goes, from the block after ``sent`` (the blocks it gave
+    before the wait that ended otherwise than assumed: it gives them again)."""
+    known = list(results)
+    live = interp["wait_result"]
+
+    def result(wait: tuple) -> float:
+        return known.pop(0) if known else live(wait)
+    prog = Program(machine, program, start, **{**interp, "wait_result": result})
+    blocks = machine.planner().plan(_rechecked(machine, prog.items()))
+    for before in sent:
+        again = next(blocks, None)
+        if again is None or not np.array_equal(again.t, before.t):
+            from .hal.values import HalError  # (what stops a run mid-way: its abort)
+            raise HalError("the program planned again after a wait gave other samples "
+                           "before it than its check did")
+    yield from blocks
 
 
 def _rechecked(machine: Machine, items: Iterable) -> Iterator:

@@ -63,3 +63,35 @@ def test_a_way_taken_after_a_wait_that_fails_the_check_is_stopped_before_it_is_s
     rows = trace.read_text().splitlines()
     assert len(rows) > 500  # the move from home and the half-second wait
     assert all(float(r.split(",")[3]) > -1300 for r in rows[1:])  # z: never the bad move
+
+
+@pytest.mark.parametrize("interval, readings", [(4.0, 1), (30.0, 2)])
+def test_the_run_replays_its_check_while_the_waits_end_as_assumed(tmp_path, monkeypatch,
+                                                                  interval, readings):
+    """The check plans the program once, taking each wait as ending as the program hopes;
+    the run sends those blocks while every wait does (a part every 4 s: the program is
+    read once), and where one ends otherwise (a part every 30 s: the second wait times
+    out) plans it again from there with what the waits gave (read twice).  Either way
+    the trace is, to the last digit, that of a run that keeps nothing of its check and
+    plans the whole program again as it goes."""
+    import deltakins.pipeline as pipeline
+    import deltakins.run as run
+
+    speed = tmp_path / "conveyor.hal"
+    speed.write_text(f"setp conveyor.interval {interval}\n")
+    ini = config(tmp_path, {"HAL": {"HALFILE": f"sim.hal\nHALFILE = {speed}"}})
+    read = []
+
+    class Counted(pipeline.Program):
+        def __init__(self, *args, **kw):
+            read.append(args[1])
+            super().__init__(*args, **kw)
+    monkeypatch.setattr(pipeline, "Program", Counted)
+    replayed, again = tmp_path / "replayed.csv", tmp_path / "again.csv"
+    first = run_program(PROGRAM, ini, trace=str(replayed))
+    assert len(read) == readings  # the check's reading, and the run's where it plans again
+    monkeypatch.setattr(run, "KEEP_SAMPLES", 0)  # nothing kept: the run plans it all again
+    second = run_program(PROGRAM, ini, trace=str(again))
+    assert replayed.read_text() == again.read_text()
+    assert first.outputs == second.outputs and first.duration == second.duration
+    assert len(_picks(first)) == (4 if interval < 10 else 1)
