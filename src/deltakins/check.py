@@ -221,11 +221,23 @@ def check_points(cfg: CheckConfig, pts: np.ndarray, file: str, line: int, report
         report.add(file, line, "workspace", float(out.sum()),
                    f"outside the workspace at {_fmt(pts[k])} {cfg.units} ({why})", pts[k])
     _axis_limits(cfg, pts, file, line, report)
-    ok = ~out
-    if not ok.any():
+    if out.all():
         return
-    p, th = pts[ok], at.theta[ok]
-    th4 = np.concatenate((th, p[:, 3:]), axis=1)
+    at = at.reached(out)
+    p = pts if len(at.status) == len(pts) else pts[~out]
+    th4 = np.concatenate((at.theta, p[:, 3:]), axis=1)
+    # every joint's limits at once: the words of each joint only where one is passed
+    width = th4.shape[1]
+    if ((th4 - cfg.joint_max[:width]) > 1e-9).any() or ((cfg.joint_min[:width] - th4) > 1e-9).any():
+        _joint_limits(cfg, th4, p, file, line, report)
+    _passive_limits(cfg, at, p, file, line, report)
+    if cfg.obstacles:
+        _collisions(cfg, p, at.starts, at.ends, file, line, report)
+
+
+def _joint_limits(cfg: CheckConfig, th4: np.ndarray, p: np.ndarray, file: str, line: int,
+                  report: Report) -> None:
+    """[JOINT_n]MIN_LIMIT and MAX_LIMIT at the reached points p, their joints th4."""
     for j in range(th4.shape[1]):
         over = th4[:, j] - cfg.joint_max[j]
         under = cfg.joint_min[j] - th4[:, j]
@@ -238,12 +250,17 @@ def check_points(cfg: CheckConfig, pts: np.ndarray, file: str, line: int, report
                 report.add(file, line, f"joint_limit_{j}", float(excess[k]),
                            f"joint {j} at {th4[k, j]:.3f} {unit(j, cfg.units)} is beyond {where} at {_fmt(p[k])} {cfg.units}",
                            p[k])
-    sw = at.swing[ok]
+
+
+def _passive_limits(cfg: CheckConfig, at: "_Figures", p: np.ndarray, file: str, line: int,
+                    report: Report) -> None:
+    """The passive joints' limits and the conditioning at the reached points p."""
+    sw = at.swing
     if (sw > cfg.swing_limit).any():
         k = int(np.argmax(sw))
         report.add(file, line, "swing", float(sw[k]), f"passive swing {sw[k]:.2f} deg is beyond "
                    f"[KINS]SWING_LIMIT = {cfg.swing_limit:g} at {_fmt(p[k])} {cfg.units}", p[k])
-    lo, hi = at.elbow_lo[ok], at.elbow_hi[ok]
+    lo, hi = at.elbow_lo, at.elbow_hi
     if (lo < cfg.elbow_min).any():
         k = int(np.argmin(lo))
         report.add(file, line, "elbow_min", float(-lo[k]), f"elbow angle {lo[k]:.2f} deg is below "
@@ -253,14 +270,12 @@ def check_points(cfg: CheckConfig, pts: np.ndarray, file: str, line: int, report
         report.add(file, line, "elbow_max", float(hi[k]), f"elbow angle {hi[k]:.2f} deg is above "
                    f"[KINS]ELBOW_MAX = {cfg.elbow_max:g} at {_fmt(p[k])} {cfg.units}", p[k])
     if cfg.min_conditioning > 0:
-        inv = 1.0 / at.cond[ok]
+        inv = 1.0 / at.cond
         if (inv < cfg.min_conditioning).any():
             k = int(np.argmin(inv))
             report.add(file, line, "singularity", float(-inv[k]), f"too close to a singularity: "
                        f"conditioning 1/cond(J) = {inv[k]:.4f} < [KINS]MIN_CONDITIONING = "
                        f"{cfg.min_conditioning:g} at {_fmt(p[k])} {cfg.units}", p[k])
-    if cfg.obstacles:
-        _collisions(cfg, p, at.starts[ok], at.ends[ok], file, line, report)
 
 
 class _Figures:
@@ -275,6 +290,17 @@ class _Figures:
         self.cond = np.empty(n) if conditioning else None
         self.starts = np.empty((n, BODIES, 3))
         self.ends = np.empty((n, BODIES, 3))
+
+    def reached(self, out: np.ndarray) -> "_Figures":
+        """The figures of the points reached (out False): these, where all are."""
+        if not out.any():
+            return self
+        keep = ~out
+        kept = _Figures.__new__(_Figures)
+        for name in self.__slots__:
+            value = getattr(self, name)
+            setattr(kept, name, None if value is None else value[keep])
+        return kept
 
 
 #: the bodies of dk_check_points' segments, in its order
@@ -303,7 +329,12 @@ def _axis_limits(cfg: CheckConfig, pts: np.ndarray, file: str, line: int,
     """[AXIS_L]MIN_LIMIT and MAX_LIMIT, LinuxCNC's soft limits on the program's axes."""
     if cfg.axis_min is None:
         return
-    for c in range(min(pts.shape[1], len(cfg.axis_min))):
+    width = min(pts.shape[1], len(cfg.axis_min))
+    with np.errstate(invalid="ignore"):  # (every axis at once first; NaN passes no limit)
+        if not (((pts[:, :width] - cfg.axis_max[:width]) > 1e-9).any()
+                or ((cfg.axis_min[:width] - pts[:, :width]) > 1e-9).any()):
+            return
+    for c in range(width):
         with np.errstate(invalid="ignore"):
             over, under = pts[:, c] - cfg.axis_max[c], cfg.axis_min[c] - pts[:, c]
         for excess, bound, name in ((over, cfg.axis_max[c], "MAX_LIMIT"),
