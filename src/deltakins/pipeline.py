@@ -59,27 +59,50 @@ class Machine:
     _profiles: Optional[tuple] = None  # (what they were planned for, planner.Profiles)
     _move_checks: Optional[MoveChecks] = None
     notes: List[str] = field(default_factory=list)  # what LinuxCNC would warn of the config
+    # (hal, motion): the HAL its kinematics were read from, wired for a run and kept for
+    # it (from_config's hal_options); the run takes it (take_wired) or it is closed
+    wired: Optional[tuple] = field(default=None, repr=False)
 
     @classmethod
     def from_config(cls, config: "str | os.PathLike[str] | Ini", *,
-                    max_lines: Optional[int] = None) -> "Machine":
+                    max_lines: Optional[int] = None,
+                    hal_options: Optional[dict] = None) -> "Machine":
         """``max_lines``: the interpreter's executed-line limit, over the config's
-        [RS274NGC]MAX_EXECUTED_LINES."""
+        [RS274NGC]MAX_EXECUTED_LINES.  ``hal_options``: what a run will ask of its
+        user components (run.wire's options): where the kinematics are read from the
+        HAL, that HAL is wired with them and kept for the run (``wired``), which then
+        does not wire the machine a second time."""
         from .gcode import options_from_ini
 
         ini = config.validate() if isinstance(config, Ini) else Ini.read(config)
-        robot, io = machine_kinematics(ini)
-        check = CheckConfig.from_ini(ini, robot=robot)
-        robot = check.robot
-        interp = options_from_ini(ini)
-        if max_lines is not None:
-            interp["max_lines"] = max_lines
-        note = planner_note(ini)
-        return cls(ini, robot, limits_from_ini(ini),
-                   ini.number("EMCMOT", "SERVO_PERIOD", 1_000_000) * 1e-9,
-                   home_point(ini, robot), check, interp,
-                   ini.number("TRAJ", "MAX_PROGRAM_TIME", resource.MAX_PROGRAM_TIME), io,
-                   notes=[note] if note else [])
+        robot, io, wired = machine_kinematics(ini, keep=hal_options)
+        try:
+            check = CheckConfig.from_ini(ini, robot=robot)
+            robot = check.robot
+            interp = options_from_ini(ini)
+            if max_lines is not None:
+                interp["max_lines"] = max_lines
+            note = planner_note(ini)
+            return cls(ini, robot, limits_from_ini(ini),
+                       ini.number("EMCMOT", "SERVO_PERIOD", 1_000_000) * 1e-9,
+                       home_point(ini, robot), check, interp,
+                       ini.number("TRAJ", "MAX_PROGRAM_TIME", resource.MAX_PROGRAM_TIME), io,
+                       notes=[note] if note else [], wired=wired)
+        except BaseException:  # (a config refused after its HAL was wired: closed)
+            if wired is not None:
+                wired[0].close()
+            raise
+
+    def take_wired(self) -> Optional[tuple]:
+        """(hal, motion) kept by from_config for the run (None: none kept, or taken)."""
+        wired, self.wired = self.wired, None
+        return wired
+
+    def close_wired(self) -> None:
+        """Close the HAL kept for a run that did not take it (it was refused)."""
+        wired = self.take_wired()
+        if wired is not None:
+            wired[0].close()
 
     @property
     def io(self) -> "MachineIO":
@@ -143,23 +166,30 @@ _LOADS_KINS = re.compile(r"^\s*loadrt\s+(\[KINS\]KINEMATICS|rotarydeltakins|delt
                          re.M | re.I)
 
 
-def machine_kinematics(ini: Ini) -> Tuple[Delta, Optional[MachineIO]]:
-    """The machine's kinematics: where its HAL files load a kinematics module
-    (``loadrt [KINS]KINEMATICS``, as LinuxCNC's configs do), the module's pins once
-    the files are run (hal.kins: a geometry there from setp or sets, [KINS]'s
-    otherwise), with the HAL's I/O found on the way; else [KINS]'s."""
+def machine_kinematics(ini: Ini, keep: Optional[dict] = None
+                       ) -> Tuple[Delta, Optional[MachineIO], Optional[tuple]]:
+    """(robot, io, wired): the machine's kinematics: where its HAL files load a
+    kinematics module (``loadrt [KINS]KINEMATICS``, as LinuxCNC's configs do), the
+    module's pins once the files are run (hal.kins: a geometry there from setp or
+    sets, [KINS]'s otherwise), with the HAL's I/O found on the way; else [KINS]'s.
+    ``keep``: the options of the run the HAL is wired for, kept open for it as
+    ``wired`` (hal, motion: its motion module fed nothing yet, Motion.feed); without,
+    the HAL is closed once read (wired None)."""
     from .hal.kins import robot_from_hal
-    from .run import halfiles, wire
+    from .run import ferror_limits, halfiles, wire
 
     try:
         files = halfiles(ini)
     except ConfigError:  # no HAL files (a config for the check alone): [KINS]'s
-        return Delta.from_ini(ini), None
+        return Delta.from_ini(ini), None, None
     if not any(_LOADS_KINS.search(_text(f)) for f in files):
-        return Delta.from_ini(ini), None
-    # the machine's wiring, read: a HAL never started, no motion through it
+        return Delta.from_ini(ini), None, None
+    # the machine's wiring, read: a HAL never started, no motion through it yet
     from .hal.core import Hal
-    hal, motion = wire(ini, iter(()), hal=Hal())
+    if keep is None:
+        hal, motion = wire(ini, iter(()), hal=Hal())
+    else:
+        hal, motion = wire(ini, iter(()), ferror_limits(ini), keep, hal=Hal())
     try:
         try:
             robot = robot_from_hal(hal)
@@ -167,9 +197,13 @@ def machine_kinematics(ini: Ini) -> Tuple[Delta, Optional[MachineIO]]:
             raise ConfigError(ini.path, ini.line_of("KINS", "KINEMATICS"),
                               f"the kinematics module's pins make no robot: {exc}") from None
         io = MachineIO(motion.num_dio, motion.num_aio, hal.iocontrol is not None)
-    finally:
+    except BaseException:
         hal.close()
-    return (robot if robot is not None else Delta.from_ini(ini)), io
+        raise
+    if keep is None:
+        hal.close()
+    robot = robot if robot is not None else Delta.from_ini(ini)
+    return robot, io, ((hal, motion) if keep is not None else None)
 
 
 def machine_robot(config: "str | os.PathLike[str] | Ini") -> Delta:

@@ -192,12 +192,25 @@ def run_program(program, config, trace: Optional[str] = None, realtime: bool = F
     Every output is written to a temporary file beside it and renamed when the run is
     complete (an interrupted or refused run leaves what was there before), and none
     may name an input of the run (OutputError)."""
-    machine = Machine.from_config(config, max_lines=max_lines)
-    ini = machine.ini
-    with Outputs([program, ini.path, *halfiles(ini)]) as outputs:
-        paths = _claim(outputs, trace=trace, vcd=vcd, rrd=rrd)
-        summary = _run(machine, program, paths, realtime, viewer, say, outputs)
+    # a run that records nothing: the HAL its kinematics are read from is its own (the
+    # machine wired once); a recording wires it again with the robot those give
+    options = None if (rrd or viewer) else _run_options(None, None, False, say, None)
+    machine = Machine.from_config(config, max_lines=max_lines, hal_options=options)
+    try:
+        ini = machine.ini
+        with Outputs([program, ini.path, *halfiles(ini)]) as outputs:
+            paths = _claim(outputs, trace=trace, vcd=vcd, rrd=rrd)
+            summary = _run(machine, program, paths, realtime, viewer, say, outputs)
+    finally:
+        machine.close_wired()  # (where the run did not take it: refused before it ran)
     return summary
+
+
+def _run_options(rrd, rrd_name, viewer: bool, say, robot) -> dict:
+    """What a run asks of its user components (wire's options): the virtual robot's
+    recording and viewer, where it says what it has to say, the robot it draws."""
+    return {"rrd": rrd, "rrd_name": rrd_name, "viewer": viewer, "say": say or print,
+            "robot": robot}
 
 
 def _claim(outputs: Outputs, **named) -> dict:
@@ -237,9 +250,15 @@ def _run(machine: Machine, program, paths: dict, realtime: bool, viewer: bool, s
     try:
         stream = TraceStream(robot, trace_file, width=point_width(ini),
                              mm_per_unit=mm_per_unit(machine.units))
-        hal, motion = wire(ini, blocks, ferror_limits(ini),
-                           {"rrd": rrd, "rrd_name": paths["rrd"][0] if rrd else None,
-                            "viewer": viewer, "say": say or print, "robot": robot}, sink=stream)
+        wired = machine.take_wired()
+        if wired is not None:
+            hal, motion = wired
+            hal.run_options["robot"] = robot
+            motion.feed(blocks, sink=stream)
+        else:
+            hal, motion = wire(ini, blocks, ferror_limits(ini),
+                               _run_options(rrd, paths["rrd"][0] if rrd else None, viewer, say,
+                                            robot), sink=stream)
         live["motion"] = motion
         for note in machine.notes + hal.notes:
             (say or print)(note)

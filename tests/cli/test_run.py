@@ -56,8 +56,9 @@ def test_run_command_line(tmp_path):
 
 
 def test_a_program_that_fails_its_check_never_reaches_the_hal(tmp_path, monkeypatch):
-    """The HAL a run executes is never made (the machine's wiring is read before the
-    check, for its kinematics module's pins, in a HAL that never starts)."""
+    """No HAL is made for it to run in, and the one its machine's wiring was read from
+    (for its kinematics module's pins, before the check) is never started: it is
+    closed as the run is refused."""
     from deltakins import run as run_module
     from deltakins.run import Refused
 
@@ -69,6 +70,36 @@ def test_a_program_that_fails_its_check_never_reaches_the_hal(tmp_path, monkeypa
         run_program(prog, SIM)
     assert exc.value.violations and all(v.line == 3 for v in exc.value.violations)
     assert not built
+
+
+@pytest.mark.parametrize("config", [SIM, ROOT / "configs" / "parport.ini"])
+def test_a_run_wires_its_machine_once(tmp_path, monkeypatch, config):
+    """The HAL a run reads its kinematics from is the one it runs: each HAL file is run
+    once, not once for the kinematics and again for the run; and the run is, to the
+    last digit of its trace, the one that wires the machine a second time (as a
+    recording run does, --rrd)."""
+    from deltakins.hal import halcmd
+    from deltakins.pipeline import Machine
+    from deltakins.run import halfiles
+
+    ran = []
+    run_file = halcmd.Halcmd.run_file
+    monkeypatch.setattr(halcmd.Halcmd, "run_file",
+                        lambda self, path, *a, **k: ran.append(path) or run_file(self, path, *a, **k))
+    program = ROOT / "gcode" / "conveyor_pick.ngc"
+    once, twice = tmp_path / "once.csv", tmp_path / "twice.csv"
+    first = run_program(program, config, trace=str(once))
+    files = halfiles(Ini.read(config))
+    assert sorted(ran) == sorted(files)
+    ran.clear()
+    from_config = Machine.from_config.__func__
+    monkeypatch.setattr(Machine, "from_config", classmethod(
+        lambda cls, c, **kw: from_config(cls, c, **{**kw, "hal_options": None})))
+    second = run_program(program, config, trace=str(twice))
+    assert sorted(ran) == sorted(files * 2)
+    assert once.read_text() == twice.read_text()
+    assert (first.outputs, first.steps, first.duration) == (second.outputs, second.steps,
+                                                            second.duration)
 
 
 def test_a_hal_file_that_drops_enable_aborts_the_run(tmp_path):

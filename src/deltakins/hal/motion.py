@@ -400,6 +400,16 @@ class Motion:
 
     # -- the C state -----------------------------------------------------------------
 
+    def feed(self, blocks: Iterator, sink: Optional[Callable[..., None]] = None) -> None:
+        """The trajectory to follow, and where its trace goes (see __init__), given
+        after the module was loaded (a HAL wired before its program was planned);
+        refused once motion has started."""
+        if self._started or self._block is not None:
+            raise HalError("motmod: the trajectory is given before motion starts")
+        if sink is not None and not callable(sink):
+            raise HalError(f"motmod: the trace's sink {sink!r} is not callable")
+        self._blocks, self.sink = blocks, sink
+
     @property
     def done(self) -> bool:
         """The program is over: ended, or aborted."""
