@@ -8,6 +8,7 @@ from typing import Optional, Set, TextIO
 
 import numpy as np
 
+from ._hal import ffi, lib
 from .kinematics import Delta
 
 COLUMNS = ["t", "x", "y", "z", "j0", "j1", "j2", "fb_j0", "fb_j1", "fb_j2",
@@ -38,14 +39,21 @@ class TraceStream:
         self.columns = columns(width)
         self.samples = 0
         self.t_end = 0.0
-        self.peak_joint_speed = np.zeros(width)
-        self.max_path_error = 0.0
+        self.peak_joint_speed = np.zeros(width)  # (kept by dk_trace_chunk, in place)
         self.lines: Set[int] = set()
         self.last_point: Optional[np.ndarray] = None
-        self._last = None  # (t, cmd) of the last row: speeds across chunks
+        # dk_trace_chunk's own: the last row (speeds across chunks), the path error
+        self._has_last, self._last_t = ffi.new("int32_t *"), ffi.new("double *")
+        self._last_cmd: Optional[np.ndarray] = None
+        self._max_err = ffi.new("double *", 0.0)
         self.fault: Optional[str] = None  # a row with a non-finite value: what, when
         if out is not None:
             out.write(",".join(self.columns) + "\n")
+
+    @property
+    def max_path_error(self) -> float:
+        """The largest distance yet between the fed-back tool point and the commanded."""
+        return float(self._max_err[0])
 
     def __call__(self, t, cmd, fb, pts, line) -> None:
         if not len(t) or self.fault is not None:
@@ -53,10 +61,10 @@ class TraceStream:
         for tap in self.taps:
             tap(t, cmd, fb, pts, line)
         fb_xyz = self.robot.forward(fb[:, :3])
-        finite = (np.isfinite(cmd[:, :3]).all(axis=1) & np.isfinite(fb[:, :3]).all(axis=1)
-                  & np.isfinite(pts[:, :self.width]).all(axis=1) & np.isfinite(fb_xyz).all(axis=1))
-        if not finite.all():  # a fault: the rows before it are the trace, none after
-            k = int(np.argmin(finite))
+        t, cmd, fb, pts, fb_xyz = (np.ascontiguousarray(a, dtype=float)
+                                   for a in (t, cmd, fb, pts, fb_xyz))
+        k = self._figures(t, cmd, fb, pts, fb_xyz)
+        if k < len(t):  # a fault: the rows before it are the trace, none after
             names = [f"{n}" for n, v in zip(COLUMNS[1:14] + EXTRA_AXES, np.concatenate(
                 [pts[k, :3], cmd[k, :3], fb[k, :3], fb_xyz[k], pts[k, 3:self.width]]))
                 if not math.isfinite(v)]
@@ -66,26 +74,31 @@ class TraceStream:
                 return
         if self.out is not None:
             self._write(t, cmd, fb, fb_xyz, pts, line)
-        self._speeds(t, cmd)
-        err = np.linalg.norm(fb_xyz - pts[:, :3], axis=1)
-        self.max_path_error = max(self.max_path_error, float(np.max(err)))
-        self.lines.update(line.tolist())  # (a set: np.unique would import numpy.ma)
+        # the lines moved: each run of equal lines once (a set: np.unique imports numpy.ma)
+        line = np.asarray(line)
+        self.lines.update(line[np.r_[True, line[1:] != line[:-1]]].tolist())
         self.samples += len(t)
         self.t_end = float(t[-1])
         self.last_point = np.array(pts[-1])
 
-    def _speeds(self, t, cmd) -> None:
-        if self._last is not None:
-            t = np.concatenate([[self._last[0]], t])
-            cmd = np.concatenate([self._last[1][None, :], cmd])
-        self._last = (float(t[-1]), np.array(cmd[-1]))
-        if len(t) < 2:
-            return
-        dt = np.diff(t)
-        keep = dt > 1e-12
-        if keep.any():
-            v = (np.abs(np.diff(cmd, axis=0)[keep]) / dt[keep][:, None]).max(axis=0)
-            self.peak_joint_speed = np.fmax(self.peak_joint_speed, v[:self.width])
+    def _figures(self, t, cmd, fb, pts, fb_xyz) -> int:
+        """dk_trace_chunk: the rows before the first not finite; the path error and the
+        joints' peak speeds over them (csrc/hal/dk_trace.c)."""
+        joints = cmd.shape[1]
+        if self._last_cmd is None:
+            self._last_cmd = np.zeros(joints)
+        if joints != len(self._last_cmd) or joints < self.width or fb.shape != cmd.shape:
+            raise ValueError(f"a trace chunk of {joints} joints (fed back {fb.shape[1]}) on a "
+                             f"trace {self.width} wide, after chunks of {len(self._last_cmd)}")
+        k = lib.dk_trace_chunk(len(t), cmd.shape[1], pts.shape[1], self.width,
+                               ffi.from_buffer("double[]", t), ffi.from_buffer("double[]", cmd),
+                               ffi.from_buffer("double[]", fb), ffi.from_buffer("double[]", pts),
+                               ffi.from_buffer("double[]", fb_xyz), self._has_last,
+                               self._last_t, ffi.from_buffer("double[]", self._last_cmd),
+                               self._max_err, ffi.from_buffer("double[]", self.peak_joint_speed))
+        if k < 0:
+            raise ValueError(f"dk_trace_chunk refused a chunk of {len(t)} rows ({k})")
+        return int(k)
 
     def _write(self, t, cmd, fb, fb_xyz, pts, line) -> None:
         k = self.mm_per_unit
