@@ -309,3 +309,30 @@ def test_run_threads_checks_its_arguments():
     assert lib.dk_hal_run_threads(threads, 2, 2_000_000, -1, -1, failed, failed + 1) == lib.DK_OK
     assert (threads[0].ticks, threads[1].ticks) == (100, 2)
     assert threads[0].next_ns == 2_020_000 and threads[1].next_ns == 3_000_000
+
+
+@pytest.mark.parametrize("batch", [True, False])
+def test_functions_added_and_taken_between_advances_run_from_the_next(batch):
+    """The threads' plan is kept between advances (Hal.layout): a function added to a
+    thread, a function taken from it, a thread made, all run (or stop) from the next
+    advance on, in C and tick by tick alike."""
+    from deltakins.hal import Hal
+
+    hal = Hal()
+    hal.batch = batch
+    cmd = Halcmd(hal)
+    cmd.run_text("loadrt threads name1=slow period1=1000000\nloadrt not count=2\n"
+                 "addf not.0 slow\nsetp not.0.in 0\nsetp not.1.in 0\n")
+    hal.start()
+    hal.advance(0.0101)
+    assert hal.pins["not.0.out"].value is True and hal.pins["not.1.out"].value is False
+    cmd.run_text("addf not.1 slow\n")
+    hal.advance(0.001)
+    assert hal.pins["not.1.out"].value is True  # added: it ran
+    cmd.run_text("delf not.0 slow\nsetp not.0.in 1\n")
+    hal.advance(0.001)
+    assert hal.pins["not.0.out"].value is True  # taken: it no longer runs
+    cmd.run_text("loadrt threads name1=fast period1=100000\naddf not.0 fast\n")
+    hal.advance(0.001)
+    assert hal.pins["not.0.out"].value is False  # in the new thread: it runs again
+    assert hal.threads["fast"].ticks == 10 and hal.threads["slow"].ticks == 13

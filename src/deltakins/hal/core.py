@@ -168,8 +168,12 @@ class Hal(_SimulatedTime):
         # False: a batch runs its quiet ticks too (the reference for passing them)
         self.passing = True
         self.wiring = 0  # counts links and unlinks (for caches of what is wired to what)
+        # counts the threads made and the functions added to or taken from them (newthread,
+        # addf, delf: what the caches of how the threads run are kept by)
+        self.layout = 0
         self.users: list = []  # user components (hal.user.UserComponent), loadusr order
-        self._c_threads = None  # (threads and functions, dk_hal_thread table, runs, failed)
+        self._c_threads = None  # (layout, dk_hal_thread table, runs, failed, preparers)
+        self._stretch_plan = None  # (layout, threads by period, all C, the fastest period)
         # what a run asks of its user components (deltakins run's --rrd, --viewer, the
         # INI): user components read it as `hal.run_options` (not in LinuxCNC's module)
         self.run_options: dict = {}
@@ -252,6 +256,8 @@ class Hal(_SimulatedTime):
         found = list(self._faults)
         for source in self._fault_sources:
             found.extend(source())
+        if not found:  # (asked after every stretch of a run: mostly none)
+            return []
         return [message for _, message in sorted(found, key=lambda pair: pair[0])]
 
     # -- lookup ------------------------------------------------------------------
@@ -404,6 +410,7 @@ class Hal(_SimulatedTime):
             raise HalError(f"duplicate thread name '{name}'")
         t = Thread(name, period, self)
         self.threads[name] = t
+        self.layout += 1
         return t
 
     def addf(self, func: str, thread: str, position: int = -1) -> None:
@@ -426,6 +433,7 @@ class Hal(_SimulatedTime):
             raise HalError("bad position 0 for addf")
         t.functions.insert(index, f)
         f.thread = t
+        self.layout += 1
 
     def delf(self, func: str, thread: str) -> None:
         f = self.functions.get(func)
@@ -434,6 +442,7 @@ class Hal(_SimulatedTime):
             raise HalError(f"function '{func}' not in thread '{thread}'")
         t.functions.remove(f)
         f.thread = None
+        self.layout += 1
 
     def start(self) -> None:
         self.running = True

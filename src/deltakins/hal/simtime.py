@@ -78,15 +78,27 @@ class _SimulatedTime:
         if not self.running or not self.threads:
             self.time_ns = end
             return
-        stretch = STRETCH_TICKS * min(t.period for t in self.threads.values())
+        stretch = STRETCH_TICKS * self._threads_plan()[3]
         while self.time_ns < end:
             self._run_stretch(min(end, self.time_ns + stretch))
 
+    def _threads_plan(self) -> tuple:
+        """(layout, the threads by period, whether all are C, the fastest period), made
+        again only when threads or their functions change (Hal.layout): a run asks for
+        it every stretch."""
+        plan = self._stretch_plan
+        if plan is None or plan[0] != self.layout:
+            threads = sorted(self.threads.values(), key=lambda t: t.period)
+            plan = (self.layout, threads, all(t.all_c() for t in threads),
+                    min(t.period for t in threads))
+            self._stretch_plan = plan
+        return plan
+
     def _run_stretch(self, end: int) -> None:
-        threads = sorted(self.threads.values(), key=lambda t: t.period)
+        _, threads, all_c, _ = self._threads_plan()
         # ticks are events ordered by (time, rank): rank puts the faster thread first
         due = [(self.time_ns // t.period + 1) * t.period for t in threads]
-        if self.batch and all(t.all_c() for t in threads):
+        if self.batch and all_c:
             self._run_c_threads(threads, due, end)
             self.time_ns = end
             return
@@ -109,20 +121,22 @@ class _SimulatedTime:
     def _run_c_threads(self, threads: List[Thread], due: List[int], end: int) -> None:
         """Every thread all C: the whole stretch in dk_hal_run_threads, the same ticks
         in the same order as the loop of _run_threads makes them."""
-        key = tuple((t, tuple(t.functions)) for t in threads)
-        if self._c_threads is None or self._c_threads[0] != key:
+        if self._c_threads is None or self._c_threads[0] != self.layout:
             runs = [_CRun(t.functions) for t in threads]
             table = ffi.new("dk_hal_thread[]", len(threads))
             for row, t, run in zip(table, threads, runs):
                 row.calls, row.n_calls, row.period_ns = run.calls, len(run.functions), t.period
-            self._c_threads = (key, table, runs, ffi.new("ptrdiff_t[2]"))
-        _, table, runs, failed = self._c_threads
-        for row, t, when in zip(table, threads, due):
-            row.next_ns, row.ticks, row.no_passing = when, t.ticks, not self.passing
-            k = max((end - when) // t.period + 1, 0)  # its ticks in this stretch
-            for f in t.functions:
-                if f.prepare is not None:
-                    f.prepare(k)
+            preparers = [[f.prepare for f in t.functions if f.prepare is not None]
+                         for t in threads]
+            self._c_threads = (self.layout, table, runs, ffi.new("ptrdiff_t[2]"), preparers)
+        _, table, runs, failed, preparers = self._c_threads
+        no_passing = not self.passing
+        for row, t, when, prepares in zip(table, threads, due, preparers):
+            row.next_ns, row.ticks, row.no_passing = when, t.ticks, no_passing
+            if prepares:
+                k = max((end - when) // t.period + 1, 0)  # its ticks in this stretch
+                for prepare in prepares:
+                    prepare(k)
         resume = (-1, -1)
         while True:
             rc = lib.dk_hal_run_threads(table, len(threads), end, resume[0], resume[1],
