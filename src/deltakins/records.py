@@ -48,7 +48,9 @@ def _make(cls, frozen: bool):
     cls = dataclasses.dataclass(cls, init=False, repr=False, eq=False)
     fields = dataclasses.fields(cls)
     if "__init__" not in own:
-        cls.__init__ = _init(cls, fields, frozen)
+        _check_order(fields)  # (refused where the class is made, as dataclasses does)
+        cls.__init__ = _lazy_init(cls, fields, frozen)
+        cls.__signature__ = _Signature(cls, fields)
     if "__repr__" not in own:
         cls.__repr__ = _repr
     cls.__record_repr__ = tuple(f.name for f in fields if f.repr)
@@ -122,6 +124,53 @@ def _init(cls, fields, frozen: bool):
     init.__module__ = cls.__module__
     init.__annotations__ = {**{f.name: f.type for f in fields if f.init}, "return": None}
     return init
+
+
+def _check_order(fields) -> None:
+    defaulted = False
+    for f in fields:
+        if f.init:
+            has_default = f.default is not MISSING or f.default_factory is not MISSING
+            if defaulted and not has_default:
+                raise TypeError(f"non-default argument {f.name!r} follows default argument")
+            defaulted = defaulted or has_default
+
+
+def _lazy_init(cls, fields, frozen: bool):
+    """``__init__`` compiled the first time the class is made an instance of (half of
+    the package's records are not, in a run: their compiling is start-up saved), then
+    in its place."""
+    def __init__(self, *args, **kwargs):
+        init = _init(cls, fields, frozen)
+        if cls.__dict__.get("__init__") is __init__:
+            cls.__init__ = init
+        init(self, *args, **kwargs)
+    __init__.__qualname__ = f"{cls.__qualname__}.__init__"
+    __init__.__module__ = cls.__module__
+    return __init__
+
+
+class _Signature:
+    """A record's ``__signature__``, as inspect.signature gives it for the ``__init__``
+    dataclasses writes (its fields in __init__, their defaults, ``-> None``), made when
+    asked for: the lazy __init__'s own would be ``(*args, **kwargs)``.  A subclass with
+    an __init__ of its own has its own (inspect, on AttributeError, looks at it)."""
+
+    def __init__(self, cls, fields):
+        self.cls, self.fields, self.made = cls, fields, None
+
+    def __get__(self, instance, owner=None):
+        owner = owner if owner is not None else type(instance)
+        if owner is not self.cls and "__init__" in owner.__dict__:
+            raise AttributeError("__signature__")
+        if self.made is None:
+            P = inspect.Parameter
+            params = [P(f.name, P.POSITIONAL_OR_KEYWORD, annotation=f.type,
+                        default=(f.default if f.default is not MISSING else
+                                 _FACTORY if f.default_factory is not MISSING else P.empty))
+                      for f in self.fields if f.init]
+            self.made = inspect.Signature(params, return_annotation=None)
+        return self.made
 
 
 def _key(names: tuple):

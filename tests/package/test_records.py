@@ -291,3 +291,34 @@ def test_the_package_makes_records_not_dataclasses():
                     if name == "record" and not ast.get_docstring(node):
                         docless.append(where)
     assert dataclasses_ == [] and docless == []
+
+
+def test_init_is_compiled_when_first_needed_and_the_signature_never_changes():
+    """A record's __init__ is compiled at its first instance (half the package's
+    records are never made in a run); its signature, asked before or after, is the
+    dataclass's; a subclass keeps its own __init__'s signature, or the record's where it
+    has none."""
+    dc, rc = twins('''
+    @DEC
+    class C:
+        """A class."""
+        a: int
+        b: float = 2.5
+        c: list = field(default_factory=list)
+    ''', frozen=False)
+    lazy = rc.__dict__["__init__"]
+    before = str(inspect.signature(rc))
+    assert before == str(inspect.signature(dc))
+    assert rc(1).b == 2.5 and rc.__dict__["__init__"] is not lazy  # compiled, in its place
+    assert rc(1, 3.0, [4]) == rc(1, 3.0, [4]) and str(inspect.signature(rc)) == before
+
+    class Own(rc):
+        def __init__(self, z: str):
+            super().__init__(1)
+
+    class Plain(rc):
+        pass
+    assert str(inspect.signature(Own)) == str(inspect.signature(Own.__init__)).replace("self, ", "")
+    assert "z" in str(inspect.signature(Own))
+    assert str(inspect.signature(Plain)) == before
+    assert Plain(2).a == 2 and Own("z").a == 1

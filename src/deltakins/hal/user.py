@@ -49,7 +49,6 @@ import runpy
 import sys
 import threading
 import time
-import traceback
 import types
 from typing import Dict, List, Optional
 
@@ -298,6 +297,8 @@ class UserComponent:
         ``h["out"] = ...`` is the script's line), else the innermost frame."""
         if isinstance(e, SyntaxError) and e.filename:
             return f"{e.filename}:{e.lineno}"
+        import traceback  # (only for a script's error: 48 kB of bytecode a run need not load)
+
         frames = traceback.extract_tb(e.__traceback__)
         mine = os.path.realpath(self.path)
         own = [f for f in frames if f.filename and os.path.realpath(f.filename) == mine]
