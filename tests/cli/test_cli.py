@@ -177,20 +177,32 @@ def test_the_command_line_runs_blas_on_one_thread_unless_told(preset, numpy_firs
         assert threads == "1"  # no BLAS thread besides the main one
 
 
-def test_the_command_leaves_its_objects_out_of_the_last_collection(monkeypatch, capsys):
-    """The command itself (main(), argv from sys.argv) freezes what is alive as it
-    returns, so that Python's collection at exit skips it; a script calling
-    main(argv) keeps its collector as it was."""
+def test_the_command_leaves_its_start_up_and_its_end_out_of_the_collections(monkeypatch,
+                                                                             capsys):
+    """The command itself (main(), argv from sys.argv) starts with the collector off,
+    freezes what start-up made once its command's module is in (the collector back on
+    for the command's work), and freezes what is alive as it returns, so that Python's
+    collection at exit skips it; a script calling main(argv) keeps its collector as it
+    was, on or off."""
     import gc
 
+    from deltakins.cli import kins
+
+    seen = []
+    monkeypatch.setattr(kins, "cmd_ik", lambda args, real=kins.cmd_ik:
+                        seen.append((gc.isenabled(), gc.get_freeze_count() > 0)) or real(args))
     gc.unfreeze()
     try:
+        gc.disable()
         assert main(["ik", "0", "0", "-900"]) == 0
-        assert gc.get_freeze_count() == 0
+        assert not gc.isenabled() and gc.get_freeze_count() == 0  # the script's, untouched
+        gc.enable()
         as_script = capsys.readouterr().out
         monkeypatch.setattr(sys, "argv", ["deltakins", "ik", "0", "0", "-900"])
         assert main() == 0
-        assert gc.get_freeze_count() > 0
+        assert seen == [(False, False), (True, True)]  # the command ran collecting, after a freeze
+        assert gc.isenabled() and gc.get_freeze_count() > 0
         assert capsys.readouterr().out == as_script != ""
     finally:
         gc.unfreeze()
+        gc.enable()

@@ -7,6 +7,7 @@ run, latency, calibrate, workspace, linuxcnc).
 """
 from __future__ import annotations
 
+import gc
 import os
 import sys
 from typing import List, Optional
@@ -57,11 +58,28 @@ def _one_blas_thread() -> None:
 
 
 def main(argv: Optional[List[str]] = None) -> int:
+    command = argv is None  # the process itself (a script calling main gives argv)
+    if command:
+        gc.disable()  # while it starts: see _started
     try:
-        return _main(argv)
+        return _main(argv, command)
     finally:
-        if argv is None:  # the process itself: it ends when main returns
+        if command:  # it ends when main returns
             _no_collection_at_exit()
+
+
+def _started(func):
+    """The command's function, its module imported (a run's: numpy, the pipeline, the
+    HAL: most of what start-up makes), then the collector on again with what start-up
+    made left out of its passes (gc.freeze).  Measured on pick_and_place: the
+    collections in a run were 7-8 ms of 170, in 49 passes over start-up's objects
+    mostly; with them frozen, under 1 ms."""
+    load = getattr(func, "load", None)
+    if load is not None:
+        func = load()
+    gc.freeze()
+    gc.enable()
+    return func
 
 
 def _no_collection_at_exit() -> None:
@@ -70,12 +88,10 @@ def _no_collection_at_exit() -> None:
     over numpy's and deltakins' objects is 12-25 ms of a 200 ms run (measured; a
     program's own outputs are closed by then, before main returns).  Only for the
     command itself (argv None): a script calling main keeps its collector whole."""
-    import gc
-
     gc.freeze()
 
 
-def _main(argv: Optional[List[str]]) -> int:
+def _main(argv: Optional[List[str]], command: bool = False) -> int:
     # Leading negative numbers ("deltakins ik 0 0 -900") are values, not options.
     args = _parse(sys.argv[1:] if argv is None else list(argv))
     _one_blas_thread()
@@ -85,7 +101,7 @@ def _main(argv: Optional[List[str]]) -> int:
     if threading.current_thread() is threading.main_thread():
         signal.signal(signal.SIGTERM, _on_sigterm)
     try:
-        return args.func(args)
+        return (_started(args.func) if command else args.func)(args)
     except _loaded("config", "ConfigError") as exc:  # FILE:LINE: message, as a program's errors
         print(str(exc), file=sys.stderr)
         return EXIT_BAD_INPUT

@@ -131,11 +131,15 @@ class _OnlyOne:
 def _command(module: str, name: str) -> Callable[[argparse.Namespace], int]:
     """The subcommand function ``name`` of this package's ``module``, imported when it is
     called (a parser's func): parsing a command line imports no command's module."""
-    def command(args: argparse.Namespace) -> int:
+    def load() -> Callable[[argparse.Namespace], int]:
         from importlib import import_module
 
-        return getattr(import_module(f".{module}", __package__), name)(args)
+        return getattr(import_module(f".{module}", __package__), name)
+
+    def command(args: argparse.Namespace) -> int:
+        return load()(args)
     command.__name__ = command.__qualname__ = name
+    command.load = load  # (main imports the module first: its start-up, see cli._started)
     return command
 
 

@@ -5,6 +5,12 @@ import math
 import os
 import sys
 
+from ..config import ConfigError
+from ..files import InputFileError, OutputError
+from ..gcode import GCodeError
+from ..hal import HalError, HalFileError
+from ..kinematics import WorkspaceError
+from ..run import Refused, run_program
 from . import EXIT_BAD_INPUT, EXIT_OK, EXIT_REFUSED
 from .common import _default_config
 
@@ -44,13 +50,6 @@ def cmd_hal(args) -> int:
 
 
 def cmd_run(args) -> int:
-    from ..config import ConfigError
-    from ..files import InputFileError, OutputError
-    from ..gcode import GCodeError
-    from ..hal import HalError, HalFileError
-    from ..kinematics import WorkspaceError
-    from ..run import Refused, run_program
-
     config = args.config or str(_default_config())
     try:
         s = run_program(args.program, config, trace=args.trace, realtime=args.realtime,
