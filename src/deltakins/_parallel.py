@@ -139,35 +139,80 @@ def run_split(n: int, call: Callable[[int, int], int], min_rows: int = MIN_ROWS_
     ranges = list(zip(edges[:-1], edges[1:]))
     pool = _acquire(threads)
     try:
-        futures: List = []
-        inline = []
-        for lo, hi in ranges[1:]:
-            try:
-                futures.append(pool.executor.submit(call, lo, hi))
-            except RuntimeError:  # the interpreter is shutting down: no new threads
-                inline.append((lo, hi))
+        jobs: List[_Job] = []
         try:
+            inline = []
+            for lo, hi in ranges[1:]:
+                job = _Job(call, lo, hi)
+                jobs.append(job)  # (before it is handed over: see _Job)
+                try:
+                    pool.executor.submit(job.run)
+                except RuntimeError:  # the interpreter is shutting down: no new threads
+                    job.cancel()
+                    inline.append((lo, hi))
             total = call(*ranges[0]) + sum(call(lo, hi) for lo, hi in inline)
         finally:
-            _wait_all(futures)
-        return total + sum(f.result() for f in futures)
+            _wait_all(jobs)
+        return total + sum(job.result() for job in jobs if not job.dropped)
     finally:
         _release(pool)
 
 
-def _wait_all(futures) -> None:
-    """Wait until every future is done, through a KeyboardInterrupt or any exception a
-    signal handler raises meanwhile (raised again afterwards): the workers write into
-    the caller's arrays, which must outlive them (unwound early, the caller's frame
-    would free them under the C code: a segfault)."""
-    from concurrent.futures import wait
+class _Job:
+    """One range handed to the pool, known to the caller before it is handed over: an
+    interrupt at any point of run_split (even inside the pool's submit) leaves every
+    range either run to its end, which the caller waits for, or never run (cancel: it
+    will not start), never one still writing into arrays the caller has let go."""
 
-    interrupted: Optional[BaseException] = None
-    while True:
+    __slots__ = ("call", "lo", "hi", "lock", "started", "dropped", "finished", "value", "error")
+
+    def __init__(self, call, lo: int, hi: int):
+        self.call, self.lo, self.hi = call, lo, hi
+        self.lock = threading.Lock()
+        self.started = self.dropped = False
+        self.finished = threading.Event()
+        self.value, self.error = 0, None
+
+    def run(self) -> None:
+        with self.lock:
+            if self.dropped:
+                return
+            self.started = True
         try:
-            wait(futures)
-            break
-        except BaseException as exc:  # noqa: BLE001 - raised again below
-            interrupted = interrupted or exc
+            self.value = self.call(self.lo, self.hi)
+        except BaseException as exc:  # noqa: BLE001 - the caller's, from result()
+            self.error = exc
+        finally:
+            self.finished.set()
+
+    def cancel(self) -> bool:
+        """Never start it (False: it has started)."""
+        with self.lock:
+            if not self.started:
+                self.dropped = True
+            return self.dropped
+
+    def result(self) -> int:
+        if self.error is not None:
+            raise self.error
+        return self.value
+
+
+def _wait_all(jobs: List[_Job]) -> None:
+    """Until every range is done or dropped, through a KeyboardInterrupt or any
+    exception a signal handler raises meanwhile (raised again afterwards, the ranges
+    not yet started then dropped): the workers write into the caller's arrays, which
+    must outlive them (unwound early, the caller's frame would free them under the C
+    code: a segfault)."""
+    interrupted: Optional[BaseException] = None
+    for job in jobs:
+        while True:
+            try:
+                if interrupted is not None and job.cancel():
+                    break  # (interrupted: what has not started never will)
+                job.finished.wait()
+                break
+            except BaseException as exc:  # noqa: BLE001 - raised again below
+                interrupted = interrupted or exc
     if interrupted is not None:
         raise interrupted

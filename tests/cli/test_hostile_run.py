@@ -77,11 +77,16 @@ def test_two_runs_writing_one_trace_leave_one_whole_trace(tmp_path):
 
 @pytest.mark.parametrize("sig, status", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
 def test_a_signal_mid_run_ends_it_cleanly_and_keeps_the_previous_output(tmp_path, sig, status):
-    prog = program(tmp_path, "G21 G90\nG0 X0 Y0 Z-900\nG4 P3000\nG1 X100 F600\nM2\n")
+    # a dwell of 58 simulated minutes ([TRAJ]MAX_PROGRAM_TIME is an hour): the run
+    # writes 3.5 million trace rows, seconds after its first are written
+    prog = program(tmp_path, "G21 G90\nG0 X0 Y0 Z-900\nG4 P3500\nG1 X100 F600\nM2\n")
     trace = tmp_path / "t.csv"
     trace.write_text("previous\n")
     r = start("run", prog, "--trace", trace)
-    time.sleep(3.0)  # well into the run (it takes over ten seconds)
+    deadline = time.monotonic() + 30
+    while not _writing(tmp_path) and time.monotonic() < deadline and r.poll() is None:
+        time.sleep(0.05)  # until the run is well into its motion, writing the trace
+    assert r.poll() is None, "the run ended before it could be interrupted"
     r.send_signal(sig)
     out, err = r.communicate(timeout=60)
     assert r.returncode == status, err
@@ -90,6 +95,11 @@ def test_a_signal_mid_run_ends_it_cleanly_and_keeps_the_previous_output(tmp_path
     assert f"{trace} kept as it was" in err
     assert trace.read_text() == "previous\n"
     assert not list(tmp_path.glob(".*.part"))
+
+
+def _writing(folder: Path) -> bool:
+    """A run's trace, still a temporary file (outputs.claim's .NAME.part), has rows."""
+    return any(part.stat().st_size > 100_000 for part in folder.glob(".*.part"))
 
 
 def test_runs_killed_at_random_moments_leave_no_file_or_a_whole_one(tmp_path):

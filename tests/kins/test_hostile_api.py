@@ -202,28 +202,39 @@ def test_many_threads_with_changing_thread_counts_are_bit_identical(rng):
 
 def test_an_interrupt_while_waiting_lets_every_worker_finish_first():
     """SIGINT (or SIGTERM's exception) in the calling thread while the pool works: the
-    call raises only when every range is done, since the workers write into the
-    caller's arrays (unwound early, they were freed under the C code: a segfault when
-    deltakins workspace was stopped by SIGTERM)."""
+    call raises only when no range is running any more, every one begun run to its
+    end, none begun later (the workers write into the caller's arrays: unwound early,
+    they were freed under the C code, a segfault when deltakins workspace was stopped
+    by SIGTERM).  The interrupt comes from the first worker as it starts, whatever the
+    machine's load: while the calling thread still hands the other ranges over, or
+    works on its own."""
     import signal
-    done = []
+    begun, ended = [], []
+    main = threading.main_thread().ident
+    sent = threading.Event()
 
     def call(lo, hi):
-        time.sleep(0.5 if lo else 0.0)  # the calling thread's own range returns at once
-        done.append(lo)
+        begun.append(lo)
+        if lo and not sent.is_set():
+            sent.set()
+            signal.pthread_kill(main, signal.SIGINT)
+        time.sleep(0.3 if lo else 0.0)
+        ended.append(lo)
         return hi - lo
 
     before = dk.get_num_threads()
     dk.set_num_threads(4)
-    main = threading.main_thread().ident
-    timer = threading.Timer(0.15, lambda: signal.pthread_kill(main, signal.SIGINT))
     try:
-        timer.start()
-        with pytest.raises(KeyboardInterrupt):
-            _parallel.run_split(4 * _parallel.MIN_ROWS_PER_THREAD, call)
-        assert len(done) == 4
+        for _ in range(3):
+            begun.clear(), ended.clear(), sent.clear()
+            with pytest.raises(KeyboardInterrupt):
+                _parallel.run_split(4 * _parallel.MIN_ROWS_PER_THREAD, call)
+            assert sent.is_set() and sorted(begun) == sorted(ended)  # none still running
+            time.sleep(0.5)
+            assert sorted(begun) == sorted(ended)  # and none begun since
+        assert _parallel.run_split(4 * _parallel.MIN_ROWS_PER_THREAD,
+                                   lambda lo, hi: hi - lo) == 4 * _parallel.MIN_ROWS_PER_THREAD
     finally:
-        timer.cancel()
         dk.set_num_threads(before)
 
 
