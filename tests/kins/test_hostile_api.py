@@ -224,6 +224,9 @@ def test_an_interrupt_while_waiting_lets_every_worker_finish_first():
 
     before = dk.get_num_threads()
     dk.set_num_threads(4)
+    # Python's own SIGINT handler, whatever the suite was started from (a shell's
+    # background job has SIGINT ignored)
+    handler = signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
         for _ in range(3):
             begun.clear(), ended.clear(), sent.clear()
@@ -235,6 +238,7 @@ def test_an_interrupt_while_waiting_lets_every_worker_finish_first():
         assert _parallel.run_split(4 * _parallel.MIN_ROWS_PER_THREAD,
                                    lambda lo, hi: hi - lo) == 4 * _parallel.MIN_ROWS_PER_THREAD
     finally:
+        signal.signal(signal.SIGINT, handler)
         dk.set_num_threads(before)
 
 

@@ -7,6 +7,7 @@ from __future__ import annotations
 import hashlib
 import os
 import resource
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -21,6 +22,9 @@ MEMORY = 3 * 2**30  # bytes of address space a command may take
 def _limits(memory: int):
     def apply():
         resource.setrlimit(resource.RLIMIT_AS, (memory, memory))
+        # SIGINT as a terminal gives it, whatever the suite was started from (a shell's
+        # background job has it ignored, and Python then keeps it ignored)
+        signal.signal(signal.SIGINT, signal.SIG_DFL)
     return apply
 
 
