@@ -34,8 +34,12 @@ static void poses_at(const dk_model *m, const double *xyz, const double *theta,
    at the workspace boundary.  pc is NULL where the status is not DK_OK. */
 typedef void (*pose_visitor)(void *ctx, ptrdiff_t k, int32_t status, const chain_pose *pc);
 
-static ptrdiff_t for_each_pose(const dk_model *m, ptrdiff_t n, const double *xyz,
-                               int branch, pose_visitor visit, void *ctx)
+/* for_each_pose, the joint angles and statuses kept in theta_out (n x 3) and
+   status_out (n) where they are not NULL: the poses solved once for all a caller
+   needs of them. */
+static ptrdiff_t for_each_solved_pose(const dk_model *m, ptrdiff_t n, const double *xyz,
+                                      int branch, pose_visitor visit, void *ctx,
+                                      double *theta_out, int32_t *status_out)
 {
     double theta[3 * DK_BLOCK];
     int32_t status[DK_BLOCK];
@@ -43,6 +47,10 @@ static ptrdiff_t for_each_pose(const dk_model *m, ptrdiff_t n, const double *xyz
     for (ptrdiff_t start = 0; start < n; start += DK_BLOCK) {
         int nb = n - start < DK_BLOCK ? (int)(n - start) : DK_BLOCK;
         failed += dk_inverse(m, nb, xyz + 3 * start, theta, status, branch);
+        for (int k = 0; theta_out && k < 3 * nb; k++)
+            theta_out[3 * start + k] = theta[k];
+        for (int k = 0; status_out && k < nb; k++)
+            status_out[start + k] = status[k];
         for (int k = 0; k < nb; k++) {
             chain_pose pc[3];
             int ok = status[k] == DK_OK;
@@ -52,6 +60,12 @@ static ptrdiff_t for_each_pose(const dk_model *m, ptrdiff_t n, const double *xyz
         }
     }
     return failed;
+}
+
+static ptrdiff_t for_each_pose(const dk_model *m, ptrdiff_t n, const double *xyz,
+                               int branch, pose_visitor visit, void *ctx)
+{
+    return for_each_solved_pose(m, n, xyz, branch, visit, ctx, NULL, NULL);
 }
 
 static double dot3(const double *u, const double *v)
@@ -250,6 +264,29 @@ ptrdiff_t dk_passive(const dk_model *m, ptrdiff_t n, const double *xyz, int bran
         return -DK_BAD_ARGUMENT;
     passive_out o = {m, swing, elbow, status};
     return for_each_pose(m, n, xyz, branch, visit_passive, &o);
+}
+
+typedef struct figures_out {
+    passive_out passive;
+    singularity_out singularity;
+} figures_out;
+
+static void visit_figures(void *ctx, ptrdiff_t k, int32_t st, const chain_pose *pc)
+{
+    figures_out *o = ctx;
+    visit_passive(&o->passive, k, st, pc);
+    if (o->singularity.cond)
+        visit_singularity(&o->singularity, k, st, pc);
+}
+
+ptrdiff_t dk_pose_figures(const dk_model *m, ptrdiff_t n, const double *xyz, int branch,
+                          double *theta, int32_t *status, double *swing, double *elbow,
+                          double *cond)
+{
+    if (dk_args_bad(m, n, xyz, branch) || !theta || !status || !swing || !elbow)
+        return -DK_BAD_ARGUMENT;
+    figures_out o = {{m, swing, elbow, NULL}, {m, 0.0, NULL, NULL, cond, NULL, NULL}};
+    return for_each_solved_pose(m, n, xyz, branch, visit_figures, &o, theta, status);
 }
 
 /* The math kernels' own loops, compiled like the IK/FK kernels (DK_KERNEL) so that

@@ -162,6 +162,14 @@ ptrdiff_t dk_singularity(const dk_model *m, ptrdiff_t n, const double *xyz, int 
 ptrdiff_t dk_passive(const dk_model *m, ptrdiff_t n, const double *xyz, int branch,
                      double *swing, double *elbow, int32_t *status);
 
+/* What the check needs at each point, every pose solved once: theta and status
+   (n x 3, n: dk_inverse's), swing and elbow (n x 3: dk_passive's) and, where cond is
+   not NULL, the condition number (n: dk_singularity's), the same figures to the bit.
+   Returns dk_inverse's count of points not solved, or -DK_BAD_ARGUMENT. */
+ptrdiff_t dk_pose_figures(const dk_model *m, ptrdiff_t n, const double *xyz, int branch,
+                          double *theta, int32_t *status, double *swing, double *elbow,
+                          double *cond);
+
 /* The vectorised math the kernels use, exported so that it can be tested:
    atan2 in radians, and sine and cosine of an angle in degrees. */
 ptrdiff_t dk_atan2_batch(ptrdiff_t n, const double *y, const double *x, double *out);

@@ -66,16 +66,15 @@ ptrdiff_t dk_check_points(const dk_model *m, ptrdiff_t n, const double *xyz, int
     if (!m || !xyz || !theta || !status || !swing || !elbow_lo || !elbow_hi || !starts ||
         !ends || n < 0 || (branch != DK_ELBOW_OUT && branch != DK_ELBOW_IN))
         return -DK_BAD_ARGUMENT;
-    ptrdiff_t bad = dk_inverse(m, n, xyz, theta, status, branch);
-    if (bad < 0)
-        return bad;
+    ptrdiff_t bad = 0;
     for (ptrdiff_t lo = 0; lo < n; lo += BLOCK) {
         ptrdiff_t count = n - lo < BLOCK ? n - lo : BLOCK;
         double sw[3 * BLOCK], el[3 * BLOCK], cn[BLOCK];
-        int32_t st[BLOCK];
-        dk_passive(m, count, xyz + 3 * lo, branch, sw, el, st);
-        if (cond)
-            dk_singularity(m, count, xyz + 3 * lo, branch, 1e-6, NULL, NULL, cn, NULL, st);
+        ptrdiff_t failed = dk_pose_figures(m, count, xyz + 3 * lo, branch, theta + 3 * lo,
+                                           status + lo, sw, el, cond ? cn : NULL);
+        if (failed < 0)
+            return failed;
+        bad += failed;
         for (ptrdiff_t q = 0; q < count; q++) {
             ptrdiff_t k = lo + q;
             if (status[k] != DK_OK) {

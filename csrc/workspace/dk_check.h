@@ -5,8 +5,9 @@
  * passes through Python) for them.
  *
  * The figures are those of the kinematics' own functions (dk_inverse, dk_passive,
- * dk_singularity: called here, a block of points at a time on the stack), so the
- * check's messages are theirs to the digit.
+ * dk_singularity, through dk_pose_figures, which solves each pose once for all three:
+ * a block of points at a time on the stack), so the check's messages are theirs to
+ * the digit.
  */
 #ifndef DK_CHECK_H
 #define DK_CHECK_H

@@ -207,3 +207,33 @@ def test_standalone_c_program(tmp_path):
             syms = subprocess.run([nm, str(obj)], capture_output=True, text=True).stdout
             kinds = {line.split()[-2] for line in syms.splitlines() if len(line.split()) >= 2}
             assert not kinds & {"B", "b", "D", "d", "C"}, f"{src} has global data: {syms}"
+
+
+def test_pose_figures_are_inverse_passive_and_singularity_to_the_bit(rng):
+    """dk_pose_figures (the check's one pass: each pose solved once) gives what
+    dk_inverse, dk_passive and dk_singularity give on their own, to the bit, at points
+    in, at the edge of and out of the workspace, NaN among them, over block boundaries;
+    and refuses what they refuse."""
+    robot = dk.Delta.from_ini(ROOT / "configs" / "sim.ini")
+    m, n = robot._model, 1500
+    xyz = np.column_stack([rng.uniform(-900, 900, n), rng.uniform(-900, 900, n),
+                           rng.uniform(-1900, -300, n)])
+    xyz[::97] = np.nan
+    buf = lambda a: ffi.from_buffer("int32_t[]" if a.dtype == np.int32 else "double[]", a)
+    one = [np.empty((n, 3)), np.empty(n, np.int32), np.empty((n, 3)), np.empty((n, 3)), np.empty(n)]
+    bad = lib.dk_pose_figures(m, n, buf(xyz), lib.DK_ELBOW_OUT, *map(buf, one))
+    theta, status = np.empty((n, 3)), np.empty(n, np.int32)
+    swing, elbow, cond = np.empty((n, 3)), np.empty((n, 3)), np.empty(n)
+    st = np.empty(n, np.int32)
+    assert bad == lib.dk_inverse(m, n, buf(xyz), buf(theta), buf(status), lib.DK_ELBOW_OUT) > 0
+    lib.dk_passive(m, n, buf(xyz), lib.DK_ELBOW_OUT, buf(swing), buf(elbow), buf(st))
+    lib.dk_singularity(m, n, buf(xyz), lib.DK_ELBOW_OUT, 1e-6, ffi.NULL, ffi.NULL, buf(cond),
+                       ffi.NULL, buf(st))
+    for got, want in zip(one, [theta, status, swing, elbow, cond]):
+        np.testing.assert_array_equal(got, want)  # NaN where the others give NaN
+    assert lib.dk_pose_figures(m, n, buf(xyz), lib.DK_ELBOW_OUT, *map(buf, one[:4]),
+                               ffi.NULL) == bad  # (no conditioning asked)
+    for bad_args in ((m, -1, buf(xyz), lib.DK_ELBOW_OUT, *map(buf, one)),
+                     (m, n, buf(xyz), 7, *map(buf, one)),
+                     (m, n, buf(xyz), lib.DK_ELBOW_OUT, ffi.NULL, *map(buf, one[1:]))):
+        assert lib.dk_pose_figures(*bad_args) == -lib.DK_BAD_ARGUMENT
