@@ -192,10 +192,11 @@ def run_program(program, config, trace: Optional[str] = None, realtime: bool = F
     Every output is written to a temporary file beside it and renamed when the run is
     complete (an interrupted or refused run leaves what was there before), and none
     may name an input of the run (OutputError)."""
-    # a run that records nothing: the HAL its kinematics are read from is its own (the
-    # machine wired once); a recording wires it again with the robot those give
-    options = None if (rrd or viewer) else _run_options(None, None, False, say, None)
-    machine = Machine.from_config(config, max_lines=max_lines, hal_options=options)
+    # the HAL its kinematics are read from is the run's own (the machine wired once):
+    # what the run asks of its user components is set in it before its threads start,
+    # which is when the virtual robot reads it
+    machine = Machine.from_config(config, max_lines=max_lines,
+                                  hal_options=_run_options(None, None, False, say, None))
     try:
         ini = machine.ini
         with Outputs([program, ini.path, *halfiles(ini)]) as outputs:
@@ -250,15 +251,14 @@ def _run(machine: Machine, program, paths: dict, realtime: bool, viewer: bool, s
     try:
         stream = TraceStream(robot, trace_file, width=point_width(ini),
                              mm_per_unit=mm_per_unit(machine.units))
+        options = _run_options(rrd, paths["rrd"][0] if rrd else None, viewer, say, robot)
         wired = machine.take_wired()
         if wired is not None:
             hal, motion = wired
-            hal.run_options["robot"] = robot
+            hal.run_options.update(options)
             motion.feed(blocks, sink=stream)
         else:
-            hal, motion = wire(ini, blocks, ferror_limits(ini),
-                               _run_options(rrd, paths["rrd"][0] if rrd else None, viewer, say,
-                                            robot), sink=stream)
+            hal, motion = wire(ini, blocks, ferror_limits(ini), options, sink=stream)
         live["motion"] = motion
         for note in machine.notes + hal.notes:
             (say or print)(note)

@@ -72,12 +72,14 @@ def test_a_program_that_fails_its_check_never_reaches_the_hal(tmp_path, monkeypa
     assert not built
 
 
-@pytest.mark.parametrize("config", [SIM, ROOT / "configs" / "parport.ini"])
-def test_a_run_wires_its_machine_once(tmp_path, monkeypatch, config):
+@pytest.mark.parametrize("config, record", [(SIM, False), (SIM, True),
+                                            (ROOT / "configs" / "parport.ini", False)])
+def test_a_run_wires_its_machine_once(tmp_path, monkeypatch, config, record):
     """The HAL a run reads its kinematics from is the one it runs: each HAL file is run
-    once, not once for the kinematics and again for the run; and the run is, to the
-    last digit of its trace, the one that wires the machine a second time (as a
-    recording run does, --rrd)."""
+    once, not once for the kinematics and again for the run, a recording run's too
+    (the virtual robot reads what the run asks of it as the threads start); and the
+    run is, to the last digit of its trace and its recording's size, the one that
+    wires the machine a second time."""
     from deltakins.hal import halcmd
     from deltakins.pipeline import Machine
     from deltakins.run import halfiles
@@ -88,16 +90,26 @@ def test_a_run_wires_its_machine_once(tmp_path, monkeypatch, config):
                         lambda self, path, *a, **k: ran.append(path) or run_file(self, path, *a, **k))
     program = ROOT / "gcode" / "conveyor_pick.ngc"
     once, twice = tmp_path / "once.csv", tmp_path / "twice.csv"
-    first = run_program(program, config, trace=str(once))
+    rrds = [tmp_path / "once.rrd", tmp_path / "twice.rrd"] if record else [None, None]
+    first = run_program(program, config, trace=str(once), rrd=rrds[0] and str(rrds[0]))
     files = halfiles(Ini.read(config))
     assert sorted(ran) == sorted(files)
     ran.clear()
     from_config = Machine.from_config.__func__
     monkeypatch.setattr(Machine, "from_config", classmethod(
         lambda cls, c, **kw: from_config(cls, c, **{**kw, "hal_options": None})))
-    second = run_program(program, config, trace=str(twice))
+    second = run_program(program, config, trace=str(twice), rrd=rrds[1] and str(rrds[1]))
     assert sorted(ran) == sorted(files * 2)
     assert once.read_text() == twice.read_text()
+    if record:  # (the same frames: rerun's file holds times of its own, not the same bytes)
+        from support.rrd import column, entities
+
+        a, b = entities(rrds[0]), entities(rrds[1])
+        assert sorted(a) == sorted(b)
+        for path, component in (("/robot/platform", "Points3D:positions"),
+                                ("/robot/arms/upper", "LineStrips3D:strips")):
+            assert column(a[path], component) == column(b[path], component)
+            assert len(column(a[path], component)[0]) > 100  # the frames are there
     assert (first.outputs, first.steps, first.duration) == (second.outputs, second.steps,
                                                             second.duration)
 

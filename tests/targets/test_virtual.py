@@ -214,3 +214,19 @@ def test_the_viewer_the_check_and_the_workspace_read_the_same_passive_limits(tmp
     assert (check.swing_limit, check.elbow_min, check.elbow_max) == expected
     assert (ws.swing_limit, ws.elbow_min, ws.elbow_max) == expected
     assert (rec.swing_limit, *rec.elbow_range) == expected
+
+
+@pytest.mark.parametrize("shape", [(1, 2, 3), (7, 5, 3), (1362, 2, 3), (0, 5, 3)])
+def test_the_strips_are_the_arrow_array_rerun_makes_of_them(tmp_path, shape):
+    """The recorder hands rerun its strips as an Arrow array made at once: the very
+    array rerun's own (strip by strip) conversion makes of the same points."""
+    import rerun as rr
+
+    from deltakins.targets.virtual.recorder import Recorder
+
+    rec = Recorder(str(SIM), rrd=str(tmp_path / "r.rrd"))
+    points = np.random.default_rng(shape[0]).normal(0, 500, shape)
+    ours = rec._strips(points)
+    theirs = rr.components.LineStrip3DBatch(points).pa_array
+    assert ours.type == theirs.type and ours.equals(theirs)
+    rec.close(aborted=None, t_end=0.0)

@@ -173,22 +173,36 @@ class Recorder:
         send = rec.send_columns
         send("/robot/platform", times, rr.Points3D.columns(positions=g.platform_center))
         send("/robot/platform/outline", times,
-             rr.LineStrips3D.columns(strips=g.platform_outline).partition([1] * n))
+             rr.LineStrips3D.columns(strips=self._strips(g.platform_outline)).partition([1] * n))
         # each chain's upper arm, and its parallelogram as one closed strip: rod, cross
         # link at the platform, the other rod, cross link at the elbow
         send("/robot/arms/upper", times,
-             rr.LineStrips3D.columns(strips=g.upper_arms.reshape(-1, 2, 3)).partition([3] * n))
+             rr.LineStrips3D.columns(strips=self._strips(g.upper_arms.reshape(-1, 2, 3))).partition([3] * n))
         loop = np.stack([g.rods[:, :, 0, 0], g.rods[:, :, 0, 1], g.rods[:, :, 1, 1], g.rods[:, :, 1, 0],
                          g.rods[:, :, 0, 0]], axis=2)  # (T, 3, 5, 3)
         send("/robot/arms/forearm", times,
-             rr.LineStrips3D.columns(strips=loop.reshape(-1, 5, 3)).partition([3] * n))
+             rr.LineStrips3D.columns(strips=self._strips(loop.reshape(-1, 5, 3))).partition([3] * n))
         send("/robot/tool", times, rr.LineStrips3D.columns(
-            strips=np.stack([g.tool, g.tool_marker], axis=1).reshape(-1, 2, 3)).partition([2] * n))
+            strips=self._strips(np.stack([g.tool, g.tool_marker], axis=1).reshape(-1, 2, 3))
+        ).partition([2] * n))
         on = np.asarray(vacuum, dtype=bool)
         colors = np.where(on[:, None], np.array(GREEN), np.array(GREY)).astype(np.uint8)
         send("/robot/tool/tip", times, rr.Points3D.columns(positions=g.tool_point, colors=colors))
         self._plots(t, times, joints, speed, ferror, on, g)
         self._paths(t, commanded, g.tool_point)
+
+    def _strips(self, points: np.ndarray):
+        """Strips of K points each, (S, K, 3) mm, as the Arrow array LineStrips3D takes
+        as it is: rerun's own conversion walks the strips one by one in Python (15 ms of
+        a recording's 39), this is three array calls; the same array (tested)."""
+        import pyarrow as pa
+
+        kind = self.rr.components.LineStrip3DBatch._ARROW_DATATYPE
+        s, k, _ = points.shape
+        flat = pa.array(np.ascontiguousarray(points, dtype=np.float32).reshape(-1))
+        inner = pa.FixedSizeListArray.from_arrays(flat, type=kind.value_type)
+        return pa.ListArray.from_arrays(pa.array(np.arange(0, s * k + 1, k, dtype=np.int32)),
+                                        inner, type=kind)
 
     def _series(self, path: str, times, values: np.ndarray) -> None:
         """Several series in one entity: a row of values per time."""

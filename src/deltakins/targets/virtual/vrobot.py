@@ -37,6 +37,14 @@ def main(argv=None) -> None:
     args = ap.parse_args(argv)
     h = hal.component("vrobot")
     h.ready()
+    try:
+        # what the run asks of it is read as the HAL's threads start, not as it is
+        # loaded: a run may wire its HAL before it knows (the machine's HAL, read for
+        # its kinematics before the check, is the one it runs); a HAL that never starts
+        # (one read for its wiring) closes it here
+        time.sleep(0)
+    except KeyboardInterrupt:
+        return
     options = getattr(hal, "run_options", {}) or {}
     rrd, viewer = options.get("rrd"), bool(options.get("viewer"))
     if not (rrd or viewer) or "ini" not in options:
