@@ -128,12 +128,16 @@ class _OnlyOne:
         return self._action.add_parser(name, **kwargs) if name == self._name else _Skipped()
 
 
-def _command(module: str, name: str) -> Callable[[argparse.Namespace], int]:
+def _command(module: str, name: str, needs: tuple = ()) -> Callable[[argparse.Namespace], int]:
     """The subcommand function ``name`` of this package's ``module``, imported when it is
-    called (a parser's func): parsing a command line imports no command's module."""
+    called (a parser's func): parsing a command line imports no command's module.
+    ``needs``: the package's modules the function imports as it runs (``deltakins.X``),
+    imported with it by ``load`` (what the command's start-up is: cli._started)."""
     def load() -> Callable[[argparse.Namespace], int]:
         from importlib import import_module
 
+        for need in needs:
+            import_module(f"{__package__.rpartition('.')[0]}.{need}")
         return getattr(import_module(f".{module}", __package__), name)
 
     def command(args: argparse.Namespace) -> int:
@@ -176,7 +180,7 @@ def build_parser(only: Optional[str] = None) -> argparse.ArgumentParser:
         ik.add_argument(name, type=_number, help=f"{name.upper()}, mm")
     ik.add_argument("--elbow", choices=("out", "in"), default="out",
                     help="which root of each chain (default: out, the seed's first)")
-    ik.set_defaults(func=_command("kins", "cmd_ik"))
+    ik.set_defaults(func=_command("kins", "cmd_ik", needs=("kinematics",)))
 
     fk = sub.add_parser("fk", help="tool point (mm) of joint angles (deg)",
                         description="Forward kinematics: prints x y z in millimetres.",
@@ -185,7 +189,7 @@ def build_parser(only: Optional[str] = None) -> argparse.ArgumentParser:
         fk.add_argument(name, type=_number, help=f"joint {name[1:]} angle, deg")
     fk.add_argument("--platform", choices=("below", "above"), default="below",
                     help="which assembly (default: below the elbows)")
-    fk.set_defaults(func=_command("kins", "cmd_fk"))
+    fk.set_defaults(func=_command("kins", "cmd_fk", needs=("kinematics",)))
 
     canon = sub.add_parser("canon", help="print a G-code program's canonical calls",
                            description="Interpret FILE.ngc and print LinuxCNC's canonical "
@@ -201,7 +205,7 @@ def build_parser(only: Optional[str] = None) -> argparse.ArgumentParser:
                        help="units of the offset parameters #5161-#5390 (default: in, "
                             "as rs274; mm with --config)")
     _max_lines(canon)
-    canon.set_defaults(func=_command("gcode", "cmd_canon"))
+    canon.set_defaults(func=_command("gcode", "cmd_canon", needs=("gcode",)))
 
     check = sub.add_parser("check", help="verify a program along its whole path",
                            description="Interpret and plan FILE.ngc without running it and "
@@ -210,7 +214,7 @@ def build_parser(only: Optional[str] = None) -> argparse.ArgumentParser:
                            "FILE:LINE: message per violation; exit 1 if any.", parents=config)
     check.add_argument("program", metavar="FILE.ngc")
     _max_lines(check)
-    check.set_defaults(func=_command("gcode", "cmd_check"))
+    check.set_defaults(func=_command("gcode", "cmd_check", needs=("pipeline", "run")))
 
     prev = sub.add_parser("preview", help="draw a program's path coloured by speed",
                           description="Plan FILE.ngc and draw its path in 3D and from above, "
@@ -219,7 +223,7 @@ def build_parser(only: Optional[str] = None) -> argparse.ArgumentParser:
     prev.add_argument("program", metavar="FILE.ngc")
     prev.add_argument("--png", required=True, metavar="OUT.png")
     _max_lines(prev)
-    prev.set_defaults(func=_command("gcode", "cmd_preview"))
+    prev.set_defaults(func=_command("gcode", "cmd_preview", needs=("pipeline", "preview")))
 
     hal = sub.add_parser("hal", help="run a halcmd file, like halrun -f",
                          description="Run FILE.hal in a simulated HAL (halcmd syntax; "
@@ -263,7 +267,7 @@ def build_parser(only: Optional[str] = None) -> argparse.ArgumentParser:
                           "[EMCMOT]BASE_PERIOD)")
     lat.add_argument("--servo-period", type=_count, metavar="NS",
                      help="servo thread period, ns (default: the config's [EMCMOT]SERVO_PERIOD)")
-    lat.set_defaults(func=_command("latency", "cmd_latency_test"))
+    lat.set_defaults(func=_command("latency", "cmd_latency_test", needs=("hal.realtime",)))
 
     cal = sub.add_parser("calibrate", help="identify the exact model from measured tool points",
                          description="Identify the exact model ([CHAIN_n]) from MEAS.csv "
@@ -287,7 +291,8 @@ def build_parser(only: Optional[str] = None) -> argparse.ArgumentParser:
     cal.add_argument("--keep-outliers", action="store_true",
                      help="fit every row (outliers are then only reported), instead of leaving "
                      "out poses beyond 5 robust sigma")
-    cal.set_defaults(func=_command("calibrate", "cmd_calibrate"))
+    cal.set_defaults(func=_command("calibrate", "cmd_calibrate",
+                                   needs=("calibration.commands",)))
 
     sim = sub.add_parser("simulate-measurements", help="measurements of a robot with random errors",
                          description="Give the config's robot random geometric errors (every "
@@ -309,7 +314,8 @@ def build_parser(only: Optional[str] = None) -> argparse.ArgumentParser:
     sim.add_argument("--truth", metavar="TRUE.ini",
                      help="also write the simulated robot's true model as a config")
     _max_lines(sim)
-    sim.set_defaults(func=_command("calibrate", "cmd_simulate_measurements"))
+    sim.set_defaults(func=_command("calibrate", "cmd_simulate_measurements",
+                                   needs=("calibration.commands",)))
 
     wsp = sub.add_parser("workspace", help="workspace, singularity and transmission analysis",
                          description="Scan the robot's workspace on a voxel grid (C kernels): the "
@@ -328,7 +334,7 @@ def build_parser(only: Optional[str] = None) -> argparse.ArgumentParser:
                           "largest volume)")
     wsp.add_argument("--coarse", action="store_true",
                      help="the cylinder on the grid only, not refined on the kinematics (fast)")
-    wsp.set_defaults(func=_command("workspace", "cmd_workspace"))
+    wsp.set_defaults(func=_command("workspace", "cmd_workspace", needs=("workspace.command",)))
 
     des = sub.add_parser("design", help="the geometry (R, r, l1, l2) that meets a required workspace best",
                          description="Search R, r, l1, l2 within bounds for the robot whose usable "
@@ -376,7 +382,7 @@ def build_parser(only: Optional[str] = None) -> argparse.ArgumentParser:
     des.add_argument("--seed", type=int, default=0, help="the Sobol sample's scrambling seed (default 0)")
     des.add_argument("--resolution", type=_positive, default=5.0, metavar="MM",
                      help="the verifying workspace scan's voxel (default 5 mm)")
-    des.set_defaults(func=_command("workspace", "cmd_design"))
+    des.set_defaults(func=_command("workspace", "cmd_design", needs=("workspace.design",)))
 
     lcnc = sub.add_parser("linuxcnc", help="deltakins' kinematics inside LinuxCNC 2.9",
                           description="Build deltakins' kinematics as LinuxCNC's kinematics "
