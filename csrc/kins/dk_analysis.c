@@ -268,15 +268,19 @@ ptrdiff_t dk_passive(const dk_model *m, ptrdiff_t n, const double *xyz, int bran
 
 typedef struct figures_out {
     passive_out passive;
-    singularity_out singularity;
+    double *cond;
 } figures_out;
 
 static void visit_figures(void *ctx, ptrdiff_t k, int32_t st, const chain_pose *pc)
 {
     figures_out *o = ctx;
     visit_passive(&o->passive, k, st, pc);
-    if (o->singularity.cond)
-        visit_singularity(&o->singularity, k, st, pc);
+    if (o->cond) {  /* dk_singularity's cond alone, by the same function */
+        double X[3][3], jt[3];
+        if (pc)
+            rows_of(pc, X, jt, o->passive.m);
+        o->cond[k] = pc ? condition_number(X, jt) : NAN;
+    }
 }
 
 ptrdiff_t dk_pose_figures(const dk_model *m, ptrdiff_t n, const double *xyz, int branch,
@@ -285,7 +289,7 @@ ptrdiff_t dk_pose_figures(const dk_model *m, ptrdiff_t n, const double *xyz, int
 {
     if (dk_args_bad(m, n, xyz, branch) || !theta || !status || !swing || !elbow)
         return -DK_BAD_ARGUMENT;
-    figures_out o = {{m, swing, elbow, NULL}, {m, 0.0, NULL, NULL, cond, NULL, NULL}};
+    figures_out o = {{m, swing, elbow, NULL}, cond};
     return for_each_solved_pose(m, n, xyz, branch, visit_figures, &o, theta, status);
 }
 

@@ -186,10 +186,8 @@ def machine_kinematics(ini: Ini, keep: Optional[dict] = None
         return Delta.from_ini(ini), None, None
     # the machine's wiring, read: a HAL never started, no motion through it yet
     from .hal.core import Hal
-    if keep is None:
-        hal, motion = wire(ini, iter(()), hal=Hal())
-    else:
-        hal, motion = wire(ini, iter(()), ferror_limits(ini), keep, hal=Hal())
+    hal, motion = wire(ini, iter(()), ferror_limits(ini) if keep is not None else None, keep,
+                       hal=Hal())
     try:
         try:
             robot = robot_from_hal(hal)
@@ -457,11 +455,15 @@ def plan(machine: Machine, program, verified: Verified,
         if not verified.reads or interp.get("wait_result") is None:
             return iter(verified.blocks)  # (no input to read: the way the check assumed)
         return _replayed(machine, program, verified, start, interp)
-    prog = Program(machine, program, start, **interp)
-    items = prog.items()
-    if verified.waits:
-        items = _rechecked(machine, items)
-    return machine.planner().plan(items)
+    return _planned_again(machine, program, start, interp, recheck=bool(verified.waits))
+
+
+def _planned_again(machine: Machine, program, start, interp: dict, recheck: bool
+                   ) -> Iterator[Block]:
+    """The program read and planned again as it runs; ``recheck``: each move checked
+    again before it is planned (_rechecked: its way may depend on its inputs)."""
+    items = Program(machine, program, start, **interp).items()
+    return machine.planner().plan(_rechecked(machine, items) if recheck else items)
 
 
 def _replayed(machine: Machine, program, verified: Verified, start, interp: dict
@@ -500,8 +502,8 @@ def _replanned(machine: Machine, program, start, interp: dict, results: List[flo
 
     def result(wait: tuple) -> float:
         return known.pop(0) if known else live(wait)
-    prog = Program(machine, program, start, **{**interp, "wait_result": result})
-    blocks = machine.planner().plan(_rechecked(machine, prog.items()))
+    blocks = _planned_again(machine, program, start, {**interp, "wait_result": result},
+                            recheck=True)
     for before in sent:
         again = next(blocks, None)
         if again is None or not np.array_equal(again.t, before.t):

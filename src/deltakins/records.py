@@ -88,7 +88,7 @@ def _init(cls, fields, frozen: bool):
     """``__init__``, written out as dataclasses writes it: one assignment a field."""
     names = {"__record_cls__": cls, "__record_factory__": _FACTORY,
              "__record_set__": object.__setattr__}
-    params, body, defaulted = ["self"], [], False
+    params, body = ["self"], []  # (the defaults' order checked where the class is made)
     for f in fields:
         if f.init:
             if f.default is not MISSING:
@@ -96,11 +96,8 @@ def _init(cls, fields, frozen: bool):
                 params.append(f"{f.name}=__default_{f.name}__")
             elif f.default_factory is not MISSING:
                 params.append(f"{f.name}=__record_factory__")
-            elif defaulted:
-                raise TypeError(f"non-default argument {f.name!r} follows default argument")
             else:
                 params.append(f.name)
-            defaulted = defaulted or f.default is not MISSING or f.default_factory is not MISSING
         if f.default_factory is not MISSING:
             names[f"__factory_{f.name}__"] = f.default_factory
             value = (f"__factory_{f.name}__() if {f.name} is __record_factory__ else {f.name}"

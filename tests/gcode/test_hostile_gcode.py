@@ -347,20 +347,6 @@ def numbers_program(tmp_path, lines):
     return write(tmp_path, f"G21 F100\n{lines}\nM2\n")
 
 
-@pytest.mark.parametrize("lines, line, message", EXPRESSIONS + OWORD_EXPRESSIONS,
-                         ids=[e[0] for e in EXPRESSIONS + OWORD_EXPRESSIONS])
-@pytest.mark.parametrize("fast", [True, False], ids=["fast", "python"])
-def test_a_calculation_that_is_not_finite_is_refused(tmp_path, lines, line, message, fast):
-    path = numbers_program(tmp_path, lines)
-    assert error_of(path, fast=fast) == f"{path}:{line}: {message}"
-
-
-@pytest.mark.linuxcnc("rs274")
-@pytest.mark.parametrize("lines, line, message", EXPRESSIONS, ids=[e[0] for e in EXPRESSIONS])
-def test_rs274_refuses_them_the_same_way(tmp_path, lines, line, message):
-    path = numbers_program(tmp_path, lines)
-    ref = run_rs274(path)
-    assert (ref.error, ref.error_line) == (message, line)
 
 
 #: Inside one bracket, LinuxCNC computes in IEEE arithmetic and checks only the
@@ -1037,16 +1023,23 @@ FANUC_REFUSED = [
 ]
 
 
-@pytest.mark.parametrize("lines, line, message", FANUC_REFUSED, ids=[c[0] for c in FANUC_REFUSED])
+#: the refused lines above, each with its line and LinuxCNC's message (``{path}``: the
+#: program's); OWORD_EXPRESSIONS, deltakins' own words, are not compared with rs274
+REFUSED = EXPRESSIONS + OWORD_EXPRESSIONS + FANUC_REFUSED
+AS_RS274 = EXPRESSIONS + FANUC_REFUSED
+
+
+@pytest.mark.parametrize("lines, line, message", REFUSED, ids=[c[0] for c in REFUSED])
 @pytest.mark.parametrize("fast", [True, False], ids=["fast", "python"])
-def test_fanuc_subprograms_and_computed_calls_refused(tmp_path, lines, line, message, fast):
+def test_a_calculation_that_is_not_finite_or_a_call_deltakins_has_not_is_refused(
+        tmp_path, lines, line, message, fast):
     path = numbers_program(tmp_path, lines)
     assert error_of(path, fast=fast) == f"{path}:{line}: {message.format(path=path)}"
 
 
 @pytest.mark.linuxcnc("rs274")
-@pytest.mark.parametrize("lines, line, message", FANUC_REFUSED, ids=[c[0] for c in FANUC_REFUSED])
-def test_rs274_refuses_fanuc_subprograms_the_same_way(tmp_path, lines, line, message):
+@pytest.mark.parametrize("lines, line, message", AS_RS274, ids=[c[0] for c in AS_RS274])
+def test_rs274_refuses_them_the_same_way(tmp_path, lines, line, message):
     path = numbers_program(tmp_path, lines)
     ref = run_rs274(path, cwd=tmp_path)
     assert (ref.error, ref.error_line) == (message.format(path=path.resolve()), line)
