@@ -64,3 +64,31 @@ def test_dropping_enable_aborts_the_program_and_holds_the_joints(tmp_path):
     assert motion.done and motion.aborted and "motion.enable" in motion.aborted
     assert [h.pins[f"joint.{n}.pos-cmd"].value for n in range(3)] == held
     assert not h.pins["joint.0.amp-enable-out"].value
+
+
+def test_a_trajectory_fed_later_runs_as_one_given_at_load(tmp_path):
+    """Motion.feed (a HAL wired before its program is planned): the same samples on the
+    pins as motion loaded with them; refused once motion has started, or with a sink
+    that is not callable."""
+    from deltakins.hal import HalError
+
+    h, motion, _, blocks = machine(tmp_path, "G21 G90\nG1 X20 Y10 Z-1000 F3000\nM2\n")
+    later = Hal()
+    fed = Motion(later, iter(()))
+    later.newthread("servo-thread", 1_000_000)
+    later.addf("motion-controller", "servo-thread")
+    with pytest.raises(HalError, match="not callable"):
+        fed.feed(iter(blocks), sink=3)
+    rows = []
+    fed.feed(iter(blocks), sink=lambda t, *rest: rows.append(t.copy()))
+    later.start()
+    for hal in (h, later):
+        hal.advance(0.0205)
+    assert [h.pins[f"joint.{n}.pos-cmd"].value for n in range(3)] == \
+        [later.pins[f"joint.{n}.pos-cmd"].value for n in range(3)]
+    with pytest.raises(HalError, match="before motion starts"):
+        fed.feed(iter(blocks))
+    later.advance(10.0)
+    fed.flush()
+    last = max(b.t[-1] for b in blocks if len(b.t))  # the trace went to the sink, to its end
+    assert fed.done and np.concatenate(rows)[-1] == pytest.approx(last, abs=2e-3)
