@@ -302,8 +302,11 @@ setp siggen.0.amplitude 2.5
 setp siggen.0.offset 0.25
 start
 loadusr -w sleep 0.3
+stop
 show pin siggen
+start
 loadusr -w sleep 0.9
+stop
 show pin siggen
 """
 
@@ -312,7 +315,8 @@ show pin siggen
 def test_siggen_waves_are_linuxcncs(tmp_path):
     """halrun's ticks are the wall clock's, so its phase is not ours: from each of its
     snapshots the phase is read off the sawtooth, and ours, put at that phase, must show
-    the same square, triangle, sine, cosine and clock."""
+    the same square, triangle, sine, cosine and clock.  Its threads are stopped for each
+    snapshot (a tick between two pins' lines made them disagree, once in CI)."""
     path = tmp_path / "siggen.hal"
     path.write_text(SIGGEN)
     snapshots = [table(block) for block in halrun(path).stdout.split("Component Pins:")[1:]]
