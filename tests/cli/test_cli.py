@@ -206,3 +206,28 @@ def test_the_command_leaves_its_start_up_and_its_end_out_of_the_collections(monk
     finally:
         gc.unfreeze()
         gc.enable()
+
+
+def test_an_interrupt_says_which_outputs_it_kept_and_which_were_written(tmp_path):
+    """What an interrupted command says of its outputs: kept as it was, not written, or,
+    where the interrupt came once the command had put the output in place, written
+    whole; a device written in place is the same device."""
+    import argparse
+    import os
+
+    from deltakins.cli import _kept, _outputs
+
+    kept, replaced, missing = tmp_path / "kept.json", tmp_path / "new.csv", tmp_path / "none.vcd"
+    kept.write_text("old\n")
+    replaced.write_text("old\n")
+    args = argparse.Namespace(json=str(kept), trace=str(replaced), vcd=str(missing),
+                              rrd=os.devnull)
+    before = _outputs(args)
+    part = tmp_path / ".new.csv.part"
+    part.write_text("new, longer\n")
+    os.replace(part, replaced)  # what Outputs.commit does
+    with open(os.devnull, "w") as fh:
+        fh.write("x")
+    said = _kept(args, before)
+    assert f"{kept} kept as it was" in said and f"{missing} not written" in said
+    assert f"{replaced} written (complete" in said and f"{os.devnull} kept as it was" in said

@@ -557,8 +557,11 @@ def test_workspace_killed_leaves_the_old_json_or_a_complete_one(config, tmp_path
         # (-15: killed before deltakins had started, as any program would be)
         assert proc.returncode in (0, 143, -signal.SIGTERM) and "Traceback" not in err, err
         text = out.read_text()
-        assert text == "previous\n" if proc.returncode else json.loads(text)["grid"]
-        if proc.returncode == 143:
+        # the old file, or (no interrupt; or one that came once the command had put its
+        # output in place, and says so) the new one whole
+        written = proc.returncode == 0 or f"{out} written (complete" in err
+        assert text == "previous\n" if not written else json.loads(text)["grid"]
+        if proc.returncode == 143 and not written:
             assert f"{out} kept as it was" in err
         assert leftovers(tmp_path) == []
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import gc
 import os
+import stat
 import sys
 from typing import List, Optional
 
@@ -36,14 +37,34 @@ def _on_sigterm(signum, frame):
 OUTPUT_OPTIONS = ("trace", "vcd", "rrd", "json", "png", "output", "truth")
 
 
-def _kept(args) -> str:
-    """What an interrupted command left: each output as it was before (outputs are
-    renamed into place only when complete)."""
-    parts = []
+def _outputs(args) -> dict:
+    """Each output the command names, and the file there now (None: none): what it was
+    before the command ran, for what an interrupt says of it."""
+    found = {}
     for name in OUTPUT_OPTIONS:
         path = getattr(args, name, None)
         if isinstance(path, str) and path:
-            parts.append(f"{path} {'kept as it was' if os.path.exists(path) else 'not written'}")
+            try:
+                st = os.stat(path)
+            except OSError:
+                found[path] = None
+                continue
+            # (a device or a FIFO is written in place as the command goes: the same one)
+            found[path] = ((st.st_dev, st.st_ino, st.st_mtime_ns, st.st_size)
+                           if stat.S_ISREG(st.st_mode) else (st.st_dev, st.st_ino))
+    return found
+
+
+def _kept(args, before: dict) -> str:
+    """What an interrupted command left: each output as it was before (outputs are
+    renamed into place only when complete), or, where the interrupt came once the
+    command had put it in place, written whole."""
+    parts = []
+    for path, now in _outputs(args).items():
+        if now != before.get(path):
+            parts.append(f"{path} written (complete: the command had finished it)")
+        else:
+            parts.append(f"{path} {'kept as it was' if now is not None else 'not written'}")
     return "; ".join(parts) if parts else "nothing was written"
 
 
@@ -94,6 +115,7 @@ def _no_collection_at_exit() -> None:
 def _main(argv: Optional[List[str]], command: bool = False) -> int:
     # Leading negative numbers ("deltakins ik 0 0 -900") are values, not options.
     args = _parse(sys.argv[1:] if argv is None else list(argv))
+    before = _outputs(args)
     _one_blas_thread()
     import signal
     import threading
@@ -115,10 +137,10 @@ def _main(argv: Optional[List[str]], command: bool = False) -> int:
         print(f"deltakins {args.command}: {where}cannot write: {exc.strerror or exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
-        print(f"\ndeltakins {args.command}: interrupted (SIGINT): {_kept(args)}", file=sys.stderr)
+        print(f"\ndeltakins {args.command}: interrupted (SIGINT): {_kept(args, before)}", file=sys.stderr)
         return 130
     except Interrupted:
-        print(f"deltakins {args.command}: terminated (SIGTERM): {_kept(args)}", file=sys.stderr)
+        print(f"deltakins {args.command}: terminated (SIGTERM): {_kept(args, before)}", file=sys.stderr)
         return Interrupted.status
 
 
