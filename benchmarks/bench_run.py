@@ -82,6 +82,12 @@ def floor_run() -> float:
     return fresh([sys.executable, "-c", "import numpy, deltakins.cli" + _END_AS_THE_COMMAND])[0]
 
 
+def python_run() -> float:
+    """What the interpreter alone costs a fresh process: its start-up (site and any .pth
+    files of its environment included), nothing imported."""
+    return fresh([sys.executable, "-c", "pass"])[0]
+
+
 def numpy_run() -> float:
     """The least any fresh Python process with numpy costs: Python and numpy alone."""
     return fresh([sys.executable, "-c", "import numpy" + _END_AS_THE_COMMAND])[0]
@@ -92,14 +98,15 @@ def best_of_rounds(jobs: list, repeats: int) -> tuple:
     ``repeats`` rounds: a slow spell of the machine costs every cell one of its runs,
     not one cell all of them."""
     best: dict = {}
-    floors, numpys = [], []
+    floors, numpys, pythons = [], [], []
     for _ in range(repeats):
         floors.append(floor_run())
         numpys.append(numpy_run())
+        pythons.append(python_run())
         for job in jobs:
             motion, wall = one_run(*job)
             best[job] = (motion, min(wall, best.get(job, (0.0, wall))[1]))
-    return min(floors), min(numpys), best
+    return min(floors), min(numpys), min(pythons), best
 
 
 def programs(tmp: Path, quick: bool) -> list:
@@ -124,12 +131,13 @@ def main() -> None:
         vcd = tmp / "run.vcd"
         jobs = [(program, config, ()) for program in runs for config in CONFIGS.values()]
         jobs += [(program, CONFIGS["parport.ini"], ("--vcd", str(vcd))) for program in runs]
-        base, bare, best = best_of_rounds(jobs, repeats)
+        base, bare, python, best = best_of_rounds(jobs, repeats)
         assert vcd.stat().st_size > 0, "the --vcd run wrote no waveform"
         print(f"deltakins run, a fresh process each, best of {repeats} rounds; "
-              f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}")
+              f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()} "
+              f"({environment()})")
         print(f"reference: a fresh process importing numpy and deltakins.cli: {base * 1e3:.0f} ms; "
-              f"Python and numpy alone: {bare * 1e3:.0f} ms")
+              f"Python and numpy alone: {bare * 1e3:.0f} ms; Python alone: {python * 1e3:.0f} ms")
         print()
         print("| program | motion | " + " | ".join(TARGETS) + " |")
         print("| --- | --- | --- | --- | --- |")
@@ -146,6 +154,15 @@ def main() -> None:
               + ", ".join(f"{v:.0f}x on {k}" for k, v in TARGETS.items())
               + f"; *: met; -: the aim leaves less wall time (motion / aim) than Python and "
               f"numpy alone take ({bare * 1e3:.0f} ms): no fresh process can meet it")
+
+
+def environment() -> str:
+    """Where the interpreter runs: a virtual environment (what ``pip install`` into a
+    fresh venv gives) or the interpreter's own installation, whose site-packages may
+    hold other packages' .pth files that every process runs at start-up."""
+    if sys.prefix != sys.base_prefix:
+        return f"a virtual environment, {sys.prefix}"
+    return f"the interpreter's own site-packages, {sys.prefix}"
 
 
 def cell(motion: float, wall: float, base: float, bare: float, target: float) -> str:

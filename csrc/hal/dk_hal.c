@@ -63,7 +63,9 @@ static int can_pass(const dk_hal_thread *t)
 /* How many of the ticks from now (at most 'most') every call says are quiet; they are
    passed (each call's pass, in the thread's order) and their number returned.  When
    none is, *busy gets how many ticks will not be quiet (as the first call that is not
-   said). */
+   said); when fewer than 'most' are, 2: the loop runs the tick after them (which a
+   call did not say is quiet) before it asks again.  (Running a tick is always right:
+   asking less often changes nothing but the time.) */
 static ptrdiff_t pass_quiet(const dk_hal_call *calls, ptrdiff_t n_calls, int64_t now,
                             int64_t period, ptrdiff_t most, ptrdiff_t *busy)
 {
@@ -79,6 +81,9 @@ static ptrdiff_t pass_quiet(const dk_hal_call *calls, ptrdiff_t n_calls, int64_t
     }
     for (ptrdiff_t c = 0; c < n_calls; c++)
         calls[c].pass_ticks(calls[c].arg, now, period, n);
+    /* a call ended the quiet short of 'most': the tick after them is one it does not
+       say is quiet (a step, say), run without asking again */
+    *busy = n < most ? 2 : 0;
     return n;
 }
 

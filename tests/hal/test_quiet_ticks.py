@@ -4,6 +4,7 @@ tick, for random step types, timings, inversions, resets, commands and changes b
 advances; and they are passed where a machine stands still or moves slowly."""
 import math
 
+import pytest
 from hypothesis import given, settings, strategies as st
 
 from deltakins._hal import ffi
@@ -153,3 +154,21 @@ def test_a_change_between_advances_ends_the_quiet():
     control = [(t, v) for t, a, v in port.regs.writes if a == 0x37A]
     assert [t for t, _ in control][-1] == 10_000_000 + 20000  # the first tick after it
     assert passed(on) > 0.9 * on.threads["base-thread"].ticks
+
+
+@pytest.mark.parametrize("maxaccel", [3000, 100])
+def test_a_moving_machine_runs_only_its_steps_ticks(maxaccel):
+    # one channel at up to 6.4 kHz (2,500 steps in 25,000 base ticks), its stepgen
+    # following at once (maxaccel 3000) or ramping its rate all the time (100): only the
+    # tick of each step and the one its pulse ends in are run, every other tick (the
+    # direction's hold and reversal timers counting down, addval ramping to its target,
+    # the accumulator short of the next step) is passed, with the same results
+    text = wiring([0], [(2000, 2000, 1000, 1000)], [(False, False)], [(True, False)], 2000,
+                  ["read", "pulses", "write", "reset"])
+    text = text.replace("setp stepgen.0.maxaccel 3000", f"setp stepgen.0.maxaccel {maxaccel}")
+    on, off = machine(text, True, True), machine(text, True, False)
+    moves, spans = [(40.0, 2.0, 0.0)], [0.05] * 10
+    assert drive(on, moves, [], spans) == drive(off, moves, [], spans)
+    ticks, steps = on.threads["base-thread"].ticks, on.pins["stepgen.0.counts"].value
+    assert ticks == 25000 and steps > 500  # (one way: the counts are the steps)
+    assert ticks - passed(on) <= 2 * steps + 20

@@ -423,3 +423,50 @@ def test_drivers_and_stepgen_rewired_mid_run_as_the_straightforward_computation(
     # the drivers did follow their new pins: both counted steps after the moves
     assert states[-1]["stepdriver.0.counts"] != states[0]["stepdriver.0.counts"]
     assert states[2]["stepdriver.1.counts"] != states[0]["stepdriver.1.counts"]
+
+
+TWO_DRIVERS = """loadrt threads name1=base period1=20000 name2=servo period2=1000000
+loadrt hal_parport cfg="0x378 out"
+loadrt stepgen step_type=0,0
+loadrt stepdriver count=2 port=0
+addf parport.0.read base
+addf stepgen.make-pulses base
+addf parport.0.write base
+addf stepgen.update-freq servo
+addf stepgen.capture-position servo
+net s0 stepgen.0.step => parport.0.pin-03-out
+net d0 stepgen.0.dir => parport.0.pin-02-out
+net s1 stepgen.1.step => parport.0.pin-05-out
+net d1 stepgen.1.dir => parport.0.pin-04-out
+setp stepgen.0.position-scale 100
+setp stepgen.1.position-scale 100
+setp stepgen.0.steplen 20000
+setp stepgen.1.steplen 20000
+setp stepgen.0.enable 1
+setp stepgen.1.enable 1
+setp stepdriver.0.step-pin 3
+setp stepdriver.0.dir-pin 2
+setp stepdriver.1.step-pin 5
+setp stepdriver.1.dir-pin 4
+setp stepdriver.0.scale 100
+setp stepdriver.1.scale 100
+"""
+
+
+def test_a_standing_drivers_pins_follow_a_setp_at_the_next_change_on_the_wire():
+    # the drivers write the pins of those whose lines changed, and every driver's after
+    # a setp: driver 1's scale set while it stands shows at driver 0's next step
+    cmd = Halcmd(out=lambda s: None)
+    cmd.run_text(TWO_DRIVERS)
+    hal = cmd.hal
+    hal.start()
+    hal.setp("stepgen.1.position-cmd", "2.0")
+    hal.advance(0.5)
+    assert hal.getp("stepdriver.1.counts") == 200 and hal.getp("stepdriver.1.position-fb") == 2.0
+    assert hal.getp("stepdriver.0.counts") == 0
+    hal.setp("stepdriver.1.scale", "50")
+    hal.setp("stepgen.0.position-cmd", "1.0")  # only driver 0's lines change now
+    hal.advance(0.5)
+    assert hal.getp("stepdriver.0.counts") == 100 and hal.getp("stepdriver.0.position-fb") == 1.0
+    assert hal.getp("stepdriver.1.counts") == 200 and hal.getp("stepdriver.1.position-fb") == 4.0
+    assert hal.getp("stepdriver.0.violations") == 0 == hal.getp("stepdriver.1.violations")

@@ -79,7 +79,11 @@ void dk_driver_on_change(void *arg, int64_t time_ns, uint32_t wire)
     dk_driver_bank *bank = arg;
     if (bank == NULL || bank->n_drivers < 0 || (bank->n_drivers > 0 && bank->drivers == NULL))
         return;
-    if (!bank->planned) {
+    /* after a setp or a link (which unplan the bank) every driver's pins are written;
+       otherwise only those of the drivers whose lines changed: the others' counts,
+       position and violations are what their pins hold already */
+    _Bool refresh = !bank->planned;
+    if (refresh) {
         for (ptrdiff_t k = 0; k < bank->n_drivers; k++) {
             dk_driver *d = &bank->drivers[k];
             d->step_bit = line_bit(d->step_pin);
@@ -98,9 +102,11 @@ void dk_driver_on_change(void *arg, int64_t time_ns, uint32_t wire)
         _Bool dir = (wire >> dir_bit) & 1, step = (wire >> step_bit) & 1;
         /* dir first: a dir change in the same write as a rising step is a step with
            no set-up time at all, which is what the driver would see */
+        _Bool moved = refresh;
         if (dir != d->dir) {
             d->dir = dir;
             edge_of_dir(d, time_ns);
+            moved = 1;
         }
         if (step != d->step) {
             d->step = step;
@@ -108,8 +114,9 @@ void dk_driver_on_change(void *arg, int64_t time_ns, uint32_t wire)
                 rising_step(d, time_ns);
             else
                 falling_step(d, time_ns);
+            moved = 1;
         }
-        if (bank->pins != NULL) {
+        if (moved && bank->pins != NULL) {
             const dk_driver_pins *p = &bank->pins[k];
             double scale = d->scale != 0.0 ? d->scale : 1.0;
             if (p->counts != NULL)

@@ -225,14 +225,19 @@ int dk_stepgen_update_freq(dk_stepgen *sg, dk_stepgen_params *params, double pos
 
 /* addval one base period nearer its target, by at most deltalim; a reversal while
    the last step's timers run freezes the accumulator until they have run out. */
+static int64_t ramped(int64_t old, int64_t target, int64_t lim)
+{
+    if (lim != 0 && target > old + lim)
+        return old + lim;
+    if (lim != 0 && target < old - lim)
+        return old - lim;
+    return target;
+}
+
 static void ramp(dk_stepgen *sg)
 {
-    int64_t old = sg->addval, target = sg->target_addval, lim = sg->deltalim;
-    int64_t next = target;
-    if (lim != 0 && target > old + lim)
-        next = old + lim;
-    else if (lim != 0 && target < old - lim)
-        next = old - lim;
+    int64_t old = sg->addval;
+    int64_t next = ramped(old, sg->target_addval, sg->deltalim);
     sg->addval = next;
     if ((next >= 0) != (old >= 0) && sg->timer_reverse != 0)
         sg->hold_dds = 1;
@@ -428,29 +433,69 @@ int dk_stepgen_make_pulses_funct(void *arg, int64_t now_ns, int64_t period_ns)
     return DK_OK;
 }
 
-/* The ticks a channel cannot be quiet for: its timers run (a step, a reversal), or it
-   ramps addval to its target (deltalim a tick); 0 when neither. */
-static ptrdiff_t busy_ticks(const dk_stepgen *sg, int enable)
+/* The ticks a channel cannot be quiet for: a step pulse is under way (its pin falls
+   when it ends) or a reversal waits (dirsetup, or the accumulator held); 0 when
+   neither.  The direction's hold and the reversal's timer after a step only count
+   down while the pins stay as they are: a tick of theirs is quiet where dir keeps the
+   accumulator's sign (quiet_ticks), and passing it counts them down. */
+static ptrdiff_t busy_ticks(const dk_stepgen *sg)
 {
     int32_t t = sg->timer_step;
-    if (sg->timer_dir > t)
-        t = sg->timer_dir;
-    if (sg->timer_reverse > t)
-        t = sg->timer_reverse;
     if (sg->timer_setup > t)
         t = sg->timer_setup;
     if (t > 0 || sg->hold_dds)
         return t > 0 ? t : 1;
-    int64_t gap = sg->target_addval - sg->addval;
-    if (!enable || gap == 0)
-        return 0;
-    if (gap < 0)
-        gap = -gap;
-    int64_t lim = sg->deltalim;
-    /* (a ramp of more ticks than a base thread runs between two servo ticks is as good
-       as endless: update-freq sets a new target then) */
-    int64_t ramp = lim > 0 ? (gap - 1) / lim + 1 : 1;
-    return ramp < 1000000 ? (ptrdiff_t)ramp : 1000000;
+    return 0;
+}
+
+/* The ticks, at most 'most', that the accumulator at 'accum' moves by 'a' a tick
+   (0 < |a| < ONE_COUNT) before it crosses a multiple of ONE_COUNT: a step. */
+static ptrdiff_t ticks_before_step(int64_t accum, int64_t a, ptrdiff_t most)
+{
+    int64_t floor_at = whole_counts(accum) * ONE_COUNT;
+    int64_t before = a > 0 ? (floor_at + ONE_COUNT - accum - 1) / a : (accum - floor_at) / -a;
+    return before < most ? (ptrdiff_t)before : most;
+}
+
+/* The ticks, at most 'most', that a channel ramping addval to its target (deltalim a
+   tick, as ramp does) runs before one of them would do more than move addval, the
+   accumulator and the dir/reverse timers: a step, a change of direction, the
+   accumulator held for a reversal, or a rate of a count a tick or more. */
+static ptrdiff_t ramp_quiet_ticks(const dk_stepgen *sg, ptrdiff_t most)
+{
+    int64_t a = sg->addval, accum = sg->accum, target = sg->target_addval, lim = sg->deltalim;
+    ptrdiff_t k = 0;
+    if (lim >= 0 && target < ONE_COUNT && target > -ONE_COUNT
+        && ((a > 0 && target > 0 && sg->curr_dir == 1) || (a < 0 && target < 0 && sg->curr_dir == -1))) {
+        /* addval ramps between a and its target, of the channel's direction: no
+           reversal or change of dir can come, only a step */
+        for (; k < most && a != target; k++) {
+            a = ramped(a, target, lim);
+            if (((accum ^ (accum + a)) & ONE_COUNT) != 0)
+                return k;
+            accum += a;
+        }
+        return k + ticks_before_step(accum, a, most - k);
+    }
+    int32_t timer_dir = sg->timer_dir, timer_reverse = sg->timer_reverse;
+    for (; k < most; k++) {
+        if (timer_dir > 0)
+            timer_dir--;
+        if (timer_reverse > 0)
+            timer_reverse--;
+        int64_t next = ramped(a, target, lim);
+        if ((next >= 0) != (a >= 0) && timer_reverse != 0)
+            break;  /* ramp would hold the accumulator */
+        if (timer_dir == 0 && ((next > 0 && sg->curr_dir != 1) || (next < 0 && sg->curr_dir != -1)))
+            break;  /* follow_direction would change dir */
+        if (next >= ONE_COUNT || next <= -ONE_COUNT)
+            break;
+        if (((accum ^ (accum + next)) & ONE_COUNT) != 0)
+            break;  /* a step */
+        a = next;
+        accum += next;
+    }
+    return k;
 }
 
 /* The ticks before channel sg's next step, at most 'most', when every one of them
@@ -460,7 +505,7 @@ static ptrdiff_t busy_ticks(const dk_stepgen *sg, int enable)
 static ptrdiff_t quiet_ticks(const dk_stepgen *sg, int enable, _Bool step, _Bool dir,
                              ptrdiff_t most)
 {
-    ptrdiff_t busy = busy_ticks(sg, enable);
+    ptrdiff_t busy = busy_ticks(sg);
     if (busy > 0)
         return -busy;
     int64_t a = sg->addval;
@@ -475,15 +520,14 @@ static ptrdiff_t quiet_ticks(const dk_stepgen *sg, int enable, _Bool step, _Bool
         return most;  /* the accumulator waits: nothing moves */
     if (sg->rawcount != wrap_s32(whole_counts(sg->accum)))
         return 0;
-    if (a == 0)
-        return most;
     if (a >= ONE_COUNT || a <= -ONE_COUNT)
         return 0;  /* (more than a count a tick: not a rate stepgen makes) */
+    if (sg->target_addval != a)
+        return ramp_quiet_ticks(sg, most);
+    if (a == 0)
+        return most;
     /* a step is the tick at which accum crosses a multiple of ONE_COUNT */
-    int64_t floor_at = whole_counts(sg->accum) * ONE_COUNT;
-    int64_t before = a > 0 ? (floor_at + ONE_COUNT - sg->accum - 1) / a
-                           : (sg->accum - floor_at) / -a;
-    return before < most ? (ptrdiff_t)before : most;
+    return ticks_before_step(sg->accum, a, most);
 }
 
 ptrdiff_t dk_stepgen_make_pulses_quiet(void *arg, int64_t now_ns, int64_t period_ns,
@@ -510,8 +554,23 @@ void dk_stepgen_make_pulses_pass(void *arg, int64_t now_ns, int64_t period_ns, p
         dk_stepgen *sg = &s->channels[c];
         sg->base_period_ns = period_ns;
         sg->enable = *s->pins[c].enable;
-        if (sg->enable)
+        /* the timers a quiet tick may still run (busy_ticks), as n ticks count them
+           down; the reversal's end frees an accumulator that was not held */
+        if (sg->timer_dir > 0)
+            sg->timer_dir = sg->timer_dir > n ? sg->timer_dir - (int32_t)n : 0;
+        if (sg->timer_reverse > 0)
+            sg->timer_reverse = sg->timer_reverse > n ? sg->timer_reverse - (int32_t)n : 0;
+        if (!sg->enable)
+            continue;
+        if (sg->target_addval == sg->addval) {
             sg->accum += (int64_t)n * sg->addval;
+            continue;
+        }
+        /* a ramp (ramp_quiet_ticks): addval and the accumulator tick by tick */
+        for (ptrdiff_t k = 0; k < n; k++) {
+            sg->addval = ramped(sg->addval, sg->target_addval, sg->deltalim);
+            sg->accum += sg->addval;
+        }
     }
 }
 

@@ -140,10 +140,12 @@ typedef struct dk_stepgen_hal {
 int dk_stepgen_make_pulses_funct(void *arg, int64_t now_ns, int64_t period_ns);
 int dk_stepgen_update_freq_funct(void *arg, int64_t now_ns, int64_t period_ns);
 int dk_stepgen_capture_position_funct(void *arg, int64_t now_ns, int64_t period_ns);
-/* make-pulses' quiet ticks (dk_hal_quiet, dk_hal_pass): every channel has no timer
-   running, nothing to ramp, no direction to change and its output pins as they will
-   stay, and its accumulator is short of the next step (a channel at rest or disabled:
-   any number of ticks); passing them adds the increments. */
+/* make-pulses' quiet ticks (dk_hal_quiet, dk_hal_pass): every channel has no step
+   pulse or reversal under way, no direction to change and its output pins as they
+   will stay, and its accumulator is short of the next step (a channel at rest or
+   disabled: any number of ticks); passing them adds the increments (ramping addval to
+   its target as each tick would) and counts down the direction's hold and reversal
+   timers a step left running. */
 ptrdiff_t dk_stepgen_make_pulses_quiet(void *arg, int64_t now_ns, int64_t period_ns,
                                        ptrdiff_t most);
 void dk_stepgen_make_pulses_pass(void *arg, int64_t now_ns, int64_t period_ns, ptrdiff_t n);
