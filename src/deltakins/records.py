@@ -7,7 +7,9 @@ every command's start-up over the package's classes.  :func:`record` lets datacl
 read the fields (so that ``fields``, ``replace``, ``asdict`` and ``is_dataclass`` work
 as on any dataclass), compiles ``__init__`` alone (it runs for every segment and block,
 so it is written out as dataclasses writes it), and gives the other methods as
-functions shared by every record, reading the fields at call time.
+functions shared by every record, reading the fields at call time.  The compiled
+``__init__`` code is kept beside the package's bytecode for the next process
+(:class:`_CompiledInits`), as Python keeps a module's.
 
 Supported: ``frozen``, defaults, ``field(default=, default_factory=, repr=, compare=,
 hash=, init=)``, ``__post_init__``, inheritance between records.  Anything else
@@ -17,8 +19,13 @@ from __future__ import annotations
 
 import dataclasses
 import inspect
+import marshal
+import os
+import sys
+import types
 from dataclasses import MISSING, FrozenInstanceError
 from operator import attrgetter
+from typing import Optional
 
 __all__ = ["record"]
 
@@ -115,12 +122,95 @@ def _init(cls, fields, frozen: bool):
         body.append("self.__post_init__()")
     source = (f"def __init__({', '.join(params)}):\n    "
               + ("\n    ".join(body) if body else "pass") + "\n")
-    exec(source, names)
+    exec(COMPILED.code(source), names)
     init = names["__init__"]
     init.__qualname__ = f"{cls.__qualname__}.__init__"
     init.__module__ = cls.__module__
     init.__annotations__ = {**{f.name: f.type for f in fields if f.init}, "return": None}
     return init
+
+
+class _CompiledInits:
+    """The compiled code of the ``__init__`` sources (their ``def``), kept between
+    processes beside the package's bytecode, as Python keeps a module's: compiling one
+    takes 50-150 us, some 40 of them 3-6 ms of every command's start-up; loading them
+    all takes a few.  Looked up by the exact source, so a record that changes misses
+    and is compiled again; a file that cannot be read (missing, another interpreter's,
+    damaged) is as none, and one that cannot be written is not (nor under
+    PYTHONDONTWRITEBYTECODE, -B): records then compile as they did without it."""
+
+    #: entries kept at most (the newest): the file stays small as records change
+    KEEP = 512
+    #: a file larger than this is not read (512 entries are well under 1 MB)
+    MAX_BYTES = 8 << 20
+
+    def __init__(self, path: Optional[str]):
+        self.path = path  # (None: nothing read or written)
+        self.codes = None   # {source: code}, read when first asked
+        self.added = False
+
+    def code(self, source: str) -> types.CodeType:
+        if self.codes is None:
+            self.codes = self._read()
+        code = self.codes.get(source)
+        if code is None:
+            code = compile(source, "<string>", "exec")
+            self.codes[source] = code
+            if not self.added and not sys.dont_write_bytecode:
+                import atexit  # (a process that compiles nothing new writes nothing)
+                atexit.register(self.write)
+            self.added = True
+        return code
+
+    def _read(self) -> dict:
+        if self.path is None:
+            return {}
+        try:
+            with open(self.path, "rb") as fh:
+                data = fh.read(self.MAX_BYTES + 1)
+            if len(data) > self.MAX_BYTES:
+                return {}  # (not one this class wrote: KEEP entries are far less)
+            version, codes = marshal.loads(data)
+        except (OSError, ValueError, EOFError, TypeError):
+            return {}
+        if version != sys.version or not isinstance(codes, dict) or not all(
+                isinstance(k, str) and isinstance(v, types.CodeType) for k, v in codes.items()):
+            return {}
+        return codes
+
+    def write(self) -> None:
+        """The entries (the newest KEEP) to the file, whole or not at all."""
+        if not self.added or sys.dont_write_bytecode or self.path is None:
+            return
+        kept = dict(list(self.codes.items())[-self.KEEP:])
+        part = f"{self.path}.{os.getpid()}.part"
+        try:
+            os.makedirs(os.path.dirname(self.path), exist_ok=True)
+            with open(part, "wb") as fh:
+                fh.write(marshal.dumps((sys.version, kept)))
+            os.replace(part, self.path)
+        except (OSError, ValueError):
+            try:
+                os.unlink(part)
+            except OSError:
+                pass
+        self.added = False
+
+
+def _beside_the_bytecode() -> Optional[str]:
+    tag = sys.implementation.cache_tag  # (None: this Python caches no bytecode)
+    if tag is None:
+        return None
+    here = os.path.dirname(os.path.abspath(__file__))
+    # where Python puts this folder's .pyc files: its __pycache__, or the same path
+    # under PYTHONPYCACHEPREFIX
+    prefix = sys.pycache_prefix
+    folder = os.path.join(prefix, here.lstrip(os.sep)) if prefix else os.path.join(here, "__pycache__")
+    return os.path.join(folder, f"records-inits.{tag}.bin")
+
+
+#: the package's: beside records.py's own bytecode
+COMPILED = _CompiledInits(_beside_the_bytecode())
 
 
 def _check_order(fields) -> None:

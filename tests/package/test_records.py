@@ -322,3 +322,88 @@ def test_init_is_compiled_when_first_needed_and_the_signature_never_changes():
     assert "z" in str(inspect.signature(Own))
     assert str(inspect.signature(Plain)) == before
     assert Plain(2).a == 2 and Own("z").a == 1
+
+
+SOURCES = ['''
+@record
+class C:
+    """A class."""
+    a: int
+    b: float = 2.5
+''', '''
+@record(frozen=True)
+class C:
+    """A class."""
+    a: int
+    b: float = 2.5
+    c: str = "x"
+''']
+CHILD = """
+import sys
+sys.dont_write_bytecode = {dont_write}
+import deltakins.records as records
+from deltakins.records import record, COMPILED
+COMPILED.path = {path!r}
+made = []
+records.compile = lambda *a: made.append(1) or compile(*a)  # (records' own, counted)
+exec({source!r})
+c = C(1)
+assert c.a == 1 and c.b == 2.5, c
+print(len(made))
+"""
+
+
+def _compiles(tmp_path, source, write=True) -> int:
+    """How many __init__s a fresh process compiles to make a C, with the cache at
+    tmp_path/inits.bin."""
+    import subprocess
+    import sys
+    code = CHILD.format(dont_write=not write, path=str(tmp_path / "inits.bin"), source=source)
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert p.returncode == 0, p.stderr
+    return int(p.stdout)
+
+
+def test_compiled_inits_are_kept_for_the_next_process(tmp_path):
+    # the first process compiles the __init__ and keeps it; the next loads it; a
+    # record whose source differs misses, and is kept beside the first
+    assert _compiles(tmp_path, SOURCES[0]) == 1
+    assert (tmp_path / "inits.bin").stat().st_size > 0
+    assert _compiles(tmp_path, SOURCES[0]) == 0
+    assert _compiles(tmp_path, SOURCES[1]) == 1
+    assert _compiles(tmp_path, SOURCES[1]) == 0 == _compiles(tmp_path, SOURCES[0])
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["inits.bin"]  # (no .part left)
+
+
+@pytest.mark.parametrize("damage", [b"", b"\x00garbage", "marshal of another kind", "truncated",
+                                    "another Python", "a directory", "too large"])
+def test_a_damaged_or_foreign_cache_is_as_none(tmp_path, damage):
+    import marshal
+    import sys
+    path = tmp_path / "inits.bin"
+    _compiles(tmp_path, SOURCES[0])
+    good = path.read_bytes()
+    if damage == "marshal of another kind":
+        path.write_bytes(marshal.dumps((sys.version, {"def f(): pass": 3})))
+    elif damage == "truncated":
+        path.write_bytes(good[:len(good) // 2])
+    elif damage == "another Python":
+        version, codes = marshal.loads(good)
+        path.write_bytes(marshal.dumps(("2.7.18 (an older one)", codes)))
+    elif damage == "too large":  # (a valid one, padded past what is read)
+        path.write_bytes(good + b"\0" * (9 << 20))
+    elif damage == "a directory":
+        path.unlink()
+        path.mkdir()
+    else:
+        path.write_bytes(damage)
+    assert _compiles(tmp_path, SOURCES[0]) == 1  # compiled, as without a cache
+    if damage != "a directory":  # (and written whole again where it can be)
+        assert _compiles(tmp_path, SOURCES[0]) == 0
+
+
+def test_no_cache_is_written_without_bytecode_writing(tmp_path):
+    # PYTHONDONTWRITEBYTECODE / -B: records compile as they did, and write nothing
+    assert _compiles(tmp_path, SOURCES[0], write=False) == 1
+    assert list(tmp_path.iterdir()) == []
+    assert _compiles(tmp_path, SOURCES[0], write=False) == 1
