@@ -21,6 +21,7 @@ import dataclasses
 import inspect
 import marshal
 import os
+import stat
 import sys
 import types
 from dataclasses import MISSING, FrozenInstanceError
@@ -166,7 +167,11 @@ class _CompiledInits:
         if self.path is None:
             return {}
         try:
-            with open(self.path, "rb") as fh:
+            # (not blocking on a FIFO, nor reading a device: a regular file or none)
+            fd = os.open(self.path, os.O_RDONLY | os.O_NONBLOCK)
+            with open(fd, "rb") as fh:
+                if not stat.S_ISREG(os.fstat(fd).st_mode):
+                    return {}
                 data = fh.read(self.MAX_BYTES + 1)
             if len(data) > self.MAX_BYTES:
                 return {}  # (not one this class wrote: KEEP entries are far less)

@@ -6,6 +6,7 @@ from __future__ import annotations
 import ast
 import dataclasses
 import inspect
+import os
 import pathlib
 import textwrap
 
@@ -376,7 +377,8 @@ def test_compiled_inits_are_kept_for_the_next_process(tmp_path):
 
 
 @pytest.mark.parametrize("damage", [b"", b"\x00garbage", "marshal of another kind", "truncated",
-                                    "another Python", "a directory", "too large"])
+                                    "another Python", "a directory", "too large", "a FIFO",
+                                    "/dev/zero"])
 def test_a_damaged_or_foreign_cache_is_as_none(tmp_path, damage):
     import marshal
     import sys
@@ -395,10 +397,17 @@ def test_a_damaged_or_foreign_cache_is_as_none(tmp_path, damage):
     elif damage == "a directory":
         path.unlink()
         path.mkdir()
+    elif damage == "a FIFO":  # (not waited on: the process ends, in the timeout)
+        path.unlink()
+        os.mkfifo(path)
+    elif damage == "/dev/zero":
+        path.unlink()
+        path.symlink_to("/dev/zero")
     else:
         path.write_bytes(damage)
     assert _compiles(tmp_path, SOURCES[0]) == 1  # compiled, as without a cache
-    if damage != "a directory":  # (and written whole again where it can be)
+    if damage != "a directory":  # (and written whole again where it can be: in place of
+        # a FIFO or a link, a file)
         assert _compiles(tmp_path, SOURCES[0]) == 0
 
 
