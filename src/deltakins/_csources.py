@@ -42,12 +42,13 @@ EXTENSIONS = {
     # the planner's time-optimal passes, the planned samples' joint rates
     "_planner": {"headers": ["dk_status.h", "planner/dk_topp.h", "planner/dk_rates.h"],
                  "sources": ["planner/dk_topp.c", "planner/dk_rates.c"], "flags": FAST},
-    # the HAL's threads and its C components, and the run's trace as motion gives it
+    # the HAL's threads and its C components, the run's trace as motion gives it, the
+    # port's waveform (--vcd)
     "_hal": {"headers": ["dk_status.h", "hal/dk_hal.h", "hal/components/dk_logic.h",
                          "hal/components/dk_stepgen.h", "hal/components/dk_parport.h",
                          "hal/components/dk_driver.h", "hal/components/dk_motion.h",
-                         "hal/components/dk_sampler.h", "hal/dk_trace.h"],
-             "sources": ["hal/dk_hal.c", "hal/dk_trace.c", "hal/components/dk_logic.c",
+                         "hal/components/dk_sampler.h", "hal/dk_trace.h", "hal/dk_vcd.h"],
+             "sources": ["hal/dk_hal.c", "hal/dk_trace.c", "hal/dk_vcd.c", "hal/components/dk_logic.c",
                          "hal/components/dk_stepgen.c", "hal/components/dk_parport.c",
                          "hal/components/dk_driver.c", "hal/components/dk_motion.c",
                          "hal/components/dk_sampler.c"],

@@ -12,6 +12,7 @@ import numpy as np
 from ...config import ConfigError, Ini
 from ...hal.core import Hal
 from .parport import CONTROL_INVERTED, CONTROL_PINS, DATA_PINS
+from ..._hal import ffi, lib
 from ...records import record
 
 
@@ -102,34 +103,20 @@ def _stepspace(hal: Hal, channel: int) -> int:
 
 # -- the waveform on the connector ---------------------------------------------------
 
-def line_levels(writes: Sequence[Tuple[int, int, int]], base: int, pins: Sequence[int],
-                before: Tuple[int, int] = (0, 0)) -> Tuple[np.ndarray, np.ndarray]:
-    """(times ns, levels[n, len(pins)]): the connector's output pins after each write
-    (data pins as the data register's bits, control pins through the hardware's
-    inversions), one row per write, from the port's time-stamped writes alone;
-    ``before``: the data and control registers before the first of them."""
-    w = np.asarray(writes, dtype=np.int64).reshape(-1, 3)
-    times = w[:, 0]
-    data = _held(w, base, before[0])
-    control = _held(w, base + 2, before[1])
-    levels = np.zeros((len(w), len(pins)), dtype=bool)
-    for k, pin in enumerate(pins):
+def pin_bits(pins: Sequence[int]) -> Tuple[List[int], List[int], List[int]]:
+    """Each output pin's register (0 data, 1 control), bit there, and the hardware's
+    inversion: data pins 2-9 are bits 0-7 of base+0, control pins 1, 14, 16, 17 bits
+    0-3 of base+2, 1, 14 and 17 inverted."""
+    regs, bits, inverts = [], [], []
+    for pin in pins:
         if pin in DATA_PINS:
-            levels[:, k] = (data >> DATA_PINS.index(pin)) & 1
+            regs.append(0), bits.append(DATA_PINS.index(pin)), inverts.append(0)
         elif pin in CONTROL_PINS:
-            bit = ((control >> CONTROL_PINS.index(pin)) & 1).astype(bool)
-            levels[:, k] = bit != (pin in CONTROL_INVERTED)
-    return times, levels
-
-
-def _held(w: np.ndarray, address: int, before: int = 0) -> np.ndarray:
-    """A register's value after each write: its last write so far (``before`` until
-    the first)."""
-    mine = w[:, 1] == address
-    index = np.where(mine, np.arange(len(w)), -1)
-    last = np.maximum.accumulate(index) if len(w) else index
-    values = np.where(last >= 0, w[np.maximum(last, 0), 2], before)
-    return values
+            regs.append(1), bits.append(CONTROL_PINS.index(pin))
+            inverts.append(int(pin in CONTROL_INVERTED))
+        else:
+            raise ValueError(f"pin {pin} is not an output line of the port")
+    return regs, bits, inverts
 
 
 def used_pins(hal: Hal) -> List[int]:
@@ -152,73 +139,76 @@ def require_pyvcd() -> None:
 def write_vcd(path: str, writes, base: int, pins: Sequence[int], end_ns: int) -> int:
     """The port's output pins as an IEEE 1364 VCD (timescale 1 ns, scope parport.0, a
     1-bit wire pin_NN_out each, time 0 = the run's t = 0); returns the changes written."""
-    times, levels = line_levels(writes, base, pins)
+    w = np.ascontiguousarray(np.asarray(writes, dtype=np.int64).reshape(-1, 3))
     with open(path, "w") as fh:
-        wave = Waveform(fh, pins)
-        wave.add(times, levels)
-        wave.close(max(int(end_ns), int(times[-1]) if len(times) else 0))
+        wave = Waveform(fh, pins, base)
+        wave.add(w)
+        wave.close(max(int(end_ns), int(w[-1, 0]) if len(w) else 0))
     return wave.changes
 
 
 class Waveform:
     """The VCD of the port's pins: pyvcd writes the header (the scope, a wire per pin,
-    their levels at 0 in $dumpvars), then the value changes go in bulk in the same
-    format, ``#time`` and ``0id`` / ``1id`` lines (a run has hundreds of thousands:
-    pyvcd's change() a call each was most of a --vcd run's time)."""
+    their levels at 0 in $dumpvars), then the value changes of the port's writes go in
+    the same format, ``#time`` and ``0id`` / ``1id`` lines, from one C pass over them
+    (csrc/hal/dk_vcd.c: a run has hundreds of thousands)."""
 
-    def __init__(self, fh, pins: Sequence[int]):
+    def __init__(self, fh, pins: Sequence[int], base: int, before: Tuple[int, int] = (0, 0)):
+        """``base``: the port's address (its data register; the control register is
+        base+2); ``before``: the data and control registers before the first write."""
         from vcd import VCDWriter
 
         self.fh = fh
+        regs, bits, inverts = pin_bits(pins)
         # scope_sep other than ".": the scope is the one named parport.0, as the HAL names it
         self.vcd = VCDWriter(fh, timescale="1 ns", date="", version="deltakins", scope_sep="/",
                              comment="parallel port output pins on the connector")
         wires = [self.vcd.register_var("parport.0", f"pin_{p:02d}_out", "wire", size=1, init=False)
                  for p in pins]
         self.vcd.flush()  # the header, and #0 with every wire low
-        self.ids = np.array([w.ident for w in wires], dtype=object)
-        # the line of each change, by level * wires + wire: "0id\n" or "1id\n"
-        self.lines = np.array([f"{level}{w.ident}\n" for level in "01" for w in wires],
-                              dtype=object)
-        self.levels = np.zeros(len(pins), dtype=bool)
-        self.last_ns = 0   # the last #time written
-        self.changes = 0
+        ids = [w.ident for w in wires]
+        # the C struct and the arrays it points to (kept alive with it)
+        self._arrays = (ffi.new("int32_t[]", regs or [0]), ffi.new("int32_t[]", bits or [0]),
+                        ffi.new("uint8_t[]", inverts or [0]),
+                        ffi.new("char[]", "".join(ids).encode("ascii")),
+                        ffi.new("int32_t[]", list(np.cumsum([len(i) for i in ids])) or [0]),
+                        ffi.new("uint8_t[]", max(len(pins), 1)))
+        reg, bit, invert, text, ends, levels = self._arrays
+        self._c = ffi.new("dk_vcd_wave *", {
+            "n_pins": len(pins), "reg": reg, "bit": bit, "invert": invert, "ids": text,
+            "id_end": ends, "data_address": base, "control_address": base + 2,
+            "data": before[0], "control": before[1], "levels": levels, "last_ns": 0})
 
-    def add(self, times: np.ndarray, levels: np.ndarray) -> None:
-        """Rows of pin levels (one per write, ``times`` ns in order): their changes."""
-        if not len(times):
-            return
-        times = np.asarray(times, dtype=np.int64)
-        if times[0] < self.last_ns or (np.diff(times) < 0).any():
+    @property
+    def changes(self) -> int:
+        return int(self._c.changes)
+
+    @property
+    def last_ns(self) -> int:
+        """The last #time written."""
+        return int(self._c.last_ns)
+
+    def add(self, writes: np.ndarray) -> None:
+        """The port's writes (rows of time ns, address, value, in time order): the
+        value changes they make."""
+        w = np.ascontiguousarray(writes, dtype=np.int64).reshape(-1, 3)
+        bound = lib.dk_vcd_bound(self._c, len(w))
+        if bound < 0:
+            raise ValueError(f"dk_vcd_bound refused {len(w)} writes")
+        out = np.empty(max(bound, 1), dtype=np.uint8)
+        n = lib.dk_vcd_changes(self._c, ffi.from_buffer("int64_t[]", w), len(w),
+                               ffi.from_buffer("char[]", out), bound)
+        if n == -lib.DK_VCD_NOT_IN_ORDER:
             raise ValueError("the port's writes are not in time order")
-        previous = np.vstack([self.levels[None, :], levels[:-1]])
-        rows, cols = np.nonzero(levels != previous)
-        self.levels = levels[-1].copy()
-        if not len(rows):
-            return
-        at = times[rows]
-        stamp = np.empty(len(at), dtype=bool)
-        stamp[0] = at[0] != self.last_ns
-        stamp[1:] = at[1:] != at[:-1]
-        # the text as pieces in order: "#", the time, "\n" before each change at a new
-        # time, then the change's line (no string made per change but the times)
-        values = self.lines[levels[rows, cols].astype(np.intp) * len(self.ids) + cols]
-        position = np.arange(len(at)) + 3 * np.cumsum(stamp)
-        pieces = np.empty(len(at) + 3 * int(stamp.sum()), dtype=object)
-        pieces[position] = values
-        first = position[stamp]
-        pieces[first - 3] = "#"
-        pieces[first - 2] = at[stamp].astype(str)
-        pieces[first - 1] = "\n"
-        self.fh.write("".join(pieces.tolist()))
-        self.last_ns = int(at[-1])
-        self.changes += len(rows)
+        if n < 0:
+            raise ValueError(f"dk_vcd_changes refused {len(w)} writes ({n})")
+        self.fh.write(out[:n].tobytes().decode("ascii"))
 
     def close(self, end_ns: int) -> None:
         """The end time (the run's last instant), and pyvcd's own close."""
         if end_ns > self.last_ns:
             self.fh.write(f"#{int(end_ns)}\n")
-            self.last_ns = int(end_ns)
+            self._c.last_ns = int(end_ns)
         self.vcd.close()
 
 
@@ -231,10 +221,9 @@ class VcdStream:
         self.port = hal.parports[0]
         self.base = self.port.regs.base
         self.pins = used_pins(hal)
-        self.registers = (0, 0)   # data and control before the writes still to come
         self.fh = open(path, "w")
         try:
-            self.wave = Waveform(self.fh, self.pins)
+            self.wave = Waveform(self.fh, self.pins, self.base)
         except BaseException:
             self.fh.close()
             raise
@@ -245,12 +234,8 @@ class VcdStream:
 
     def feed(self) -> None:
         w = np.asarray(self.port.regs.drain(), dtype=np.int64).reshape(-1, 3)
-        if not len(w):
-            return
-        times, levels = line_levels(w, self.base, self.pins, self.registers)
-        self.registers = (int(_held(w, self.base, self.registers[0])[-1]),
-                          int(_held(w, self.base + 2, self.registers[1])[-1]))
-        self.wave.add(times, levels)
+        if len(w):
+            self.wave.add(w)
 
     def close(self, end_ns: int) -> None:
         try:
