@@ -5,9 +5,9 @@ advances; and they are passed where a machine stands still or moves slowly."""
 import math
 
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import example, given, settings, strategies as st
 
-from deltakins._hal import ffi
+from deltakins._hal import ffi, lib
 from deltakins.hal import Halcmd
 
 OUTPUTS = {0: ("step", "dir"), 1: ("up", "down"), 2: ("phase-A", "phase-B")}
@@ -172,3 +172,79 @@ def test_a_moving_machine_runs_only_its_steps_ticks(maxaccel):
     ticks, steps = on.threads["base-thread"].ticks, on.pins["stepgen.0.counts"].value
     assert ticks == 25000 and steps > 500  # (one way: the counts are the steps)
     assert ticks - passed(on) <= 2 * steps + 20
+
+
+class _Channel:
+    """One stepgen channel as make-pulses sees it, in C structs of its own."""
+
+    def __init__(self, state: dict, step_type: int, enable: bool):
+        self.chan = ffi.new("dk_stepgen[]", 1)
+        lib.dk_stepgen_init_type(self.chan, ffi.NULL, step_type)
+        for name, value in state.items():
+            setattr(self.chan[0], name, value)
+        self.cells = {k: ffi.new("_Bool *", v) for k, v in
+                      (("enable", enable), ("step", self.chan[0].step), ("dir", self.chan[0].dir))}
+        self.pins = ffi.new("dk_stepgen_pins[]", 1)
+        for k, cell in self.cells.items():
+            setattr(self.pins[0], k, cell)
+        self.hal = ffi.new("dk_stepgen_hal *", {"n_channels": 1, "channels": self.chan,
+                                                "pins": self.pins, "pulse_pins_checked": 1})
+
+    def tick(self, now):
+        assert lib.dk_stepgen_make_pulses_funct(self.hal, now, PERIOD) == 0
+
+    def seen(self):
+        return (bytes(ffi.buffer(self.chan, ffi.sizeof("dk_stepgen"))),
+                self.cells["step"][0], self.cells["dir"][0])
+
+
+PERIOD = 20000
+ONE = 1 << lib.DK_STEPGEN_PICKOFF
+counts = st.integers(-3, 3)
+channel_state = st.fixed_dictionaries({
+    "accum": st.integers(-4 * ONE, 4 * ONE),
+    "addval": st.one_of(st.integers(-ONE // 3, ONE // 3), st.sampled_from([0, 1, -1, ONE - 1])),
+    "target_addval": st.one_of(st.integers(-ONE // 3, ONE // 3), st.just(0)),
+    "deltalim": st.one_of(st.integers(0, ONE // 50), st.integers(-ONE // 50, -1), st.just(0)),
+    # (a running step pulse, reversal wait or held accumulator is busy: mostly not)
+    "timer_step": st.sampled_from([0, 0, 0, 1, 2]), "timer_setup": st.sampled_from([0, 0, 0, 2]),
+    "hold_dds": st.sampled_from([0, 0, 0, 1]),
+    "timer_dir": counts.map(abs), "timer_reverse": counts.map(abs),
+    "curr_dir": st.sampled_from([-1, 0, 1]),
+    "step_len": st.integers(1, 3), "dir_hold": st.integers(0, 3), "dir_setup": st.integers(0, 3),
+})
+
+
+@settings(max_examples=400, deadline=None)
+@given(channel_state, st.sampled_from([0, 1, 2]), st.booleans(), st.integers(1, 60),
+       st.sampled_from(["kept", "at addval", "new"]), st.integers(-ONE // 3, ONE // 3))
+# (a negative deltalim, which update-freq never sets, moves even an addval at its
+# target: those ticks are not the accumulator's steady ones)
+@example(dict(accum=0, addval=1000, target_addval=1000, deltalim=-5, timer_step=0, timer_dir=0,
+              timer_reverse=0, timer_setup=0, hold_dds=0, curr_dir=1, step_len=1, dir_hold=1,
+              dir_setup=1), 0, True, 10, "at addval", 0)
+# (a ramp up, its dir-hold timer running from the last step)
+@example(dict(accum=ONE // 2, addval=ONE // 100, target_addval=ONE // 20, deltalim=ONE // 1000,
+              timer_step=0, timer_dir=2, timer_reverse=3, timer_setup=0, hold_dds=0, curr_dir=1,
+              step_len=1, dir_hold=1, dir_setup=1), 0, True, 40, "kept", 0)
+def test_a_channels_quiet_ticks_passed_are_its_ticks_run(state, step_type, enable, most,
+                                                         retarget, target):
+    # any state of a channel (timers running, a ramp either way, a negative deltalim, a
+    # held accumulator, the rawcount behind): the ticks its quiet hook says are quiet,
+    # passed at once and then run one by one, leave it byte for byte as running them all
+    run, passed = _Channel(state, step_type, enable), _Channel(state, step_type, enable)
+    for c in (run, passed):
+        c.tick(0)  # (a first tick: the pins and the rawcount as make-pulses leaves them)
+        # then, as update-freq between two base ticks, a target: the rate it has or another
+        if retarget != "kept":
+            c.chan[0].target_addval = c.chan[0].addval if retarget == "at addval" else target
+    q = lib.dk_stepgen_make_pulses_quiet(passed.hal, PERIOD, PERIOD, most)
+    assert q <= most
+    n = max(q, 0)
+    if n:
+        lib.dk_stepgen_make_pulses_pass(passed.hal, PERIOD, PERIOD, n)
+    for k in range(n, most):
+        passed.tick((k + 1) * PERIOD)
+    for k in range(most):
+        run.tick((k + 1) * PERIOD)
+    assert passed.seen() == run.seen()

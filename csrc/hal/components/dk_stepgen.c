@@ -522,7 +522,8 @@ static ptrdiff_t quiet_ticks(const dk_stepgen *sg, int enable, _Bool step, _Bool
         return 0;
     if (a >= ONE_COUNT || a <= -ONE_COUNT)
         return 0;  /* (more than a count a tick: not a rate stepgen makes) */
-    if (sg->target_addval != a)
+    if (sg->target_addval != a || sg->deltalim < 0)  /* (a negative deltalim moves even
+                                                          an addval at its target) */
         return ramp_quiet_ticks(sg, most);
     if (a == 0)
         return most;
@@ -562,7 +563,7 @@ void dk_stepgen_make_pulses_pass(void *arg, int64_t now_ns, int64_t period_ns, p
             sg->timer_reverse = sg->timer_reverse > n ? sg->timer_reverse - (int32_t)n : 0;
         if (!sg->enable)
             continue;
-        if (sg->target_addval == sg->addval) {
+        if (sg->target_addval == sg->addval && sg->deltalim >= 0) {
             sg->accum += (int64_t)n * sg->addval;
             continue;
         }
