@@ -46,7 +46,8 @@ class NumpyStream:
             tt, cc = t, cmd
         self.last = (float(tt[-1]), np.array(cc[-1]))
         if len(tt) >= 2:
-            dt = np.diff(tt)
+            with np.errstate(invalid="ignore"):  # (times of inf: inf - inf is NaN, kept out)
+                dt = np.diff(tt)
             keep = dt > 1e-12
             if keep.any():
                 with np.errstate(all="ignore"):
