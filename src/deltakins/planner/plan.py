@@ -47,12 +47,14 @@ def joint_paths(robot: Delta, pieces, step: float = STEP):
     for seg, s in pieces:
         h = step if seg.length > 10 * step else seg.length / 10
         steps.append(np.full(len(s), h))
-        triples.append((seg.at(s - h), seg.at(s), seg.at(s + h)))
+        # the three points of each grid point in one evaluation: s - h, s, s + h
+        triples.append(seg.at(np.concatenate((s - h, s, s + h))).reshape(3, len(s), -1))
     if not triples:
         return []
     h = np.concatenate(steps)[:, None]
-    pm, p0, pp = (np.concatenate([tr[k] for tr in triples]) for k in range(3))
-    tm, t0, tp = (robot.inverse(p) for p in (pm, p0, pp))
+    pm, p0, pp = np.concatenate(triples, axis=1)
+    # and the inverse kinematics of all of them in one call
+    tm, t0, tp = robot.inverse(np.concatenate((pm, p0, pp))).reshape(3, len(p0), -1)
     dtheta = (tp - tm) / (2 * h)
     ddtheta = (tp - 2 * t0 + tm) / (h * h)
     curvature = np.linalg.norm((pp - 2 * p0 + pm)[:, :3], axis=1) / (h[:, 0] * h[:, 0])
