@@ -27,6 +27,10 @@ from .._planner import ffi, lib
 from ..records import record
 
 POLYGON = 16  # sides of the tool-acceleration polygon (inscribed: at most 2 % conservative)
+# its sides' directions and the apothem of a unit polygon, worked out once
+_POLYGON_PHI = 2 * math.pi * np.arange(POLYGON) / POLYGON
+_POLYGON_COS, _POLYGON_SIN = np.cos(_POLYGON_PHI), np.sin(_POLYGON_PHI)
+_APOTHEM = math.cos(math.pi / POLYGON)
 
 
 @record(frozen=True)
@@ -85,21 +89,20 @@ def path_constraints(dtheta: np.ndarray, ddtheta: np.ndarray, curvature: np.ndar
     n, joints = dtheta.shape
     v = np.asarray(limits.joint_velocity, float)[:joints]
     acc = np.asarray(limits.joint_acceleration, float)[:joints]
+    speed_of = np.abs(dtheta)
     with np.errstate(divide="ignore"):
-        x_joint = np.min(np.where(np.abs(dtheta) > 0, (v / np.abs(dtheta)) ** 2, np.inf), axis=1)
+        x_joint = np.min(np.where(speed_of > 0, (v / speed_of) ** 2, np.inf), axis=1)
     cap = min(speed, limits.linear_velocity)
     x_max = np.minimum(x_joint, cap * cap)
     rows_a = [dtheta, -dtheta]
     rows_b = [ddtheta, -ddtheta]
-    rows_c = [np.broadcast_to(acc, (n, joints)), np.broadcast_to(acc, (n, joints))]
+    row_c = [acc, acc]  # (the same bounds at every point: one row, repeated)
     if math.isfinite(limits.linear_acceleration):
-        phi = 2 * math.pi * np.arange(POLYGON) / POLYGON
-        apothem = limits.linear_acceleration * math.cos(math.pi / POLYGON)
-        rows_a.append(np.broadcast_to(np.cos(phi), (n, POLYGON)))
-        rows_b.append(np.sin(phi)[None, :] * curvature[:, None])
-        rows_c.append(np.full((n, POLYGON), apothem))
+        rows_a.append(np.broadcast_to(_POLYGON_COS, (n, POLYGON)))
+        rows_b.append(_POLYGON_SIN[None, :] * curvature[:, None])
+        row_c.append(np.full(POLYGON, limits.linear_acceleration * _APOTHEM))
     return Constraints(np.concatenate(rows_a, axis=1), np.concatenate(rows_b, axis=1),
-                       np.concatenate(rows_c, axis=1), x_max)
+                       np.tile(np.concatenate(row_c), (n, 1)), x_max)
 
 
 def topp(s: np.ndarray, cons: Constraints, x_start: float = 0.0, x_end: float = 0.0) -> np.ndarray:
