@@ -27,6 +27,16 @@ CONTROL_PINS = (1, 14, 16, 17)           # bits 0-3 of base+2
 STATUS_INVERTED = {11}                   # the hardware inverts these lines
 CONTROL_INVERTED = {1, 14, 17}
 MODES = ("out", "in", "x")
+
+
+def output_line(pin: int) -> Optional[Tuple[int, int, bool]]:
+    """An output pin's register (0: data at base+0, 1: control at base+2), its bit
+    there, and whether the hardware inverts it; None for a pin that is no output line."""
+    if pin in DATA_PINS:
+        return 0, DATA_PINS.index(pin), False
+    if pin in CONTROL_PINS:
+        return 1, CONTROL_PINS.index(pin), pin in CONTROL_INVERTED
+    return None
 MAX_PORTS = 8                            # LinuxCNC's hal_parport's
 
 
@@ -165,11 +175,11 @@ class PortRegisters:
 
     def level(self, pin: int) -> bool:
         """The level on a connector pin now (outputs from the registers)."""
-        if pin in DATA_PINS:
-            return bool(self.data >> DATA_PINS.index(pin) & 1)
-        if pin in CONTROL_PINS:
-            return bool(self.control >> CONTROL_PINS.index(pin) & 1) != (pin in CONTROL_INVERTED)
-        return bool(self.port.levels[pin - 1])
+        line = output_line(pin)
+        if line is None:
+            return bool(self.port.levels[pin - 1])
+        register, bit, inverted = line
+        return bool((self.control if register else self.data) >> bit & 1) != inverted
 
 
 def parse_cfg(cfg: str) -> List[Tuple[int, str]]:
@@ -283,7 +293,8 @@ def _replan(ports: List[Parport]) -> None:
 
 def _word_bit(pin: int) -> int:
     """A connector pin's bit in the two output registers' word (csrc/hal/components/dk_parport.h)."""
-    return DATA_PINS.index(pin) if pin in DATA_PINS else 8 + CONTROL_PINS.index(pin)
+    register, bit, _ = output_line(pin)
+    return 8 * register + bit
 
 
 def load(hal: Hal, options: Dict[str, str]) -> List[Parport]:

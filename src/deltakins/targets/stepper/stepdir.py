@@ -11,7 +11,7 @@ import numpy as np
 
 from ...config import ConfigError, Ini
 from ...hal.core import Hal
-from .parport import CONTROL_INVERTED, CONTROL_PINS, DATA_PINS
+from .parport import output_line
 from ..._hal import ffi, lib
 from ...records import record
 
@@ -105,18 +105,14 @@ def _stepspace(hal: Hal, channel: int) -> int:
 
 def pin_bits(pins: Sequence[int]) -> Tuple[List[int], List[int], List[int]]:
     """Each output pin's register (0 data, 1 control), bit there, and the hardware's
-    inversion: data pins 2-9 are bits 0-7 of base+0, control pins 1, 14, 16, 17 bits
-    0-3 of base+2, 1, 14 and 17 inverted."""
-    regs, bits, inverts = [], [], []
+    inversion (parport.output_line), as three lists."""
+    lines = []
     for pin in pins:
-        if pin in DATA_PINS:
-            regs.append(0), bits.append(DATA_PINS.index(pin)), inverts.append(0)
-        elif pin in CONTROL_PINS:
-            regs.append(1), bits.append(CONTROL_PINS.index(pin))
-            inverts.append(int(pin in CONTROL_INVERTED))
-        else:
+        line = output_line(pin)
+        if line is None:
             raise ValueError(f"pin {pin} is not an output line of the port")
-    return regs, bits, inverts
+        lines.append(line)
+    return ([r for r, _, _ in lines], [b for _, b, _ in lines], [int(i) for _, _, i in lines])
 
 
 def used_pins(hal: Hal) -> List[int]:
@@ -139,7 +135,7 @@ def require_pyvcd() -> None:
 def write_vcd(path: str, writes, base: int, pins: Sequence[int], end_ns: int) -> int:
     """The port's output pins as an IEEE 1364 VCD (timescale 1 ns, scope parport.0, a
     1-bit wire pin_NN_out each, time 0 = the run's t = 0); returns the changes written."""
-    w = np.ascontiguousarray(np.asarray(writes, dtype=np.int64).reshape(-1, 3))
+    w = np.asarray(writes, dtype=np.int64).reshape(-1, 3)
     with open(path, "w") as fh:
         wave = Waveform(fh, pins, base)
         wave.add(w)
