@@ -3,9 +3,10 @@
 ``dataclasses.dataclass`` compiles each method it writes with its own ``exec``
 (``__init__``, ``__repr__``, ``__eq__``, and for a frozen class ``__setattr__``,
 ``__delattr__`` and ``__hash__``): 0.4-1 ms a class on Python 3.11, about 25 ms of
-every command's start-up over the package's classes.  :func:`record` lets dataclasses
-read the fields (so that ``fields``, ``replace``, ``asdict`` and ``is_dataclass`` work
-as on any dataclass), compiles ``__init__`` alone (it runs for every segment and block,
+every command's start-up over the package's classes.  :func:`record` reads the fields
+as dataclasses does, and sets them as it sets them (so that ``fields``, ``replace``,
+``asdict`` and ``is_dataclass`` work as on any dataclass; a class out of the ordinary
+goes to dataclasses itself: :func:`_collect_fields`), compiles ``__init__`` alone (it runs for every segment and block,
 so it is written out as dataclasses writes it), and gives the other methods as
 functions shared by every record, reading the fields at call time.  The compiled
 ``__init__`` code is kept beside the package's bytecode for the next process
@@ -53,7 +54,7 @@ def _make(cls, frozen: bool):
     _refuse_unsupported(cls, frozen)
     if not own.get("__doc__"):  # (dataclasses would make one from a signature not yet there)
         cls.__doc__ = "?"
-    cls = dataclasses.dataclass(cls, init=False, repr=False, eq=False)
+    cls = _collect_fields(cls)
     fields = dataclasses.fields(cls)
     if "__init__" not in own:
         _check_order(fields)  # (refused where the class is made, as dataclasses does)
@@ -73,6 +74,86 @@ def _make(cls, frozen: bool):
     if not own.get("__doc__"):  # dataclasses' own: the signature (inspect: ~0.3 ms)
         cls.__doc__ = cls.__name__ + str(inspect.signature(cls)).replace(" -> None", "")
     return cls
+
+
+def _as_dataclasses_does(cls):
+    """The fields read by dataclasses itself: a class the quick reading leaves to it."""
+    return dataclasses.dataclass(cls, init=False, repr=False, eq=False)
+
+
+#: a class as dataclasses leaves a record with no fields: the parameters every record
+#: gets, and whether this Python's dataclasses sets __match_args__
+_TEMPLATE = _as_dataclasses_does(type("_Template", (), {"__doc__": "?"}))
+#: the quick reading: on the Pythons whose dataclasses it follows (3.14 reads
+#: annotations otherwise), else every class goes to dataclasses
+_QUICK = sys.version_info[:2] <= (3, 13) and all(
+    hasattr(dataclasses, name) for name in ("_FIELD", "_FIELD_CLASSVAR", "_FIELD_INITVAR"))
+_KW_ONLY_FIELDS = "kw_only" in dataclasses.Field.__slots__
+_MATCH_ARGS = "__match_args__" in _TEMPLATE.__dict__
+
+
+def _collect_fields(cls):
+    """The fields, as ``dataclasses.dataclass(cls, init=False, repr=False, eq=False)``
+    sets them (``__dataclass_fields__``, ``__dataclass_params__``, ``__match_args__``,
+    the class attributes of field() defaults), for a plain class: string annotations
+    (``from __future__ import annotations``) that name no ClassVar, InitVar or
+    KW_ONLY, hashable defaults, no __slots__, no metaclass.  dataclasses tests each
+    string annotation against those three with a regex and module lookups: about half
+    of the 60-90 us a record took to make, over the 40-odd a run makes.  Any other
+    class goes to dataclasses itself (``tests/package/test_records.py`` checks that the
+    two agree on every record of the package)."""
+    annotations = cls.__dict__.get("__annotations__", {})
+    if not _quick_reading_takes(cls, annotations):
+        return _as_dataclasses_does(cls)
+    fields = {}
+    for base in cls.__mro__[-1:0:-1]:
+        fields.update((f.name, f) for f in getattr(base, "__dataclass_fields__", {}).values())
+    own = []
+    for name, kind in annotations.items():
+        default = getattr(cls, name, MISSING)
+        f = default if isinstance(default, dataclasses.Field) else dataclasses.field(default=default)
+        f.name, f.type, f._field_type = name, kind, dataclasses._FIELD
+        if _KW_ONLY_FIELDS and f.kw_only is MISSING:
+            f.kw_only = False
+        own.append(f)
+    for f in own:
+        fields[f.name] = f
+        if isinstance(getattr(cls, f.name, None), dataclasses.Field):
+            if f.default is MISSING:
+                delattr(cls, f.name)
+            else:
+                setattr(cls, f.name, f.default)
+    cls.__dataclass_params__ = _TEMPLATE.__dataclass_params__
+    cls.__dataclass_fields__ = fields
+    if _MATCH_ARGS and "__match_args__" not in cls.__dict__:
+        cls.__match_args__ = tuple(f.name for f in fields.values() if f._field_type is
+                                   dataclasses._FIELD and f.init and not getattr(f, "kw_only", False))
+    return cls
+
+
+def _quick_reading_takes(cls, annotations: dict) -> bool:
+    if not _QUICK or type(cls) is not type or "__slots__" in cls.__dict__:
+        return False
+    for base in cls.__mro__[1:-1]:  # (bases: records, or plain classes with no fields)
+        found = base.__dict__.get("__dataclass_fields__")
+        if found is None:
+            if "__annotations__" in base.__dict__ or "__slots__" in base.__dict__:
+                return False
+        elif any(f._field_type is not dataclasses._FIELD for f in found.values()):
+            return False
+    for name, value in cls.__dict__.items():
+        if isinstance(value, dataclasses.Field) and name not in annotations:
+            return False  # (dataclasses' error: a field with no annotation)
+    for name, kind in annotations.items():
+        if not isinstance(kind, str) or any(w in kind for w in ("ClassVar", "InitVar", "KW_ONLY")):
+            return False
+        default = getattr(cls, name, MISSING)
+        if isinstance(default, dataclasses.Field):
+            default = default.default
+        if default is not MISSING and (type(default).__hash__ is None
+                                       or isinstance(default, (list, dict, set))):
+            return False  # (dataclasses' error: a mutable default)
+    return True
 
 
 def _refuse_unsupported(cls, frozen: bool) -> None:

@@ -1,4 +1,5 @@
 """The deltakins command: ik and fk, exit codes 0 / 1 / 2 per the contract."""
+import os
 import subprocess
 import sys
 
@@ -231,3 +232,55 @@ def test_an_interrupt_says_which_outputs_it_kept_and_which_were_written(tmp_path
     said = _kept(args, before)
     assert f"{kept} kept as it was" in said and f"{missing} not written" in said
     assert f"{replaced} written (complete" in said and f"{os.devnull} kept as it was" in said
+
+
+WIDTH = ("import os, shutil, sys\n"
+         "from deltakins.cli.parser import help_width\n"
+         "print(help_width(), shutil.get_terminal_size().columns - 2)\n")
+
+
+@pytest.mark.parametrize("columns", [None, "100", "abc", "-5", "0", " 90", "1"])
+@pytest.mark.parametrize("tty", [False, True])
+def test_the_help_width_is_argparse_s_own(columns, tty):
+    """help_width works out what argparse gets from shutil (COLUMNS, else the terminal
+    of stdout, else 80), without importing it: on a pipe and on a 57-column terminal."""
+    import fcntl
+    import os
+    import pty
+    import struct
+    import termios
+
+    env = {k: v for k, v in os.environ.items() if k != "COLUMNS"}
+    if columns is not None:
+        env["COLUMNS"] = columns
+    if not tty:
+        out = subprocess.run([sys.executable, "-c", WIDTH], env=env, capture_output=True,
+                             text=True, timeout=60).stdout
+    else:
+        parent, child = pty.openpty()
+        fcntl.ioctl(child, termios.TIOCSWINSZ, struct.pack("HHHH", 24, 57, 0, 0))
+        p = subprocess.run([sys.executable, "-c", WIDTH], env=env, stdout=child,
+                           stderr=subprocess.PIPE, timeout=60)
+        os.close(child)
+        out = os.read(parent, 1000).decode()
+        os.close(parent)
+        assert p.returncode == 0, p.stderr
+    ours, shutils = out.split()
+    assert ours == shutils
+    if tty and columns in (None, "abc", "-5", "0"):
+        assert ours == "55"  # (the terminal's, not the fallback's)
+
+
+def test_a_run_s_parsers_do_not_import_shutil(tmp_path):
+    """The command's parser and the virtual robot's (a user component of every shipped
+    config) format help at argparse's width without shutil, which brings zlib, bz2
+    and lzma: milliseconds of every start-up."""
+    code = ("import sys\n"
+            "from deltakins.cli import main\n"
+            "status = main(['run', 'gcode/standard_cycle.ngc', '--config', 'configs/sim.ini'])\n"
+            "print(status, 'shutil' in sys.modules)\n")
+    out = subprocess.run([sys.executable, "-S", "-c", code], capture_output=True, text=True,
+                         timeout=120, cwd=ROOT,
+                         env={**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)})
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split()[-2:] == ["0", "False"]

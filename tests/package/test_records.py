@@ -9,6 +9,7 @@ import inspect
 import os
 import pathlib
 import textwrap
+import typing  # (test_classes_the_quick_reading_leaves_to_dataclasses: its ClassVar)
 
 import pytest
 from hypothesis import given, settings, strategies as st
@@ -416,3 +417,66 @@ def test_no_cache_is_written_without_bytecode_writing(tmp_path):
     assert _compiles(tmp_path, SOURCES[0], write=False) == 1
     assert list(tmp_path.iterdir()) == []
     assert _compiles(tmp_path, SOURCES[0], write=False) == 1
+
+
+DESCRIBE = r"""
+import importlib, json, pkgutil, re, sys
+import deltakins, deltakins.records as records
+if sys.argv[1] == "dataclasses":
+    records._collect_fields = records._as_dataclasses_does
+found = {}
+for info in pkgutil.walk_packages(deltakins.__path__, "deltakins."):
+    if info.name.endswith(("__main__", "_build_ffi")):
+        continue
+    try:
+        module = importlib.import_module(info.name)
+    except ImportError:  # (an extra this environment does not have)
+        continue
+    for cls in list(vars(module).values()):
+        if isinstance(cls, type) and "__record_frozen__" in cls.__dict__ and cls.__module__ == info.name:
+            at = lambda v: re.sub(r" at 0x[0-9a-f]+", "", repr(v))
+            found[f"{cls.__module__}.{cls.__qualname__}"] = [
+                [at(f) for f in cls.__dataclass_fields__.values()],
+                repr(cls.__dataclass_params__), list(getattr(cls, "__match_args__", ["-"])),
+                list(cls.__dict__), {n: at(cls.__dict__.get(n, "<none>")) for n in cls.__dataclass_fields__}]
+print(json.dumps(found))
+"""
+
+
+def test_the_quick_field_reading_is_dataclasses_on_every_record_of_the_package():
+    """records reads a plain class's fields itself, not through dataclasses (half of
+    a record's cost to make): on every record of the package, what it sets (the
+    fields with all their settings, the parameters, __match_args__, the class
+    attributes and their order) is what dataclasses sets."""
+    import json
+    import subprocess
+    import sys
+
+    def described(how):
+        out = subprocess.run([sys.executable, "-c", DESCRIBE, how], capture_output=True,
+                             text=True, check=True).stdout
+        return json.loads(out)
+
+    quick, theirs = described("quick"), described("dataclasses")
+    assert len(quick) >= 60  # (the package's records, all of them imported)
+    assert quick == theirs
+
+
+def test_classes_the_quick_reading_leaves_to_dataclasses():
+    """ClassVar, a mutable default and a field without annotation: dataclasses' own
+    reading, its results and its errors."""
+    # (a string annotation: dataclasses finds typing in the class's module, this one)
+    ns = {"record": record, "field": dataclasses.field, "__name__": __name__}
+    assert typing.ClassVar
+    exec(textwrap.dedent('''
+        @record
+        class C:
+            """A ClassVar is no field."""
+            a: int
+            k: typing.ClassVar[int] = 3
+    '''), ns)
+    assert [f.name for f in dataclasses.fields(ns["C"])] == ["a"] and ns["C"].k == 3
+    for body, message in [("a: list = []", "mutable default"),
+                          ("a = field(default=1)", "is a field but has no type annotation")]:
+        with pytest.raises((ValueError, TypeError), match=message):
+            exec(f"@record\nclass D:\n    '''d'''\n    {body}\n", dict(ns))

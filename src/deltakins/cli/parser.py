@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import re
 import sys
 from typing import Callable, List, Optional
@@ -18,7 +19,16 @@ from typing import Callable, List, Optional
 from .. import __version__, limits
 
 
-class _Help(argparse.HelpFormatter):
+class HelpFormatter(argparse.HelpFormatter):
+    """argparse's help formatter, its width worked out without importing shutil (see
+    help_width): the package's parsers' (the command's, the user components')."""
+
+    def __init__(self, prog, indent_increment=2, max_help_position=24, width=None):
+        super().__init__(prog, indent_increment, max_help_position,
+                         help_width() if width is None else width)
+
+
+class _Help(HelpFormatter):
     """argparse's help, with a subcommand's own words for the --config it shares."""
 
     config_help: Optional[str] = None
@@ -48,6 +58,25 @@ class _Parser(argparse.ArgumentParser):
 
         self.print_usage(sys.stderr)
         self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message}\n")
+
+
+def help_width() -> int:
+    """The width argparse wraps help to: ``shutil.get_terminal_size().columns - 2``,
+    worked out as shutil does (COLUMNS, else the terminal of stdout, else 80) without
+    importing it.  argparse makes a formatter for every add_argument, and shutil brings
+    zlib, bz2 and lzma with it: 2-3 ms of every command's start-up (and of the virtual
+    robot's, a user component every shipped config loads)."""
+    try:
+        columns = int(os.environ["COLUMNS"])
+    except (KeyError, ValueError):
+        columns = 0
+    if columns <= 0:
+        try:
+            columns = os.get_terminal_size(sys.__stdout__.fileno()).columns
+        except (AttributeError, ValueError, OSError):
+            columns = 0
+        columns = columns or 80
+    return columns - 2
 
 
 def _number(text: str) -> float:
@@ -150,7 +179,7 @@ def _command(module: str, name: str, needs: tuple = ()) -> Callable[[argparse.Na
 def _config_parent() -> argparse.ArgumentParser:
     """The parent parser of ``--config``, the machine's INI, that most subcommands take;
     its help is theirs, but where a subcommand gives its own (``config_help=``)."""
-    shared = argparse.ArgumentParser(add_help=False)
+    shared = argparse.ArgumentParser(add_help=False, formatter_class=HelpFormatter)
     shared.add_argument("--config", metavar="INI", help="machine config (default: configs/sim.ini)")
     return shared
 

@@ -27,11 +27,13 @@ import time
 
 import hal
 
+from ...cli.parser import HelpFormatter
+
 PINS = 13  # the sampler's columns after the sample number
 
 
 def main(argv=None) -> None:
-    ap = argparse.ArgumentParser(prog="vrobot")
+    ap = argparse.ArgumentParser(prog="vrobot", formatter_class=HelpFormatter)
     ap.add_argument("--sampler", type=int, default=0)
     ap.add_argument("--every", type=float, default=None)
     args = ap.parse_args(argv)
