@@ -90,6 +90,7 @@ _QUICK = sys.version_info[:2] <= (3, 13) and all(
     hasattr(dataclasses, name) for name in ("_FIELD", "_FIELD_CLASSVAR", "_FIELD_INITVAR"))
 _KW_ONLY_FIELDS = "kw_only" in dataclasses.Field.__slots__
 _MATCH_ARGS = "__match_args__" in _TEMPLATE.__dict__
+_REPLACE = _TEMPLATE.__dict__.get("__replace__")
 
 
 def _collect_fields(cls):
@@ -125,6 +126,8 @@ def _collect_fields(cls):
                 setattr(cls, f.name, f.default)
     cls.__dataclass_params__ = _TEMPLATE.__dataclass_params__
     cls.__dataclass_fields__ = fields
+    if _REPLACE is not None and "__replace__" not in cls.__dict__:  # (3.13: copy.replace)
+        cls.__replace__ = _REPLACE
     if _MATCH_ARGS and "__match_args__" not in cls.__dict__:
         cls.__match_args__ = tuple(f.name for f in fields.values() if f._field_type is
                                    dataclasses._FIELD and f.init and not getattr(f, "kw_only", False))

@@ -480,3 +480,63 @@ def test_classes_the_quick_reading_leaves_to_dataclasses():
                           ("a = field(default=1)", "is a field but has no type annotation")]:
         with pytest.raises((ValueError, TypeError), match=message):
             exec(f"@record\nclass D:\n    '''d'''\n    {body}\n", dict(ns))
+
+
+ODD_BODIES = ['''
+class C:
+    """d"""
+    a: int
+    b: int = field(default=0, repr=False)
+    c: int = field(default=0, compare=False)
+    d: int = field(default=9, init=False)
+    e: dict = field(default_factory=dict, init=False)
+    f: int = field(default=1, hash=False, metadata={"x": 1})
+''', '''
+class B:
+    """base"""
+    a: int
+    b: str = "x"
+B = DEC(B)
+class C(B):
+    """a child that gives a base field another default"""
+    c: float = 1.0
+    b: str = "y"
+''', '''
+class P:
+    x = 3
+class C(P):
+    """a default from a plain base class's attribute"""
+    x: int
+    y: tuple = (1, 2)
+''', '''
+class C:
+    """no fields"""
+    def f(self):
+        return 1
+''', '''
+class C:
+    """its own __match_args__"""
+    __match_args__ = ("b",)
+    a: int
+    b: int = 2
+''']
+
+
+@pytest.mark.parametrize("body", ODD_BODIES)
+def test_the_quick_field_reading_is_dataclasses_on_assorted_classes(body):
+    """The same, on class bodies the package's records may not have (on this Python:
+    the reading follows each version's dataclasses, 3.9 to 3.13)."""
+    import re
+
+    import deltakins.records as records
+
+    def described(how):
+        ns = {"DEC": how, "field": dataclasses.field, "__name__": __name__}
+        exec(textwrap.dedent(body), ns)
+        cls = how(ns["C"])
+        at = lambda v: re.sub(r" at 0x[0-9a-f]+", "", repr(v))  # noqa: E731
+        return ([at(f) for f in cls.__dataclass_fields__.values()],
+                repr(cls.__dataclass_params__), getattr(cls, "__match_args__", "-"),
+                list(cls.__dict__), {n: at(cls.__dict__.get(n)) for n in cls.__dataclass_fields__})
+
+    assert described(records._collect_fields) == described(records._as_dataclasses_does)
