@@ -4,6 +4,7 @@ import subprocess
 import sys
 
 import pytest
+from hypothesis import example, given, settings, strategies as st
 from support import ROOT
 
 import deltakins as dk
@@ -149,8 +150,11 @@ def test_a_named_subcommand_builds_only_its_parser(monkeypatch):
         built.append(kwargs.get("prog"))
         real(self, *args, **kwargs)
     monkeypatch.setattr(cli._Parser, "__init__", note)
-    cli._parse(["run", "x.ngc"])
+    cli._parse(["run", "x.ngc", "--conf", "c.ini"])  # (an abbreviation: argparse's to read)
     assert len(built) == 2  # deltakins and deltakins run, not the other subcommands
+    built.clear()
+    cli._parse(["run", "x.ngc", "--config", "c.ini"])  # (read without argparse: .argv)
+    assert built == []
 
 
 @pytest.mark.parametrize("preset, numpy_first, expected", [
@@ -271,16 +275,106 @@ def test_the_help_width_is_argparse_s_own(columns, tty):
         assert ours == "55"  # (the terminal's, not the fallback's)
 
 
-def test_a_run_s_parsers_do_not_import_shutil(tmp_path):
-    """The command's parser and the virtual robot's (a user component of every shipped
-    config) format help at argparse's width without shutil, which brings zlib, bz2
-    and lzma: milliseconds of every start-up."""
-    code = ("import sys\n"
+START_UP = ("import sys\n"
             "from deltakins.cli import main\n"
-            "status = main(['run', 'gcode/standard_cycle.ngc', '--config', 'configs/sim.ini'])\n"
-            "print(status, 'shutil' in sys.modules)\n")
-    out = subprocess.run([sys.executable, "-S", "-c", code], capture_output=True, text=True,
-                         timeout=120, cwd=ROOT,
+            "status = main({argv!r})\n"
+            "print(status, *[m in sys.modules for m in ('argparse', 'gettext', 'locale', "
+            "'shutil')])\n")
+
+
+@pytest.mark.parametrize("argv, argparse_too", [
+    (["run", "gcode/standard_cycle.ngc", "--config", "configs/sim.ini"], False),
+    (["run", "gcode/standard_cycle.ngc", "--config=configs/parport.ini"], False),
+    (["check", "gcode/standard_cycle.ngc"], False),
+    (["run", "gcode/standard_cycle.ngc", "--conf", "configs/sim.ini"], True),
+])
+def test_an_everyday_command_line_starts_without_argparse(argv, argparse_too):
+    """deltakins run and check, written out in full, are read without argparse (its
+    gettext lookups and the locale module they import), and the virtual robot (a user
+    component of both shipped configs) reads its empty arguments so too; where
+    argparse reads the line (an abbreviation), its help width still needs no shutil
+    (which brings zlib, bz2 and lzma): milliseconds of every start-up."""
+    out = subprocess.run([sys.executable, "-S", "-c", START_UP.format(argv=argv)],
+                         capture_output=True, text=True, timeout=120, cwd=ROOT,
                          env={**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)})
     assert out.returncode == 0, out.stderr
-    assert out.stdout.split()[-2:] == ["0", "False"]
+    assert out.stdout.split()[-5:] == ["0", *[str(argparse_too)] * 3, "False"]
+
+
+def _full(argv):
+    """What the full parser makes of argv: its namespace's items, or how it exits."""
+    import contextlib
+    import io
+
+    from deltakins import cli
+    try:
+        with contextlib.redirect_stderr(io.StringIO()), contextlib.redirect_stdout(io.StringIO()):
+            return ("ns", vars(cli.build_parser().parse_args(argv)))
+    except SystemExit as exc:
+        return ("exit", exc.code)
+
+
+WORDS = ["x.ngc", "y.ngc", "", "-", "--", "-x", "--config", "--config=", "--config=c.ini",
+         "--config=-c", "c.ini", "--trace", "t.csv", "--vcd", "--vcd=v.vcd", "--rrd", "--viewer",
+         "--viewer=1", "--realtime", "--max-lines", "--max-lines=0", "--max-lines=7", "3", "-3",
+         "+4", "1_0", " 5", "--conf", "--help", "-h", "--max-lines=x", "a b", "-1e3", "--bogus"]
+
+
+#: the options' usual words, most of a line's
+USUAL = ["--config", "c.ini", "--trace", "t.csv", "--vcd", "v.vcd", "--viewer", "--realtime",
+         "--max-lines", "7", "--rrd", "r.rrd", "--config=c.ini"]
+
+
+@settings(max_examples=500, deadline=None)
+@given(command=st.sampled_from(["run", "check"]),
+       words=st.lists(st.one_of(st.sampled_from(USUAL), st.sampled_from(WORDS)), max_size=7),
+       program=st.one_of(st.none(), st.integers(0, 7)))
+@example(command="run", words=["--viewer=1"], program=0)
+@example(command="run", words=["--config", "-c"], program=0)
+@example(command="run", words=["--config", "-5"], program=0)
+@example(command="run", words=["--max-lines=0"], program=0)
+@example(command="run", words=["--max-lines", "1_0"], program=0)
+@example(command="run", words=["-"], program=0)
+@example(command="run", words=["--", "y.ngc"], program=None)
+@example(command="run", words=["--config="], program=1)
+@example(command="check", words=["--viewer"], program=0)
+def test_the_direct_reading_is_the_full_parser_s(command, words, program):
+    """.argv reads what it reads as argparse does (the same namespace, the same
+    function), and leaves to argparse every line argparse would refuse or read
+    otherwise."""
+    from deltakins.cli.argv import direct
+    if program is not None:  # (the program, somewhere among the options)
+        words = words[:program] + ["x.ngc"] + words[program:]
+    argv = [command, *words]
+    found = direct(argv)
+    if found is not None:
+        assert _full(argv) == ("ns", vars(found))
+
+
+def test_the_direct_reading_takes_the_options_build_parser_declares():
+    """.argv's options of run and check are the subcommands' in build_parser: the same
+    names, defaults, flags, and each value read by the same type."""
+    import argparse
+
+    from deltakins import cli
+    from deltakins.cli.argv import SPECS
+    sub = next(a for a in cli.build_parser()._actions if isinstance(a, argparse._SubParsersAction))
+    for command, (func, positional, valued, flags) in SPECS.items():
+        actions = [a for a in sub.choices[command]._actions if a.dest != "help"]
+        declared = {a.option_strings[-1] if a.option_strings else a.dest:
+                    (a.dest, a.default, isinstance(a, argparse._StoreTrueAction), a.nargs)
+                    for a in actions}
+        ours = {positional: (positional, None, False, None),
+                **{o: (o[2:].replace("-", "_"), None, False, None) for o in valued},
+                **{f: (f[2:].replace("-", "_"), False, True, 0) for f in flags}}
+        assert declared == ours, command
+        assert sub.choices[command].get_default("func") is func
+        for a in actions:  # each value read as argparse's type reads it
+            if a.option_strings and a.option_strings[-1] in valued and a.type is not None:
+                ours_read = valued[a.option_strings[-1]]
+                for text in ["7", "0", "-2", "x", "1_0", " 5", "+4", "1e3"]:
+                    try:
+                        theirs = a.type(text)
+                    except argparse.ArgumentTypeError:
+                        theirs = None
+                    assert ours_read(text) == theirs, (command, a.dest, text)

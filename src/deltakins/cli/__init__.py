@@ -13,7 +13,7 @@ import stat
 import sys
 from typing import List, Optional
 
-from .parser import COMMANDS, _Parser, _parse, build_parser
+from .argv import COMMANDS, direct
 
 # what callers take from deltakins.cli: the command, its parser (and _Parser: tests/cli/test_cli.py),
 # its exit statuses
@@ -21,6 +21,25 @@ __all__ = ["main", "build_parser", "COMMANDS", "_Parser", "Interrupted", "OUTPUT
            "EXIT_OK", "EXIT_REFUSED", "EXIT_BAD_INPUT"]
 
 EXIT_OK, EXIT_REFUSED, EXIT_BAD_INPUT = 0, 1, 2
+
+
+def __getattr__(name: str):
+    """build_parser and _Parser, from .parser when first asked for: a command line that
+    .argv reads (deltakins run FILE.ngc ...) imports no argparse."""
+    if name in ("build_parser", "_Parser"):
+        from . import parser
+        return getattr(parser, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def _parse(argv: List[str]):
+    """The command line's namespace: read directly where it is one of the everyday
+    forms (.argv), else by argparse (.parser), which words every error."""
+    found = direct(argv)
+    if found is not None:
+        return found
+    from .parser import _parse as parse
+    return parse(argv)
 
 
 class Interrupted(BaseException):

@@ -14,9 +14,10 @@ import math
 import os
 import re
 import sys
-from typing import Callable, List, Optional
+from typing import List, Optional
 
 from .. import __version__, limits
+from .argv import CHECK, COMMANDS, RUN, _command
 
 
 class HelpFormatter(argparse.HelpFormatter):
@@ -118,11 +119,6 @@ def _max_lines(p: argparse.ArgumentParser) -> None:
                         f"config's [RS274NGC]MAX_EXECUTED_LINES, else {limits.MAX_EXECUTED_LINES:,})")
 
 
-#: the subcommands, as build_parser adds them (tests/cli/test_cli.py checks the two agree)
-COMMANDS = ("ik", "fk", "canon", "check", "preview", "hal", "run", "latency-test", "calibrate",
-            "simulate-measurements", "workspace", "design", "linuxcnc")
-
-
 class _Fallback(Exception):
     """A command line the one-subcommand parser does not take as it is: the full
     parser parses it again (and words any error, as always)."""
@@ -155,25 +151,6 @@ class _OnlyOne:
 
     def add_parser(self, name, **kwargs):
         return self._action.add_parser(name, **kwargs) if name == self._name else _Skipped()
-
-
-def _command(module: str, name: str, needs: tuple = ()) -> Callable[[argparse.Namespace], int]:
-    """The subcommand function ``name`` of this package's ``module``, imported when it is
-    called (a parser's func): parsing a command line imports no command's module.
-    ``needs``: the package's modules the function imports as it runs (``deltakins.X``),
-    imported with it by ``load`` (what the command's start-up is: cli._started)."""
-    def load() -> Callable[[argparse.Namespace], int]:
-        from importlib import import_module
-
-        for need in needs:
-            import_module(f"{__package__.rpartition('.')[0]}.{need}")
-        return getattr(import_module(f".{module}", __package__), name)
-
-    def command(args: argparse.Namespace) -> int:
-        return load()(args)
-    command.__name__ = command.__qualname__ = name
-    command.load = load  # (main imports the module first: its start-up, see cli._started)
-    return command
 
 
 def _config_parent() -> argparse.ArgumentParser:
@@ -243,7 +220,7 @@ def build_parser(only: Optional[str] = None) -> argparse.ArgumentParser:
                            "FILE:LINE: message per violation; exit 1 if any.", parents=config)
     check.add_argument("program", metavar="FILE.ngc")
     _max_lines(check)
-    check.set_defaults(func=_command("gcode", "cmd_check", needs=("pipeline", "run")))
+    check.set_defaults(func=CHECK)
 
     prev = sub.add_parser("preview", help="draw a program's path coloured by speed",
                           description="Plan FILE.ngc and draw its path in 3D and from above, "
@@ -283,7 +260,7 @@ def build_parser(only: Optional[str] = None) -> argparse.ArgumentParser:
     run.add_argument("--realtime", action="store_true",
                      help="pace the HAL threads to the wall clock and report their timing")
     _max_lines(run)
-    run.set_defaults(func=_command("run", "cmd_run"))
+    run.set_defaults(func=RUN)
 
     lat = sub.add_parser("latency-test", help="measure the thread timing jitter, as LinuxCNC's",
                          description="Run an empty base thread and servo thread paced to the "

@@ -21,22 +21,33 @@ between two reads of the FIFO (default 0.25 with a viewer, so it follows the run
 """
 from __future__ import annotations
 
-import argparse
 import sys
 import time
+from types import SimpleNamespace
 
 import hal
-
-from ...cli.parser import HelpFormatter
 
 PINS = 13  # the sampler's columns after the sample number
 
 
-def main(argv=None) -> None:
+def _arguments(argv):
+    """--sampler and --every; none given (as every shipped HAL loads it): their defaults,
+    without argparse (its gettext lookups and the locale module: milliseconds of every
+    run's start-up)."""
+    if not argv:
+        return SimpleNamespace(sampler=0, every=None)
+    import argparse
+
+    from ...cli.parser import HelpFormatter
+
     ap = argparse.ArgumentParser(prog="vrobot", formatter_class=HelpFormatter)
     ap.add_argument("--sampler", type=int, default=0)
     ap.add_argument("--every", type=float, default=None)
-    args = ap.parse_args(argv)
+    return ap.parse_args(argv)
+
+
+def main(argv=None) -> None:
+    args = _arguments(sys.argv[1:] if argv is None else argv)
     h = hal.component("vrobot")
     h.ready()
     try:
