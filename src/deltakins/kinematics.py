@@ -82,34 +82,32 @@ class PoseKind(enum.IntEnum):
     COMBINED_SINGULAR = lib.DK_COMBINED_SINGULAR
 
 
-class Jacobians(NamedTuple):
-    """``J_x @ xdot = diag(J_theta) @ thetadot`` and ``xdot = J @ thetadot``."""
+# The named tuples the API returns, in NamedTuple's call form: its class form would
+# read each string annotation (this module's, under annotations) into a ForwardRef,
+# compiling it: 0.1 ms a class at every start-up.
+Jacobians = NamedTuple("Jacobians", [
+    ("J", np.ndarray),       # (..., 3, 3) mm/rad
+    ("Jx", np.ndarray),      # (..., 3, 3) mm: row i is chain i's forearm vector
+    ("Jtheta", np.ndarray),  # (..., 3) mm^2/rad: the diagonal of J_theta
+])
+Jacobians.__doc__ = """``J_x @ xdot = diag(J_theta) @ thetadot`` and ``xdot = J @ thetadot``."""
 
-    J: np.ndarray        # (..., 3, 3) mm/rad
-    Jx: np.ndarray       # (..., 3, 3) mm: row i is chain i's forearm vector
-    Jtheta: np.ndarray   # (..., 3) mm^2/rad: the diagonal of J_theta
+Singularity = NamedTuple("Singularity", [
+    ("det_x", np.ndarray),      # det J_x with unit rows, in [-1, 1]
+    ("det_theta", np.ndarray),  # det J_theta normalised, in [-1, 1]
+    ("cond", np.ndarray),       # 2-norm condition number of J (inf at a singular pose)
+    ("kind", np.ndarray),       # PoseKind values (int32); -1 where unreachable
+])
 
-
-class Singularity(NamedTuple):
-    det_x: np.ndarray      # det J_x with unit rows, in [-1, 1]
-    det_theta: np.ndarray  # det J_theta normalised, in [-1, 1]
-    cond: np.ndarray       # 2-norm condition number of J (inf at a singular pose)
-    kind: np.ndarray       # PoseKind values (int32); -1 where unreachable
-
-
-class Links(NamedTuple):
-    """Where the robot's joints are (mm, base frame): ``base`` (3, 3) the actuated
+Links = NamedTuple("Links", [("base", np.ndarray), ("elbow", np.ndarray), ("joint", np.ndarray)])
+Links.__doc__ = """Where the robot's joints are (mm, base frame): ``base`` (3, 3) the actuated
     joints, ``elbow`` (..., 3, 3), ``joint`` (..., 3, 3) the platform joints; index -2
     is the chain."""
 
-    base: np.ndarray
-    elbow: np.ndarray
-    joint: np.ndarray
-
-
-class PassiveAngles(NamedTuple):
-    swing: np.ndarray  # (..., 3) deg: forearm out of the arm plane (parallelogram shear)
-    elbow: np.ndarray  # (..., 3) deg: upper arm to forearm in the arm plane
+PassiveAngles = NamedTuple("PassiveAngles", [
+    ("swing", np.ndarray),  # (..., 3) deg: forearm out of the arm plane (parallelogram shear)
+    ("elbow", np.ndarray),  # (..., 3) deg: upper arm to forearm in the arm plane
+])
 
 
 @record(frozen=True)

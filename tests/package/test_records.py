@@ -295,6 +295,19 @@ def test_the_package_makes_records_not_dataclasses():
     assert dataclasses_ == [] and docless == []
 
 
+def test_the_package_makes_its_named_tuples_by_call():
+    """No class statement on NamedTuple: under ``from __future__ import annotations``
+    its class form compiles every field's string annotation into a ForwardRef (about
+    0.1 ms a class of every command's start-up); the call form takes the types."""
+    found = []
+    for path in SRC.rglob("*.py"):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ClassDef) and any(
+                    getattr(b, "id", getattr(b, "attr", None)) == "NamedTuple" for b in node.bases):
+                found.append(f"{path.relative_to(SRC)}:{node.lineno} {node.name}")
+    assert found == []
+
+
 def test_init_is_compiled_when_first_needed_and_the_signature_never_changes():
     """A record's __init__ is compiled at its first instance (half the package's
     records are never made in a run); its signature, asked before or after, is the

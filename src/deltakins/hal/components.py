@@ -22,11 +22,10 @@ def _pins(c: Component, spec):
         c.newpin(name, kind, direction)
 
 
-class CFunction(NamedTuple):
-    """A maker's C function: a dk_hal_funct of the library on its struct ``arg`` (which
-    the component keeps alive)."""
-    funct: str
-    arg: object
+# (NamedTuple's call form: its class form compiles each string annotation at start-up)
+CFunction = NamedTuple("CFunction", [("funct", str), ("arg", object)])
+CFunction.__doc__ = """A maker's C function: a dk_hal_funct of the library on its struct ``arg``
+    (which the component keeps alive)."""
 
 
 def _gate(c: Component, op: int, inputs) -> CFunction:

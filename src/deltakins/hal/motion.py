@@ -210,13 +210,11 @@ def motmod_args(ini) -> MotmodArgs:
 
 # -- what motion records -----------------------------------------------------------------
 
-class Switch(NamedTuple):
-    """An output an event switched: when (s, the trajectory's clock), the pin (its
+# (NamedTuple's call form: its class form compiles each string annotation at start-up)
+Switch = NamedTuple("Switch", [("time", float), ("pin", str), ("value", object),
+                               ("event", object)])
+Switch.__doc__ = """An output an event switched: when (s, the trajectory's clock), the pin (its
     main one: the spindle's on, forward or reverse), its new value, the event."""
-    time: float
-    pin: str
-    value: object
-    event: object
 
 
 @record

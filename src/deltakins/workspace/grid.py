@@ -136,17 +136,14 @@ def _finite_or_none(v: float) -> Optional[float]:
     return float(v) if math.isfinite(v) else None
 
 
-class Evaluation(NamedTuple):
+# (on NamedTuple's call form: its class form compiles each string annotation at start-up)
+class Evaluation(NamedTuple("Evaluation", [(name, np.ndarray) for name in (
+        "flags", "conditioning", "det_x", "det_theta", "speed", "force")])):
     """Per point (the input's leading shape): flags (uint8: REACHABLE | JOINTS |
     PASSIVE | CONDITIONED), conditioning 1/cond(J) in [0, 1], det_x and det_theta
     (normalised, [-1, 1]), speed (mm/s), force (N); NaN where unreachable."""
 
-    flags: np.ndarray
-    conditioning: np.ndarray
-    det_x: np.ndarray
-    det_theta: np.ndarray
-    speed: np.ndarray
-    force: np.ndarray
+    __slots__ = ()
 
     @property
     def usable(self) -> np.ndarray:
