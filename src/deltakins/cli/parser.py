@@ -1,5 +1,6 @@
 """The ``deltakins`` command line's parser: :func:`build_parser`, and the one-subcommand
-parser main parses a command line naming a subcommand with (:func:`_parse`).
+parser main parses a command line naming a subcommand with (:func:`_parse`), where
+:mod:`.argv` does not read it without argparse (``deltakins run FILE.ngc ...``).
 
 The subcommands' functions are in this package's modules (kins, gcode, run, latency,
 calibrate, workspace, linuxcnc), each imported when its command runs: the parser of one
@@ -65,8 +66,9 @@ def help_width() -> int:
     """The width argparse wraps help to: ``shutil.get_terminal_size().columns - 2``,
     worked out as shutil does (COLUMNS, else the terminal of stdout, else 80) without
     importing it.  argparse makes a formatter for every add_argument, and shutil brings
-    zlib, bz2 and lzma with it: 2-3 ms of every command's start-up (and of the virtual
-    robot's, a user component every shipped config loads)."""
+    zlib, bz2 and lzma with it: 2-3 ms of the start-up of a command line argparse reads
+    (and of the virtual robot's, a user component of both shipped configs, given
+    arguments)."""
     try:
         columns = int(os.environ["COLUMNS"])
     except (KeyError, ValueError):
