@@ -6,9 +6,10 @@
 every command's start-up over the package's classes.  :func:`record` reads the fields
 as dataclasses does, and sets them as it sets them (so that ``fields``, ``replace``,
 ``asdict`` and ``is_dataclass`` work as on any dataclass; a class out of the ordinary
-goes to dataclasses itself: :func:`_collect_fields`), compiles ``__init__`` alone (it runs for every segment and block,
-so it is written out as dataclasses writes it), and gives the other methods as
-functions shared by every record, reading the fields at call time.  The compiled
+goes to dataclasses itself: :func:`_collect_fields`), compiles ``__init__`` alone (it
+runs for every segment and block, so it is written out as dataclasses writes it), and
+gives the other methods as functions shared by every record, reading the fields at
+call time.  The compiled
 ``__init__`` code is kept beside the package's bytecode for the next process
 (:class:`_CompiledInits`), as Python keeps a module's.
 

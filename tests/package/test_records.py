@@ -432,8 +432,20 @@ def test_no_cache_is_written_without_bytecode_writing(tmp_path):
     assert _compiles(tmp_path, SOURCES[0], write=False) == 1
 
 
-DESCRIBE = r"""
-import importlib, json, pkgutil, re, sys
+#: what the quick reading and dataclasses' are compared on: the fields with all their
+#: settings, the parameters, __match_args__, the class attributes and their order
+DESCRIBE_CLASS = r"""
+import re
+def _describe(cls):
+    at = lambda v: re.sub(r" at 0x[0-9a-f]+", "", repr(v))
+    return [[at(f) for f in cls.__dataclass_fields__.values()],
+            repr(cls.__dataclass_params__), list(getattr(cls, "__match_args__", ["-"])),
+            list(cls.__dict__), {n: at(cls.__dict__.get(n, "<none>")) for n in cls.__dataclass_fields__}]
+"""
+exec(DESCRIBE_CLASS)  # (_describe, here as in the subprocess)
+
+DESCRIBE = DESCRIBE_CLASS + r"""
+import importlib, json, pkgutil, sys
 import deltakins, deltakins.records as records
 if sys.argv[1] == "dataclasses":
     records._collect_fields = records._as_dataclasses_does
@@ -447,11 +459,7 @@ for info in pkgutil.walk_packages(deltakins.__path__, "deltakins."):
         continue
     for cls in list(vars(module).values()):
         if isinstance(cls, type) and "__record_frozen__" in cls.__dict__ and cls.__module__ == info.name:
-            at = lambda v: re.sub(r" at 0x[0-9a-f]+", "", repr(v))
-            found[f"{cls.__module__}.{cls.__qualname__}"] = [
-                [at(f) for f in cls.__dataclass_fields__.values()],
-                repr(cls.__dataclass_params__), list(getattr(cls, "__match_args__", ["-"])),
-                list(cls.__dict__), {n: at(cls.__dict__.get(n, "<none>")) for n in cls.__dataclass_fields__}]
+            found[f"{cls.__module__}.{cls.__qualname__}"] = _describe(cls)
 print(json.dumps(found))
 """
 
@@ -496,20 +504,17 @@ def test_classes_the_quick_reading_leaves_to_dataclasses():
 
 
 ODD_BODIES = ['''
+@DEC
 class C:
-    """d"""
-    a: int
-    b: int = field(default=0, repr=False)
-    c: int = field(default=0, compare=False)
-    d: int = field(default=9, init=False)
-    e: dict = field(default_factory=dict, init=False)
+    """a field's metadata"""
     f: int = field(default=1, hash=False, metadata={"x": 1})
 ''', '''
+@DEC
 class B:
     """base"""
     a: int
     b: str = "x"
-B = DEC(B)
+@DEC
 class C(B):
     """a child that gives a base field another default"""
     c: float = 1.0
@@ -517,16 +522,13 @@ class C(B):
 ''', '''
 class P:
     x = 3
+@DEC
 class C(P):
     """a default from a plain base class's attribute"""
     x: int
     y: tuple = (1, 2)
 ''', '''
-class C:
-    """no fields"""
-    def f(self):
-        return 1
-''', '''
+@DEC
 class C:
     """its own __match_args__"""
     __match_args__ = ("b",)
@@ -535,21 +537,15 @@ class C:
 ''']
 
 
-@pytest.mark.parametrize("body", ODD_BODIES)
+@pytest.mark.parametrize("body", [b for _, b, _ in BODIES] + ODD_BODIES)
 def test_the_quick_field_reading_is_dataclasses_on_assorted_classes(body):
-    """The same, on class bodies the package's records may not have (on this Python:
-    the reading follows each version's dataclasses, 3.9 to 3.13)."""
-    import re
-
+    """The same, on the bodies above and on some the package's records may not have
+    (on this Python: the reading follows each version's dataclasses, 3.9 to 3.13)."""
     import deltakins.records as records
 
     def described(how):
         ns = {"DEC": how, "field": dataclasses.field, "__name__": __name__}
         exec(textwrap.dedent(body), ns)
-        cls = how(ns["C"])
-        at = lambda v: re.sub(r" at 0x[0-9a-f]+", "", repr(v))  # noqa: E731
-        return ([at(f) for f in cls.__dataclass_fields__.values()],
-                repr(cls.__dataclass_params__), getattr(cls, "__match_args__", "-"),
-                list(cls.__dict__), {n: at(cls.__dict__.get(n)) for n in cls.__dataclass_fields__})
+        return _describe(ns["C"])
 
     assert described(records._collect_fields) == described(records._as_dataclasses_does)

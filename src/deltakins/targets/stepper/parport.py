@@ -27,6 +27,7 @@ CONTROL_PINS = (1, 14, 16, 17)           # bits 0-3 of base+2
 STATUS_INVERTED = {11}                   # the hardware inverts these lines
 CONTROL_INVERTED = {1, 14, 17}
 MODES = ("out", "in", "x")
+MAX_PORTS = 8                            # LinuxCNC's hal_parport's
 
 
 def output_line(pin: int) -> Optional[Tuple[int, int, bool]]:
@@ -37,7 +38,6 @@ def output_line(pin: int) -> Optional[Tuple[int, int, bool]]:
     if pin in CONTROL_PINS:
         return 1, CONTROL_PINS.index(pin), pin in CONTROL_INVERTED
     return None
-MAX_PORTS = 8                            # LinuxCNC's hal_parport's
 
 
 class _Inputs(MutableMapping):

@@ -28,6 +28,8 @@ from types import SimpleNamespace
 import hal
 
 PINS = 13  # the sampler's columns after the sample number
+#: the arguments' defaults: --sampler N, --every S (None: by what is shown, see main)
+DEFAULTS = {"sampler": 0, "every": None}
 
 
 def _arguments(argv):
@@ -35,14 +37,14 @@ def _arguments(argv):
     without argparse (its gettext lookups and the locale module: milliseconds of every
     run's start-up)."""
     if not argv:
-        return SimpleNamespace(sampler=0, every=None)
+        return SimpleNamespace(**DEFAULTS)
     import argparse
 
     from ...cli.parser import HelpFormatter
 
     ap = argparse.ArgumentParser(prog="vrobot", formatter_class=HelpFormatter)
-    ap.add_argument("--sampler", type=int, default=0)
-    ap.add_argument("--every", type=float, default=None)
+    ap.add_argument("--sampler", type=int, default=DEFAULTS["sampler"])
+    ap.add_argument("--every", type=float, default=DEFAULTS["every"])
     return ap.parse_args(argv)
 
 
